@@ -1,0 +1,44 @@
+"""Arithmetic that serves one run (Python floats) and a batch of runs (numpy arrays) alike.
+
+Model (2) and relay law (7) are written once, on tuples of components, and take one of
+these namespaces for the few functions that differ between ``math`` and ``numpy``: a
+single run stays in fast float arithmetic and a Monte Carlo batch vectorizes, with the
+same code.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+def _wrap_scalar(angle: float) -> float:
+    """Wrap to (-pi, pi]."""
+    wrapped = math.remainder(angle, TWO_PI)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def _wrap_array(angle):
+    """Wrap to (-pi, pi] elementwise."""
+    wrapped = np.remainder(np.asarray(angle) + math.pi, TWO_PI) - math.pi
+    return np.where(wrapped == -math.pi, math.pi, wrapped)
+
+
+def _sign_scalar(value: float) -> float:
+    """The relay sign: +1, -1, and 0 at 0 (as numpy.sign)."""
+    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+
+
+def _clip_scalar(value: float, low: float, high: float) -> float:
+    return low if value < low else (high if value > high else value)
+
+
+SCALAR = SimpleNamespace(cos=math.cos, sin=math.sin, sign=_sign_scalar, wrap=_wrap_scalar,
+                         clip=_clip_scalar)
+ARRAY = SimpleNamespace(cos=np.cos, sin=np.sin, sign=np.sign, wrap=_wrap_array, clip=np.clip)
+
+wrap_angle = _wrap_scalar

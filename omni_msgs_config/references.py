@@ -1,0 +1,113 @@
+"""Reference trajectories (3) with the derivative bounds Theorem 1 needs.
+
+They live beside the parameters rather than in the plant package because both sides use
+them: the reference publisher and the simulator sample them, and the controller's
+Theorem 1 tool needs their bounds |d/dt ref| <= ref1_max, |d2/dt2 ref| <= ref2_max
+(READING.md, "Theorem 1": the printed bounds after (3) are bounds on derivatives).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .params import ReferenceSpec
+
+
+class ReferenceSample(NamedTuple):
+    """Pose (xi0, eta0, psi0), its rates and its accelerations at one time, odom frame."""
+
+    position: tuple
+    velocity: tuple
+    acceleration: tuple
+
+
+class DerivativeBounds(NamedTuple):
+    """Bounds of Theorem 1 on the reference: first (``*1``) and second (``*2``) derivatives."""
+
+    xi1: float
+    eta1: float
+    psi1: float
+    xi2: float
+    eta2: float
+    psi2: float
+
+
+class Reference:
+    """A reference pose trajectory; heading psi0(t) = yaw_rate * t + initial_yaw."""
+
+    def __init__(self, spec: ReferenceSpec):
+        self.spec = spec
+
+    def _path(self, t: float):
+        """Return (x, y), (x', y'), (x'', y'') of the path at time t."""
+        raise NotImplementedError
+
+    def _path_bounds(self):
+        """Return (x'max, y'max, x''max, y''max) of the path."""
+        raise NotImplementedError
+
+    def _heading_rate(self) -> float:
+        return self.spec.yaw_rate
+
+    def sample(self, t: float) -> ReferenceSample:
+        """Position, velocity and acceleration of the reference at time ``t`` (s)."""
+        (x, y), (dx, dy), (ddx, ddy) = self._path(t)
+        cx, cy = self.spec.centre
+        rate = self._heading_rate()
+        return ReferenceSample((cx + x, cy + y, rate * t + self.spec.initial_yaw),
+                               (dx, dy, rate), (ddx, ddy, 0.0))
+
+    def bounds(self) -> DerivativeBounds:
+        """Derivative bounds for Theorem 1 (tight: each is reached on the trajectory)."""
+        dx, dy, ddx, ddy = self._path_bounds()
+        return DerivativeBounds(dx, dy, abs(self._heading_rate()), ddx, ddy, 0.0)
+
+
+class Circle(Reference):
+    """Circle (26): xi0 = r sin(wt), eta0 = -r cos(wt), psi0 = varpi t + psi_init."""
+
+    def _path(self, t):
+        r, w = self.spec.radius, self.spec.omega
+        s, c = math.sin(w * t), math.cos(w * t)
+        return (r * s, -r * c), (r * w * c, r * w * s), (-r * w * w * s, r * w * w * c)
+
+    def _path_bounds(self):
+        r, w = self.spec.radius, abs(self.spec.omega)
+        return r * w, r * w, r * w * w, r * w * w
+
+
+class FigureEight(Reference):
+    """Lemniscate of Gerono: xi0 = a sin(wt), eta0 = (a/2) sin(2wt)."""
+
+    def _path(self, t):
+        a, w = self.spec.radius, self.spec.omega
+        s1, c1 = math.sin(w * t), math.cos(w * t)
+        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        return (a * s1, 0.5 * a * s2), (a * w * c1, a * w * c2), \
+            (-a * w * w * s1, -2.0 * a * w * w * s2)
+
+    def _path_bounds(self):
+        a, w = self.spec.radius, abs(self.spec.omega)
+        return a * w, a * w, a * w * w, 2.0 * a * w * w
+
+
+class ConstantPose(Reference):
+    """Hold the pose (centre, initial_yaw): set-point regulation."""
+
+    def _path(self, t):
+        return (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)
+
+    def _path_bounds(self):
+        return 0.0, 0.0, 0.0, 0.0
+
+    def _heading_rate(self):
+        return 0.0
+
+
+REFERENCE_TYPES = {'circle': Circle, 'figure_eight': FigureEight, 'constant': ConstantPose}
+
+
+def make_reference(spec: ReferenceSpec) -> Reference:
+    """The reference that ``spec.type`` names."""
+    return REFERENCE_TYPES[spec.type](spec)

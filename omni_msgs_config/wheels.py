@@ -1,0 +1,60 @@
+"""Wheel mapping: generalized forces u <-> wheel-shaft torques tau (READING.md, "Inputs").
+
+Wheel i sits at body angle theta_i = theta0 + 2*pi*i/N at distance L and drives along
+d_i = (-sin theta_i, cos theta_i), so its traction force f_i contributes
+(-sin theta_i, cos theta_i, L) * f_i to u = (u1, u2, u3): body-frame forces and yaw
+torque. With f_i = tau_i / R this gives u = B tau / R. For N = 3 B is square and
+invertible; for N > 3 the minimum-norm torques (pseudo-inverse) are used.
+
+The methods take and return tuples of components, floats for one sample or numpy
+arrays for many, like model (2) in ``omni_sim_plant.dynamics``.
+"""
+
+from __future__ import annotations
+
+from operator import mul
+
+import numpy as np
+
+from .numerics import SCALAR
+from .params import WheelGeometry
+
+
+class WheelMapping:
+    """u = B f, f = tau / R, for ``geometry.count`` equally spaced wheels."""
+
+    def __init__(self, geometry: WheelGeometry, wheel_radius: float, wheel_distance: float):
+        self.geometry = geometry
+        self.wheel_radius = float(wheel_radius)
+        self.wheel_distance = float(wheel_distance)
+        self.torque_limit = geometry.torque_limit
+        angles = geometry.first_wheel_angle \
+            + 2.0 * np.pi * np.arange(geometry.count) / geometry.count
+        self.wheel_angles = angles
+        # Columns (-sin theta_i, cos theta_i, L): force direction and lever arm of wheel i.
+        self.B = np.vstack([-np.sin(angles), np.cos(angles),
+                            np.full(geometry.count, self.wheel_distance)])
+        # Rows as float tuples: cheaper than a numpy product for one 3-vector.
+        self._to_torque = tuple(map(tuple, (self.wheel_radius * np.linalg.pinv(self.B))
+                                    .tolist()))
+        self._to_force = tuple(map(tuple, (self.B / self.wheel_radius).tolist()))
+
+    @classmethod
+    def from_config(cls, config) -> 'WheelMapping':
+        """Mapping of a :class:`~omni_msgs_config.params.Config`'s robot."""
+        return cls(config.wheels, config.robot.wheel_radius, config.robot.wheel_distance)
+
+    def torques(self, u) -> tuple:
+        """Unsaturated wheel-shaft torques tau = R B^+ u (N*m), one per wheel."""
+        u1, u2, u3 = u
+        return tuple(a * u1 + b * u2 + c * u3 for a, b, c in self._to_torque)
+
+    def saturate(self, tau, ops=SCALAR) -> tuple:
+        """Clip each wheel torque to +-torque_limit, as a motor driver's current limit does."""
+        limit = self.torque_limit
+        clip = ops.clip
+        return tuple([clip(t, -limit, limit) for t in tau])
+
+    def generalized_forces(self, tau) -> tuple:
+        """Generalized forces u = B tau / R (body-frame N, N and yaw N*m) from torques."""
+        return tuple([sum(map(mul, row, tau)) for row in self._to_force])

@@ -1,0 +1,96 @@
+"""Model (2) of the three-omni-wheeled robot and its zero-order-hold RK4 integrator.
+
+READING.md's reading of (2), with M = m + dm and J = I + dI the true mass and inertia:
+
+    M xi''  + h xi'  + (m_d psi' - c_F) eta' = cos(psi) u1 - sin(psi) u2
+    M eta'' + h eta' - (m_d psi' - c_F) xi'  = sin(psi) u1 + cos(psi) u2
+    J psi'' + 2 L^2 h psi'                   = u3
+
+The coupling is crossed (xi with eta), as the proof (14) has it; the printed first line
+multiplies it by xi'. The m_d psi' term is gyroscopic and the c_F term skew: neither
+does work, which ``test_dynamics`` checks through the energy balance.
+
+The state is the tuple (xi, eta, psi, xi', eta', psi') in the odom (world) frame. Its
+components may be floats (one robot) or numpy arrays (a batch), see ``numerics``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from omni_msgs_config.numerics import SCALAR
+from omni_msgs_config.params import Config
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """Coefficients of (2) for the true robot; mass and inertia may be arrays (a batch)."""
+
+    mass: object  # m + dm, kg
+    inertia: object  # I + dI, kg*m^2
+    m_d: float
+    h: float
+    c_F: float
+    h_rotation: float  # 2 L^2 h
+
+    @classmethod
+    def from_config(cls, config: Config, delta_mass=None, delta_inertia=None) -> 'PlantModel':
+        """Model of the simulated robot: the designer's coefficients plus the true dm, dI."""
+        coeff = config.coefficients
+        dm = config.plant.delta_mass if delta_mass is None else delta_mass
+        di = config.plant.delta_inertia if delta_inertia is None else delta_inertia
+        return cls(coeff.mass + dm, coeff.inertia + di, coeff.m_d, coeff.h, coeff.c_F,
+                   coeff.h_rotation)
+
+
+def _accelerations(model: PlantModel, u, psi, xi_dot, eta_dot, psi_dot, ops):
+    """Accelerations (xi'', eta'', psi'') of model (2); they do not depend on xi, eta."""
+    c, s = ops.cos(psi), ops.sin(psi)
+    coupling = model.m_d * psi_dot - model.c_F
+    return ((c * u[0] - s * u[1] - model.h * xi_dot - coupling * eta_dot) / model.mass,
+            (s * u[0] + c * u[1] - model.h * eta_dot + coupling * xi_dot) / model.mass,
+            (u[2] - model.h_rotation * psi_dot) / model.inertia)
+
+
+def state_derivative(model: PlantModel, state, u, ops=SCALAR):
+    """Right-hand side of model (2): d/dt (xi, eta, psi, xi', eta', psi')."""
+    _, _, psi, xi_dot, eta_dot, psi_dot = state
+    return (xi_dot, eta_dot, psi_dot) + _accelerations(model, u, psi, xi_dot, eta_dot,
+                                                       psi_dot, ops)
+
+
+def substeps_for(period: float, max_substep: float) -> int:
+    """Number of equal RK4 steps in one control period, none longer than ``max_substep``."""
+    # The tolerance keeps 0.001 / 0.001 at one step despite floating-point division.
+    return max(1, math.ceil(period / max_substep - 1e-9))
+
+
+def integrate_zoh(model: PlantModel, state, u, period: float, substeps: int, ops=SCALAR):
+    """Advance the state by one control period with u held (zero-order hold), classic RK4.
+
+    ``u`` is the body-frame generalized force the wheel torques produce; a motor driver
+    holds the torques, so u is constant in the body frame over the period. The stages
+    are written out on the components (the accelerations of (2) do not depend on the
+    position), which is about twice as fast in Python as looping over the state tuple.
+    """
+    dt = period / substeps
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    acc = _accelerations
+    x, y, p, vx, vy, w = state
+    for _ in range(substeps):
+        a1x, a1y, a1w = acc(model, u, p, vx, vy, w, ops)
+        vx2, vy2, w2 = vx + half * a1x, vy + half * a1y, w + half * a1w
+        a2x, a2y, a2w = acc(model, u, p + half * w, vx2, vy2, w2, ops)
+        vx3, vy3, w3 = vx + half * a2x, vy + half * a2y, w + half * a2w
+        a3x, a3y, a3w = acc(model, u, p + half * w2, vx3, vy3, w3, ops)
+        vx4, vy4, w4 = vx + dt * a3x, vy + dt * a3y, w + dt * a3w
+        a4x, a4y, a4w = acc(model, u, p + dt * w3, vx4, vy4, w4, ops)
+        x = x + sixth * (vx + 2.0 * (vx2 + vx3) + vx4)
+        y = y + sixth * (vy + 2.0 * (vy2 + vy3) + vy4)
+        p = p + sixth * (w + 2.0 * (w2 + w3) + w4)
+        vx = vx + sixth * (a1x + 2.0 * (a2x + a3x) + a4x)
+        vy = vy + sixth * (a1y + 2.0 * (a2y + a3y) + a4y)
+        w = w + sixth * (a1w + 2.0 * (a2w + a3w) + a4w)
+    return (x, y, p, vx, vy, w)

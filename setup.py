@@ -1,0 +1,44 @@
+"""ament_python package omni_relay_controller: three Python packages, one ROS package."""
+
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'omni_relay_controller'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[
+        'omni_relay_controller',
+        'omni_relay_controller.bags',
+        'omni_sim_plant',
+        'omni_msgs_config',
+    ],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
+    ],
+    package_data={'omni_relay_controller': ['data/*']},
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='omni_relay_controller maintainers',
+    maintainer_email='maintainers@omni-relay-controller.invalid',
+    description='Robust relay trajectory-tracking controller for a three-omni-wheeled robot',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'check_gains = omni_relay_controller.check_gains:main',
+            'simulate = omni_sim_plant.simulate_cli:main',
+            'controller = omni_relay_controller.controller_node:main',
+            'plant = omni_sim_plant.plant_node:main',
+            'reference = omni_sim_plant.reference_node:main',
+            'record = omni_relay_controller.bags.record:main',
+            'replay = omni_relay_controller.bags.replay:main',
+            'analyze_bag = omni_relay_controller.bags.analyze:main',
+            'demo = omni_sim_plant.demo:main',
+        ],
+    },
+)
