@@ -29,7 +29,7 @@ def _wrap_array(angle):
 
 
 def _sign_scalar(value: float) -> float:
-    """The relay sign: +1, -1, and 0 at 0 (as numpy.sign)."""
+    """Return the relay sign: +1, -1, and 0 at 0 (as numpy.sign)."""
     return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
 
 

@@ -337,7 +337,7 @@ class Config:
 
     @property
     def coefficients(self) -> ModelCoefficients:
-        """Designer's coefficients of model (2) for this robot."""
+        """Return the designer's coefficients of model (2) for this robot."""
         return model_coefficients(self.robot, self.wheels)
 
     def replace(self, **sections) -> 'Config':
@@ -409,7 +409,7 @@ def flatten(config: Config) -> dict[str, Any]:
 
 
 def field_metadata(section: str, name: str) -> Mapping[str, Any]:
-    """Unit, description and range of one parameter."""
+    """Return the unit, description and range of one parameter."""
     for fld in dataclasses.fields(SECTIONS[section]):
         if fld.name == name:
             return fld.metadata

@@ -59,7 +59,7 @@ class Reference:
                                (dx, dy, rate), (ddx, ddy, 0.0))
 
     def bounds(self) -> DerivativeBounds:
-        """Derivative bounds for Theorem 1 (tight: each is reached on the trajectory)."""
+        """Return derivative bounds for Theorem 1 (tight: each is reached on the trajectory)."""
         dx, dy, ddx, ddy = self._path_bounds()
         return DerivativeBounds(dx, dy, abs(self._heading_rate()), ddx, ddy, 0.0)
 
@@ -109,5 +109,5 @@ REFERENCE_TYPES = {'circle': Circle, 'figure_eight': FigureEight, 'constant': Co
 
 
 def make_reference(spec: ReferenceSpec) -> Reference:
-    """The reference that ``spec.type`` names."""
+    """Return the reference that ``spec.type`` names."""
     return REFERENCE_TYPES[spec.type](spec)

@@ -41,7 +41,7 @@ class WheelMapping:
 
     @classmethod
     def from_config(cls, config) -> 'WheelMapping':
-        """Mapping of a :class:`~omni_msgs_config.params.Config`'s robot."""
+        """Build the mapping of a :class:`~omni_msgs_config.params.Config`'s robot."""
         return cls(config.wheels, config.robot.wheel_radius, config.robot.wheel_distance)
 
     def torques(self, u) -> tuple:

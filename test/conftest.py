@@ -44,5 +44,5 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 @pytest.fixture
 def repo_root() -> Path:
-    """The repository root (configs, bench scripts)."""
+    """Return the repository root (configs, bench scripts)."""
     return ROOT

@@ -1,0 +1,24 @@
+"""Tests of the scalar/array arithmetic namespaces."""
+
+import math
+
+import numpy as np
+import pytest
+
+from omni_msgs_config.numerics import ARRAY, SCALAR
+
+
+@pytest.mark.parametrize('angle, wrapped', [
+    (0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi),
+    (4.0, 4.0 - 2 * math.pi), (-4.0, -4.0 + 2 * math.pi), (100.0, 100.0 - 32 * math.pi),
+])
+def test_wrap_to_half_open_interval(angle, wrapped):
+    assert SCALAR.wrap(angle) == pytest.approx(wrapped, abs=1e-12)
+    assert ARRAY.wrap(np.array([angle]))[0] == pytest.approx(wrapped, abs=1e-12)
+    assert -math.pi < SCALAR.wrap(angle) <= math.pi
+
+
+def test_sign_and_clip_agree():
+    values = [-2.0, -0.0, 0.0, 1e-300, 3.0]
+    assert [SCALAR.sign(v) for v in values] == list(ARRAY.sign(np.array(values)))
+    assert [SCALAR.clip(v, -1, 1) for v in values] == list(ARRAY.clip(np.array(values), -1, 1))
