@@ -279,7 +279,7 @@ class ModelCoefficients:
 
 
 def model_coefficients(robot: RobotParameters, wheels: WheelGeometry) -> ModelCoefficients:
-    """Derived coefficients of (2).
+    """Return the derived coefficients of (2).
 
     ``printed``: m_d = 2n^2J0/R^2, I = 4n^2J0L^2/R^2 + Iz, h = 2n*muT/R + 2n^2k2k3/(R^2Ra),
     c_F = 2n*muF/R, as in the paper (the factors of a four-wheeled platform).

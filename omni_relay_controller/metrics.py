@@ -43,7 +43,7 @@ def position_error(errors) -> np.ndarray:
 
 
 def window_mask(t, window: float) -> np.ndarray:
-    """Samples within the last ``window`` seconds (all of them for a shorter run)."""
+    """Select the samples of the last ``window`` seconds (all of them for a shorter run)."""
     t = np.asarray(t)
     return t >= t[-1] - window - 1e-12
 
