@@ -387,7 +387,10 @@ def load_config(path) -> Config:
     except OSError as error:
         raise ConfigError(f'cannot read config {path}: {error.strerror}') from None
     except yaml.YAMLError as error:
-        raise ConfigError(f'config {path} is not valid YAML: {error}') from None
+        mark = getattr(error, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(error, 'problem', None) or type(error).__name__
+        raise ConfigError(f'config {path} is not valid YAML{where}: {problem}') from None
     if data is not None and not isinstance(data, Mapping):
         raise ConfigError(f'config {path}: expected a mapping of sections at the top level')
     try:

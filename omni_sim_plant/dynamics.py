@@ -44,13 +44,32 @@ class PlantModel:
                    coeff.h_rotation)
 
 
+def acceleration_function(model: PlantModel, ops=SCALAR):
+    """Model (2) solved for the accelerations, as a function with the coefficients bound.
+
+    Returns ``acc(u1, u2, u3, psi, xi', eta', psi') -> (xi'', eta'', psi'')``; the
+    accelerations do not depend on xi, eta. This is the one place model (2) is written:
+    binding the coefficients as closure variables once, instead of reading them from the
+    dataclass at every stage, is what makes the scalar RK4 fast enough for 100x real time.
+    """
+    cos, sin = ops.cos, ops.sin
+    mass, inertia = model.mass, model.inertia
+    m_d, h, c_F, h_rotation = model.m_d, model.h, model.c_F, model.h_rotation
+
+    def acc(u1, u2, u3, psi, xi_dot, eta_dot, psi_dot):
+        c, s = cos(psi), sin(psi)
+        # Gyroscopic (m_d psi') and skew lateral-friction (c_F) coupling, crossed as in (14).
+        coupling = m_d * psi_dot - c_F
+        return ((c * u1 - s * u2 - h * xi_dot - coupling * eta_dot) / mass,
+                (s * u1 + c * u2 - h * eta_dot + coupling * xi_dot) / mass,
+                (u3 - h_rotation * psi_dot) / inertia)
+
+    return acc
+
+
 def _accelerations(model: PlantModel, u, psi, xi_dot, eta_dot, psi_dot, ops):
     """Accelerations (xi'', eta'', psi'') of model (2); they do not depend on xi, eta."""
-    c, s = ops.cos(psi), ops.sin(psi)
-    coupling = model.m_d * psi_dot - model.c_F
-    return ((c * u[0] - s * u[1] - model.h * xi_dot - coupling * eta_dot) / model.mass,
-            (s * u[0] + c * u[1] - model.h * eta_dot + coupling * xi_dot) / model.mass,
-            (u[2] - model.h_rotation * psi_dot) / model.inertia)
+    return acceleration_function(model, ops)(u[0], u[1], u[2], psi, xi_dot, eta_dot, psi_dot)
 
 
 def state_derivative(model: PlantModel, state, u, ops=SCALAR):
@@ -61,36 +80,51 @@ def state_derivative(model: PlantModel, state, u, ops=SCALAR):
 
 
 def substeps_for(period: float, max_substep: float) -> int:
-    """Number of equal RK4 steps in one control period, none longer than ``max_substep``."""
+    """Return the number of equal RK4 steps per control period, none above ``max_substep``."""
     # The tolerance keeps 0.001 / 0.001 at one step despite floating-point division.
     return max(1, math.ceil(period / max_substep - 1e-9))
+
+
+def zoh_stepper(model: PlantModel, period: float, substeps: int, ops=SCALAR):
+    """``advance(state, u)``: one control period of model (2) with u held, classic RK4.
+
+    ``u`` is the body-frame generalized force the wheel torques produce; a motor driver
+    holds the torques, so u is constant in the body frame over the period. The stages
+    are written out on the components (the accelerations of (2) do not depend on the
+    position), which is about twice as fast in Python as looping over the state tuple;
+    the step sizes and the model are bound once per run, not once per period.
+    """
+    acc = acceleration_function(model, ops)
+    dt = period / substeps
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    stages = range(substeps)
+
+    def advance(state, u):
+        u1, u2, u3 = u
+        x, y, p, vx, vy, w = state
+        for _ in stages:
+            a1x, a1y, a1w = acc(u1, u2, u3, p, vx, vy, w)
+            vx2, vy2, w2 = vx + half * a1x, vy + half * a1y, w + half * a1w
+            a2x, a2y, a2w = acc(u1, u2, u3, p + half * w, vx2, vy2, w2)
+            vx3, vy3, w3 = vx + half * a2x, vy + half * a2y, w + half * a2w
+            a3x, a3y, a3w = acc(u1, u2, u3, p + half * w2, vx3, vy3, w3)
+            vx4, vy4, w4 = vx + dt * a3x, vy + dt * a3y, w + dt * a3w
+            a4x, a4y, a4w = acc(u1, u2, u3, p + dt * w3, vx4, vy4, w4)
+            x = x + sixth * (vx + 2.0 * (vx2 + vx3) + vx4)
+            y = y + sixth * (vy + 2.0 * (vy2 + vy3) + vy4)
+            p = p + sixth * (w + 2.0 * (w2 + w3) + w4)
+            vx = vx + sixth * (a1x + 2.0 * (a2x + a3x) + a4x)
+            vy = vy + sixth * (a1y + 2.0 * (a2y + a3y) + a4y)
+            w = w + sixth * (a1w + 2.0 * (a2w + a3w) + a4w)
+        return (x, y, p, vx, vy, w)
+
+    return advance
 
 
 def integrate_zoh(model: PlantModel, state, u, period: float, substeps: int, ops=SCALAR):
     """Advance the state by one control period with u held (zero-order hold), classic RK4.
 
-    ``u`` is the body-frame generalized force the wheel torques produce; a motor driver
-    holds the torques, so u is constant in the body frame over the period. The stages
-    are written out on the components (the accelerations of (2) do not depend on the
-    position), which is about twice as fast in Python as looping over the state tuple.
+    A one-off call of :func:`zoh_stepper`; loops should build the stepper once.
     """
-    dt = period / substeps
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    acc = _accelerations
-    x, y, p, vx, vy, w = state
-    for _ in range(substeps):
-        a1x, a1y, a1w = acc(model, u, p, vx, vy, w, ops)
-        vx2, vy2, w2 = vx + half * a1x, vy + half * a1y, w + half * a1w
-        a2x, a2y, a2w = acc(model, u, p + half * w, vx2, vy2, w2, ops)
-        vx3, vy3, w3 = vx + half * a2x, vy + half * a2y, w + half * a2w
-        a3x, a3y, a3w = acc(model, u, p + half * w2, vx3, vy3, w3, ops)
-        vx4, vy4, w4 = vx + dt * a3x, vy + dt * a3y, w + dt * a3w
-        a4x, a4y, a4w = acc(model, u, p + dt * w3, vx4, vy4, w4, ops)
-        x = x + sixth * (vx + 2.0 * (vx2 + vx3) + vx4)
-        y = y + sixth * (vy + 2.0 * (vy2 + vy3) + vy4)
-        p = p + sixth * (w + 2.0 * (w2 + w3) + w4)
-        vx = vx + sixth * (a1x + 2.0 * (a2x + a3x) + a4x)
-        vy = vy + sixth * (a1y + 2.0 * (a2y + a3y) + a4y)
-        w = w + sixth * (a1w + 2.0 * (a2w + a3w) + a4w)
-    return (x, y, p, vx, vy, w)
+    return zoh_stepper(model, period, substeps, ops)(state, u)

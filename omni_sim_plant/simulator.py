@@ -8,6 +8,8 @@ same sequence the ROS plant and controller nodes run in lockstep, so the two agr
 
 from __future__ import annotations
 
+import gc
+import math
 import time
 from dataclasses import dataclass
 
@@ -20,7 +22,7 @@ from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.metrics import TrackingMetrics, position_error, rms, tracking_metrics
 from omni_relay_controller.relay_law import ControlLaw, RelayLaw
 
-from .dynamics import PlantModel, integrate_zoh, substeps_for
+from .dynamics import PlantModel, integrate_zoh, substeps_for, zoh_stepper
 
 
 def relay_law_for(config: Config) -> RelayLaw:
@@ -29,7 +31,7 @@ def relay_law_for(config: Config) -> RelayLaw:
 
 
 def initial_state(reference: Reference, error, velocity_error):
-    """Reference pose and velocity at t = 0 plus an initial error (4) and error rate."""
+    """Return the reference state at t = 0 plus an initial error (4) and error rate."""
     pos, vel, _ = reference.sample(0.0)
     return tuple(p + e for p, e in zip(pos, error)) + \
         tuple(v + e for v, e in zip(vel, velocity_error))
@@ -63,12 +65,69 @@ class SimulationResult:
         return float(np.mean(np.any(np.abs(self.torques) >= self.torque_limit, axis=1)))
 
 
+def wheel_chain(wheels: WheelMapping, ops=SCALAR):
+    """``chain(u) -> (tau, applied)``: torques, saturation and generalized forces in one call.
+
+    The same three steps as ``wheels.saturate(wheels.torques(u))`` then
+    ``wheels.generalized_forces(tau)``, with the same products in the same order (so the
+    same bits; ``test_simulator`` checks it); for the scalar path of three wheels they are
+    written out on the components, which is three times faster than the generic methods.
+    """
+    if ops is not SCALAR or wheels.geometry.count != 3:
+        def chain(u):
+            tau = wheels.saturate(wheels.torques(u), ops)
+            return tau, wheels.generalized_forces(tau)
+        return chain
+    # The mapping's own rows: tau = R B^-1 u and u = B tau / R (omni_msgs_config.wheels).
+    (a1, b1, c1), (a2, b2, c2), (a3, b3, c3) = wheels._to_torque
+    (f11, f12, f13), (f21, f22, f23), (f31, f32, f33) = wheels._to_force
+    high = wheels.torque_limit
+    low = -high
+
+    def chain(u):
+        u1, u2, u3 = u
+        t1 = a1 * u1 + b1 * u2 + c1 * u3
+        t2 = a2 * u1 + b2 * u2 + c2 * u3
+        t3 = a3 * u1 + b3 * u2 + c3 * u3
+        # Saturation as numerics.SCALAR.clip: a motor driver's current limit.
+        t1 = low if t1 < low else (high if t1 > high else t1)
+        t2 = low if t2 < low else (high if t2 > high else t2)
+        t3 = low if t3 < low else (high if t3 > high else t3)
+        return (t1, t2, t3), (f11 * t1 + f12 * t2 + f13 * t3, f21 * t1 + f22 * t2 + f23 * t3,
+                              f31 * t1 + f32 * t2 + f33 * t3)
+
+    return chain
+
+
 def _step(model, law, wheels, ref_sample, state, period, substeps, ops):
-    """One control period; returns the law output, torques, applied u and next state."""
+    """One control period; returns the law output, torques, applied u and next state.
+
+    The reference order of one period (the ROS plant and controller nodes follow it):
+    sample the state at t_k -> law -> WheelMapping.torques -> saturate ->
+    generalized_forces -> integrate_zoh over the period. The loops below run the same
+    sequence with the per-run work (stepper, wheel rows) done once.
+    """
     out = law.compute(state, ref_sample, ops)
     tau = wheels.saturate(wheels.torques(out.u), ops)
     applied = wheels.generalized_forces(tau)
     return out, tau, applied, integrate_zoh(model, state, applied, period, substeps, ops)
+
+
+def _run_length(config: Config, duration, control_rate):
+    """Period (s), number of periods and RK4 sub-steps per period of a run."""
+    sim = config.simulation
+    duration = sim.duration if duration is None else float(duration)
+    rate = sim.control_rate if control_rate is None else float(control_rate)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f'duration must be a finite number > 0 s, got {duration}')
+    if not (math.isfinite(rate) and rate > 0.0):
+        raise ValueError(f'control rate must be a finite number > 0 Hz, got {rate}')
+    period = 1.0 / rate
+    steps = int(round(duration * rate))
+    if steps < 2:
+        raise ValueError(f'a run needs at least 2 control periods, got duration {duration} s '
+                         f'at {rate} Hz')
+    return rate, period, steps, substeps_for(period, sim.integration_substep)
 
 
 def simulate(config: Config, law: ControlLaw | None = None, *, duration: float | None = None,
@@ -78,35 +137,43 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
     ``progress``, when given, is called with the number of periods done every 1000.
     """
     sim = config.simulation
-    duration = sim.duration if duration is None else duration
-    rate = sim.control_rate if control_rate is None else control_rate
-    period = 1.0 / rate
-    steps = int(round(duration * rate))
-    substeps = substeps_for(period, sim.integration_substep)
+    rate, period, steps, substeps = _run_length(config, duration, control_rate)
     model = PlantModel.from_config(config)
     law = law or relay_law_for(config)
     reference = make_reference(config.reference)
     wheels = WheelMapping.from_config(config)
     state = state0 if state0 is not None else initial_state(
         reference, sim.initial_error, sim.initial_velocity_error)
+    state = tuple(float(s) for s in state)
+    advance = zoh_stepper(model, period, substeps, SCALAR)
+    chain = wheel_chain(wheels, SCALAR)
+    compute, sample = law.compute, reference.sample
     states, refs, errs, rates, zs, ucmd, uapp, taus = ([] for _ in range(8))
+    # The loop keeps millions of small tuples alive, which makes the cyclic garbage
+    # collector rescan them again and again; none of them can form a cycle.
+    collecting = gc.isenabled()
+    gc.disable()
     started = time.perf_counter()
-    for k in range(steps):
-        ref_sample = reference.sample(k * period)
-        out, tau, applied, next_state = _step(model, law, wheels, ref_sample, state, period,
-                                              substeps, SCALAR)
-        states.append(state)
-        refs.append(ref_sample.position)
-        errs.append(out.errors)
-        rates.append(out.rates)
-        zs.append(out.sliding)
-        ucmd.append(out.u)
-        uapp.append(applied)
-        taus.append(tau)
-        state = next_state
-        if progress is not None and k % 1000 == 999:
-            progress(k + 1)
-    wall = time.perf_counter() - started
+    try:
+        for k in range(steps):
+            ref_sample = sample(k * period)
+            out = compute(state, ref_sample, SCALAR)
+            tau, applied = chain(out.u)
+            states.append(state)
+            refs.append(ref_sample.position)
+            errs.append(out.errors)
+            rates.append(out.rates)
+            zs.append(out.sliding)
+            ucmd.append(out.u)
+            uapp.append(applied)
+            taus.append(tau)
+            state = advance(state, applied)
+            if progress is not None and k % 1000 == 999:
+                progress(k + 1)
+    finally:
+        wall = time.perf_counter() - started
+        if collecting:
+            gc.enable()
     states.append(state)
     t = np.arange(steps) * period
     return SimulationResult(t, np.array(states), np.array(refs), np.array(errs), np.array(rates),
@@ -143,12 +210,8 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     kept, which is what the metrics need.
     """
     sim = config.simulation
-    duration = sim.duration if duration is None else duration
-    rate = sim.control_rate if control_rate is None else control_rate
+    rate, period, steps, substeps = _run_length(config, duration, control_rate)
     window = sim.metrics_window if window is None else window
-    period = 1.0 / rate
-    steps = int(round(duration * rate))
-    substeps = substeps_for(period, sim.integration_substep)
     delta_mass = np.asarray(delta_mass, dtype=float)
     delta_inertia = np.asarray(delta_inertia, dtype=float)
     initial_error = np.asarray(initial_error, dtype=float)
@@ -161,10 +224,12 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     kept = min(steps, int(round(window * rate)))
     pos_err = np.empty((kept, len(delta_mass)))
     head_err = np.empty((kept, len(delta_mass)))
+    advance = zoh_stepper(model, period, substeps, ARRAY)
+    chain = wheel_chain(wheels, ARRAY)
     started = time.perf_counter()
     for k in range(steps):
-        out, _, _, state = _step(model, law, wheels, reference.sample(k * period), state,
-                                 period, substeps, ARRAY)
+        out = law.compute(state, reference.sample(k * period), ARRAY)
+        state = advance(state, chain(out.u)[1])
         row = k - (steps - kept)
         if row >= 0:
             pos_err[row] = np.hypot(out.errors[0], out.errors[1])

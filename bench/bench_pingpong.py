@@ -1,0 +1,179 @@
+"""The floor: a bare rclpy ping-pong of the messages the lockstep loop exchanges.
+
+One side publishes nav_msgs/Odometry (what the plant sends), the other answers each
+one with a sensor_msgs/JointState carrying three efforts (what the controller sends),
+as fast as they can, N round trips. Nothing else runs in the loop, so its round trips
+per second bound any lockstep loop built on rclpy with these messages on this machine.
+
+    .venv/bin/python bench/bench_pingpong.py --round-trips 2000 --repeats 3
+    .venv/bin/python bench/bench_pingpong.py --mode inprocess    # both nodes, one executor
+
+`run_pingpong()` is imported by bench_lockstep.py so that its ratios use a floor
+measured in the same run. `--role echo` is the child side (started by this script).
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import common  # noqa: E402  (bench/ is not a package)
+
+PING_TOPIC = 'bench_ping'
+PONG_TOPIC = 'bench_pong'
+QOS_DEPTH = 10
+
+
+def _make_echo_node(rclpy_node_cls, context, name='pingpong_echo'):
+    """Create a node that answers every Odometry on PING with a JointState on PONG."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    node = rclpy_node_cls(name, context=context)
+    pong = node.create_publisher(JointState, PONG_TOPIC, QOS_DEPTH)
+    reply = JointState()
+    reply.name = ['wheel_1', 'wheel_2', 'wheel_3']
+
+    def on_ping(msg):
+        # Echo the stamp and the sequence number (in pose x) like a controller echoes
+        # the odometry stamp in its command header.
+        reply.header.stamp = msg.header.stamp
+        reply.effort = [msg.pose.pose.position.x, 0.0, 0.0]
+        pong.publish(reply)
+
+    node.create_subscription(Odometry, PING_TOPIC, on_ping, QOS_DEPTH)
+    return node
+
+
+def echo_main() -> int:
+    """Child process: run the echo node until SIGINT."""
+    if 'ROS_DOMAIN_ID' not in os.environ:  # started by hand rather than by run_pingpong
+        common.claim_ros_domain()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+
+    rclpy.init()
+    node = _make_echo_node(Node, None)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0) -> dict:
+    """Measure ``round_trips`` Odometry -> JointState round trips; return latency stats.
+
+    mode 'processes': the echo side is a child process (as plant and controller are);
+    'inprocess': both nodes in this process, one executor (as the lockstep harness).
+    Returns round trips per second and p50/p99/max of the round-trip time in ms.
+    """
+    common.claim_ros_domain()
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    child = None
+    if mode == 'processes':
+        child = common.start_process([sys.executable, __file__, '--role', 'echo'])
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        node = Node('pingpong_ping', context=context)
+        executor.add_node(node)
+        if mode == 'inprocess':
+            executor.add_node(_make_echo_node(Node, context))
+        ping = node.create_publisher(Odometry, PING_TOPIC, QOS_DEPTH)
+        last = {'seq': -1.0}
+
+        def on_pong(msg):
+            last['seq'] = msg.effort[0]
+
+        pong_sub = node.create_subscription(JointState, PONG_TOPIC, on_pong, QOS_DEPTH)
+
+        def spin():
+            executor.spin_once(timeout_sec=0.05)
+
+        if not common.wait_until(lambda: ping.get_subscription_count() >= 1
+                                 and pong_sub.get_publisher_count() >= 1, timeout, spin):
+            raise RuntimeError('ping-pong peers did not discover each other')
+        msg = Odometry()
+        msg.header.frame_id = 'odom'
+        msg.child_frame_id = 'base_link'
+        rtts = []
+        t_start = None
+        for i in range(warmup + round_trips):
+            if i == warmup:
+                t_start = time.perf_counter()
+            msg.pose.pose.position.x = float(i)
+            msg.header.stamp = node.get_clock().now().to_msg()
+            t0 = time.perf_counter()
+            ping.publish(msg)
+            deadline = t0 + timeout
+            while last['seq'] != float(i):
+                executor.spin_once(timeout_sec=0.1)
+                if time.perf_counter() > deadline:
+                    raise RuntimeError(f'no answer to ping {i} within {timeout} s')
+            if i >= warmup:
+                rtts.append(time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t_start
+    finally:
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+        if child is not None:
+            common.stop_process(child)
+    return {'mode': mode, 'round_trips': round_trips,
+            'round_trips_per_s': round_trips / elapsed,
+            'rtt_ms': common.percentiles(rtts, 1e3)}
+
+
+def summarize(runs) -> dict:
+    """Median over repeated runs of the rate and the latency percentiles."""
+    return {'round_trips_per_s': common.median_of(runs, 'round_trips_per_s'),
+            'rtt_p50_ms': common.median_of(runs, ('rtt_ms', 'p50')),
+            'rtt_p99_ms': common.median_of(runs, ('rtt_ms', 'p99')),
+            'repeats': len(runs)}
+
+
+def main(argv=None) -> int:
+    """Run the ping-pong floor and print medians over repeats."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--role', choices=['ping', 'echo'], default='ping',
+                        help='echo: the child side (started by the ping side)')
+    parser.add_argument('--mode', choices=['processes', 'inprocess'], default='processes')
+    parser.add_argument('--round-trips', type=int, default=2000)
+    parser.add_argument('--warmup', type=int, default=200)
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--json', action='store_true', help='print the runs as JSON')
+    args = parser.parse_args(argv)
+    if args.role == 'echo':
+        return echo_main()
+    if args.round_trips < 1 or args.repeats < 1 or args.warmup < 0:
+        parser.error('--round-trips and --repeats must be >= 1, --warmup >= 0')
+    runs = [run_pingpong(args.round_trips, args.warmup, args.mode)
+            for _ in range(args.repeats)]
+    summary = summarize(runs)
+    if args.json:
+        print(json.dumps({'runs': runs, 'median': summary}, indent=2))
+    print(f"ping-pong ({args.mode}, Odometry -> JointState, {args.round_trips} round trips, "
+          f"median of {args.repeats}): {summary['round_trips_per_s']:.0f} round trips/s, "
+          f"RTT p50 {summary['rtt_p50_ms']:.3f} ms, p99 {summary['rtt_p99_ms']:.3f} ms")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,283 @@
+"""Helpers shared by the ROS benchmarks: a private DDS domain, percentiles, child processes.
+
+Every benchmark keeps its DDS traffic on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=
+LOCALHOST) and in a domain no other run holds: it locks one of 1..100 in the same lock
+directory as test/conftest.py, searching from the top so that it rarely meets a test run.
+Call `claim_ros_domain()` before importing rclpy.
+"""
+
+import fcntl
+import os
+import signal
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+_LOCK_DIR = Path(tempfile.gettempdir()) / 'omni_relay_controller_domains'
+_DOMAIN_LOCK = None
+
+
+def claim_ros_domain() -> int:
+    """Lock a free ROS_DOMAIN_ID for this process and export it with a LOCALHOST range."""
+    global _DOMAIN_LOCK
+    if _DOMAIN_LOCK is not None:
+        return int(os.environ['ROS_DOMAIN_ID'])
+    _LOCK_DIR.mkdir(exist_ok=True)
+    for domain in range(100, 0, -1):
+        handle = open(_LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _DOMAIN_LOCK = handle
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        return domain
+    raise SystemExit('error: no free ROS_DOMAIN_ID in 1..100 on this machine')
+
+
+def percentiles(samples, scale=1.0) -> dict:
+    """Return p50, p99 and max of ``samples`` times ``scale`` (e.g. 1e3 for s -> ms)."""
+    values = np.asarray(samples, dtype=float) * scale
+    if values.size == 0:
+        return {'p50': float('nan'), 'p99': float('nan'), 'max': float('nan'), 'n': 0}
+    return {'p50': float(np.percentile(values, 50)), 'p99': float(np.percentile(values, 99)),
+            'max': float(values.max()), 'n': int(values.size)}
+
+
+def median_of(runs, key):
+    """Median over repeated runs (dicts) of ``run[key]`` (nested keys as a tuple)."""
+    keys = key if isinstance(key, tuple) else (key,)
+    values = []
+    for run in runs:
+        value = run
+        for k in keys:
+            value = value[k]
+        values.append(value)
+    return statistics.median(values)
+
+
+def start_process(args, env=None, stdout=subprocess.DEVNULL) -> subprocess.Popen:
+    """Start a child in its own process group (so a stop reaches its re-exec'd Python)."""
+    return subprocess.Popen(args, env=env or os.environ.copy(), stdout=stdout,
+                            stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def stop_process(proc: subprocess.Popen, timeout=10.0) -> int:
+    """SIGINT the child's group, then SIGKILL it if it has not exited within ``timeout``."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout)
+    return proc.returncode
+
+
+def venv_script(name: str) -> str:
+    """Path of a console script installed beside this interpreter (`make setup`)."""
+    return str(Path(sys.executable).parent / name)
+
+
+def wait_until(predicate, timeout, spin=None, period=0.01) -> bool:
+    """Call ``spin()`` (if given) until ``predicate()`` or ``timeout`` seconds pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if spin is not None:
+            spin()
+        else:
+            time.sleep(period)
+    return predicate()
+
+
+# --------------------------------------------------------------------------- the nodes
+
+def ros_value(value) -> str:
+    """Format a Python value for `-p name:=value` (YAML, as rcl parses it)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(ros_value(v) for v in value) + ']'
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def node_command(module: str, parameters=None, namespace: str | None = None,
+                 remaps=()) -> list:
+    """`python -m module --ros-args ...` for one of the package's nodes (source tree)."""
+    args = [sys.executable, '-m', module, '--ros-args']
+    if namespace:
+        args += ['-r', f'__ns:={namespace}']
+    for rule in remaps:
+        args += ['-r', rule]
+    for name, value in (parameters or {}).items():
+        args += ['-p', f'{name}:={ros_value(value)}']
+    return args
+
+
+def start_node(module: str, parameters=None, namespace=None, remaps=(), env=None):
+    """Start a node from the source tree (always current, no `make setup` needed)."""
+    env = dict(env or os.environ)
+    env['PYTHONPATH'] = str(ROOT) + (os.pathsep + env['PYTHONPATH']
+                                     if env.get('PYTHONPATH') else '')
+    # stderr (the ROS log) goes to a file: a pipe nobody reads could fill and block it.
+    log = tempfile.NamedTemporaryFile('w+', prefix=module.rsplit('.', 1)[-1] + '_',
+                                      suffix='.log', delete=False)
+    proc = subprocess.Popen(node_command(module, parameters, namespace, remaps), env=env,
+                            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    proc.module, proc.log_path = module, log.name
+    log.close()
+    return proc
+
+
+def node_log(proc) -> str:
+    """Return what a node started by `start_node` printed so far (its ROS log)."""
+    return Path(proc.log_path).read_text(errors='replace')
+
+
+def stop_nodes(procs, timeout=10.0) -> dict:
+    """SIGINT every node, then wait for each; return their exit codes in order."""
+    for proc in procs:
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    return [stop_process(proc, timeout) for proc in procs]
+
+
+def remove_logs(procs):
+    """Delete the log files of nodes started by `start_node`."""
+    for proc in procs:
+        Path(proc.log_path).unlink(missing_ok=True)
+
+
+CONTROLLER = 'omni_relay_controller.controller_node'
+PLANT = 'omni_sim_plant.plant_node'
+REFERENCE = 'omni_sim_plant.reference_node'
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """Stamp (ns) of a serialized message whose first field is std_msgs/Header.
+
+    CDR: a 4-byte encapsulation header (byte 1: 0 big, 1 little endian), then the
+    header's builtin_interfaces/Time as int32 sec, uint32 nanosec. Reading it from the
+    raw bytes keeps a monitor's own cost per message tiny.
+    """
+    order = '<' if cdr[1] == 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class Monitor:
+    """A private rclpy Context with one node that records topics and talks to nodes.
+
+    ``record(topic, msg_type)`` logs (receive time ns (system clock), header stamp ns)
+    of each message from a raw subscription. ``diagnostics`` holds the newest values
+    per status name, ``diagnostic_log`` all of them in order. Use as a context
+    manager; everything is shut down on exit.
+    """
+
+    def __init__(self, name='bench_monitor', namespace=''):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(name, namespace=namespace, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.records = {}
+        self.diagnostics = {}
+        self.diagnostic_log = []
+        self._subscriptions = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        """Shut the executor, node and context down."""
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+    def record(self, topic, msg_type, qos=None):
+        """Record (receive ns, header stamp ns) of every message on ``topic``."""
+        from omni_msgs_config import contract
+
+        log = self.records.setdefault(topic, [])
+
+        def on_message(data, log=log):
+            log.append((time.time_ns(), header_stamp_ns(data)))
+
+        self._subscriptions.append(self.node.create_subscription(
+            msg_type, topic, on_message, qos or contract.CONTROL_QOS, raw=True))
+        return log
+
+    def watch_diagnostics(self, topic='/diagnostics'):
+        """Keep the newest {key: value} of every diagnostic status name."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from omni_msgs_config import contract, conversions
+
+        def on_diagnostics(msg):
+            now = time.time_ns()
+            for name, values in conversions.diagnostic_values(msg).items():
+                self.diagnostics[name] = dict(values, _received_ns=now)
+                self.diagnostic_log.append((now, name, self.diagnostics[name]))
+
+        self._subscriptions.append(self.node.create_subscription(
+            DiagnosticArray, topic, on_diagnostics, contract.MONITOR_QOS))
+
+    def spin(self, timeout_sec=0.05):
+        """Run one ready callback (or wait up to ``timeout_sec``)."""
+        self.executor.spin_once(timeout_sec=timeout_sec)
+
+    def spin_for(self, seconds):
+        """Run callbacks for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline -
+                                                              time.monotonic())))
+
+    def wait_for(self, predicate, timeout, what):
+        """Spin until ``predicate()``; RuntimeError naming ``what`` after ``timeout`` s."""
+        if not wait_until(predicate, timeout, self.spin):
+            raise RuntimeError(f'timed out after {timeout:g} s waiting for {what}')
+
+    def set_parameters(self, node_name, values: dict, timeout=10.0):
+        """Set parameters of a running node through its parameter services."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self.node, node_name)
+        self.wait_for(client.services_are_ready, timeout, f'{node_name} parameter services')
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self.wait_for(future.done, timeout, f'{node_name} to set {sorted(values)}')
+        results = future.result().results
+        if not all(r.successful for r in results):
+            raise RuntimeError(f'{node_name} refused {values}: '
+                               f'{[r.reason for r in results]}')

@@ -1,0 +1,60 @@
+"""The ROS 2 contract of issue 3: topic names, frame ids, QoS profiles, layouts.
+
+Topic names are relative, so a namespace (``__ns:=/robot1``) moves a whole robot;
+``/clock`` and ``/diagnostics`` are global by ROS convention. Frames follow REP-103/105:
+odometry poses in ``odom``, twists in ``base_link``.
+"""
+
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+#: nav_msgs/Odometry from the plant (or a robot's driver).
+ODOM_TOPIC = 'odom'
+#: trajectory_msgs/MultiDOFJointTrajectory: the reference to track.
+REFERENCE_TOPIC = 'reference'
+#: sensor_msgs/JointState: wheel-shaft torques (effort, N*m) from the controller.
+WHEEL_TORQUES_TOPIC = 'wheel_torques'
+#: std_msgs/Float64MultiArray in wheel_names order, for ros2_control's forward effort
+#: controller (remap to ``<controller>/commands``); published when enabled by parameter.
+WHEEL_COMMANDS_TOPIC = 'wheel_commands'
+#: std_msgs/Float64MultiArray with the layout :data:`CONTROLLER_STATE_FIELDS`.
+CONTROLLER_STATE_TOPIC = 'controller_state'
+#: rosgraph_msgs/Clock, published by the plant in lockstep.
+CLOCK_TOPIC = '/clock'
+#: diagnostic_msgs/DiagnosticArray from every node, about once a second.
+DIAGNOSTICS_TOPIC = '/diagnostics'
+#: std_srvs/Trigger on the plant: back to its initial state.
+RESET_SERVICE = 'reset'
+
+ODOM_FRAME = 'odom'
+BASE_FRAME = 'base_link'
+
+#: Default joint names of the three wheels (the ``wheel_names`` parameter).
+DEFAULT_WHEEL_NAMES = ('wheel_0', 'wheel_1', 'wheel_2')
+
+#: Odometry and torque commands: reliable, so that lockstep never loses the one message
+#: each period depends on; a short history, since only the newest sample matters.
+CONTROL_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: The reference: transient local with depth 1, so a controller that starts late still
+#: receives the trajectory that is in force.
+REFERENCE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /clock: reliable, as rclpy's own time source subscribes to it.
+CLOCK_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: Diagnostics and controller state: monitoring only.
+MONITOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+#: Layout of a controller_state message: one value per label, in this order. The stamp
+#: (of the odometry sample the command answers) is split in seconds and nanoseconds so
+#: both stay exact in float64; ``engaged`` is 1.0 when the relay law ran, 0.0 at zero
+#: torque; errors (4) in m, m, rad; their rates; sliding variables (13); u of (7) in
+#: N, N, N*m.
+CONTROLLER_STATE_FIELDS = ('stamp_sec', 'stamp_nanosec', 'engaged',
+                           'x1', 'x2', 'x3', 'x1_dot', 'x2_dot', 'x3_dot',
+                           'z1', 'z2', 'z3', 'u1', 'u2', 'u3')

@@ -1,0 +1,287 @@
+"""THE module that converts ROS messages to and from the core types (issue 3).
+
+Decoders read messages by attribute only, so they take rclpy messages and the
+messages ``rosbags`` deserializes (same field names) alike. Encoders build rclpy
+messages. Times are integer nanoseconds in the core. Frames follow REP-103/105: an
+Odometry pose is in ``odom``, its twist in ``base_link``; the core state is world-frame
+
+    xi' = cos(psi) vx - sin(psi) vy,   eta' = sin(psi) vx + cos(psi) vy,   psi' = wz.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Transform, Twist
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from omni_msgs_config.contract import BASE_FRAME, CONTROLLER_STATE_FIELDS, ODOM_FRAME
+from omni_relay_controller.tracking import Command, OdometrySample, ZERO_QUATERNION
+from omni_relay_controller.trajectory import TrajectoryReference
+
+#: Joint name of the planar base in a reference trajectory.
+BASE_JOINT = 'base'
+
+# Causes of a rejected wheel command (the plant counts them).
+WRONG_SIZE = 'wrong_size'
+NOT_FINITE = 'not_finite'
+UNKNOWN_JOINT = 'unknown_joint'
+
+#: Diagnostic levels (DiagnosticStatus.OK ... STALE), bytes as rclpy wants them.
+OK, WARN, ERROR, STALE = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, \
+    DiagnosticStatus.STALE
+
+
+class CommandError(ValueError):
+    """A wheel command that must not reach the motors; ``cause`` names the defect."""
+
+    def __init__(self, cause: str, message: str):
+        super().__init__(message)
+        self.cause = cause
+
+
+# --- time ---------------------------------------------------------------------------
+
+def stamp_to_ns(stamp) -> int:
+    """builtin_interfaces/Time (or Duration) -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time (nanosec in [0, 1e9))."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_to_duration(ns: int) -> Duration:
+    """Integer nanoseconds -> builtin_interfaces/Duration."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Duration(sec=sec, nanosec=nanosec)
+
+
+duration_to_ns = stamp_to_ns
+
+
+# --- angles -------------------------------------------------------------------------
+
+def yaw_to_quaternion(yaw: float) -> tuple:
+    """Rotation about z by ``yaw`` rad as (x, y, z, w)."""
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw in (-pi, pi] of a quaternion, not necessarily normalised.
+
+    yaw = atan2(2(wz + xy), w^2 + x^2 - y^2 - z^2), which scales out the norm. A zero or
+    non-finite quaternion has no yaw: NaN.
+    """
+    norm2 = x * x + y * y + z * z + w * w
+    if not (math.isfinite(norm2) and norm2 > 0.0):
+        return math.nan
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def _quaternion_defect(q) -> str:
+    norm2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w
+    if norm2 == 0.0:
+        return ZERO_QUATERNION
+    if not math.isfinite(norm2):
+        return f'not_finite quaternion ({q.x}, {q.y}, {q.z}, {q.w})'
+    return ''
+
+
+# --- odometry -----------------------------------------------------------------------
+
+def odometry_to_sample(msg) -> OdometrySample:
+    """nav_msgs/Odometry -> world-frame OdometrySample (pose in odom, twist in base_link)."""
+    pose, twist = msg.pose.pose, msg.twist.twist
+    q = pose.orientation
+    defect = _quaternion_defect(q)
+    psi = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    vx, vy = twist.linear.x, twist.linear.y
+    c, s = math.cos(psi), math.sin(psi)
+    state = (pose.position.x, pose.position.y, psi, c * vx - s * vy, s * vx + c * vy,
+             twist.angular.z)
+    return OdometrySample(stamp_to_ns(msg.header.stamp), state, msg.header.frame_id,
+                          msg.child_frame_id, defect)
+
+
+def sample_to_odometry(stamp_ns: int, state, frame_id: str = ODOM_FRAME,
+                       child_frame_id: str = BASE_FRAME) -> Odometry:
+    """World-frame state (xi, eta, psi, xi', eta', psi') -> nav_msgs/Odometry."""
+    xi, eta, psi, xi_dot, eta_dot, psi_dot = (float(v) for v in state)
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x, msg.pose.pose.position.y = xi, eta
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = yaw_to_quaternion(psi)
+    c, s = math.cos(psi), math.sin(psi)
+    # Twist in base_link: the world-frame velocity rotated by -psi.
+    msg.twist.twist.linear.x = c * xi_dot + s * eta_dot
+    msg.twist.twist.linear.y = -s * xi_dot + c * eta_dot
+    msg.twist.twist.angular.z = psi_dot
+    return msg
+
+
+# --- reference trajectory -----------------------------------------------------------
+
+def trajectory_to_reference(msg) -> TrajectoryReference:
+    """trajectory_msgs/MultiDOFJointTrajectory -> TrajectoryReference (never raises).
+
+    The transforms, velocities and accelerations of all points are flattened in order,
+    so a point with a missing or extra entry shows as unequal sizes; a point without
+    accelerations drops them all (the cubic's are used). Yaw comes from the rotation
+    quaternion (NaN for a zero quaternion, which the trajectory rejects as not finite).
+    """
+    times, positions, velocities, accelerations = [], [], [], []
+    all_have_acc = True
+    for point in msg.points:
+        times.append(duration_to_ns(point.time_from_start))
+        for tf in point.transforms:
+            q = tf.rotation
+            positions.append((tf.translation.x, tf.translation.y,
+                              quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+        for tw in point.velocities:
+            velocities.append((tw.linear.x, tw.linear.y, tw.angular.z))
+        if len(point.accelerations) == 0:
+            all_have_acc = False
+        for tw in point.accelerations:
+            accelerations.append((tw.linear.x, tw.linear.y, tw.angular.z))
+    return TrajectoryReference(stamp_to_ns(msg.header.stamp), times, positions, velocities,
+                               accelerations if all_have_acc else (), msg.header.frame_id)
+
+
+def _twist(triple) -> Twist:
+    twist = Twist()
+    twist.linear.x, twist.linear.y, twist.angular.z = (float(v) for v in triple)
+    return twist
+
+
+def reference_to_trajectory(reference: TrajectoryReference, stamp_ns: int | None = None,
+                            joint_name: str = BASE_JOINT) -> MultiDOFJointTrajectory:
+    """TrajectoryReference -> MultiDOFJointTrajectory (header.stamp = its start)."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = ns_to_stamp(reference.start_ns if stamp_ns is None else stamp_ns)
+    msg.header.frame_id = reference.frame_id
+    msg.joint_names = [joint_name]
+    accelerations = reference.accelerations or [None] * len(reference.positions)
+    for t_ns, pos, vel, acc in zip(reference.time_from_start_ns, reference.positions,
+                                   reference.velocities, accelerations):
+        point = MultiDOFJointTrajectoryPoint()
+        point.time_from_start = ns_to_duration(t_ns)
+        tf = Transform()
+        tf.translation.x, tf.translation.y = float(pos[0]), float(pos[1])
+        r = tf.rotation
+        r.x, r.y, r.z, r.w = yaw_to_quaternion(pos[2])
+        point.transforms = [tf]
+        point.velocities = [_twist(vel)]
+        if acc is not None:
+            point.accelerations = [_twist(acc)]
+        msg.points.append(point)
+    return msg
+
+
+# --- wheel torques ------------------------------------------------------------------
+
+def torques_to_joint_state(stamp_ns: int, torques: Sequence[float],
+                           wheel_names: Sequence[str], frame_id: str = BASE_FRAME
+                           ) -> JointState:
+    """Wheel-shaft torques (N*m) -> sensor_msgs/JointState (effort), stamped by the sample."""
+    if len(torques) != len(wheel_names):
+        raise ValueError(f'{len(torques)} torques for {len(wheel_names)} wheel names')
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(wheel_names)
+    msg.effort = [float(t) for t in torques]
+    return msg
+
+
+def joint_state_to_torques(msg, wheel_names: Sequence[str]) -> tuple:
+    """sensor_msgs/JointState -> torques in ``wheel_names`` order; CommandError if unsafe.
+
+    Named efforts are matched by name (any order); an unnamed message must list one
+    effort per wheel in order. Wrong size, unknown or missing names and NaN/inf raise
+    :class:`CommandError` with the cause.
+    """
+    effort = [float(e) for e in msg.effort]
+    names = list(msg.name)
+    if names:
+        if len(names) != len(effort):
+            raise CommandError(WRONG_SIZE, f'{len(names)} names but {len(effort)} efforts')
+        by_name = dict(zip(names, effort))
+        missing = [n for n in wheel_names if n not in by_name]
+        extra = [n for n in names if n not in wheel_names]
+        if missing or extra or len(by_name) != len(names):
+            raise CommandError(UNKNOWN_JOINT, f'joint names {names} do not match wheel_names '
+                               f'{list(wheel_names)}')
+        effort = [by_name[n] for n in wheel_names]
+    elif len(effort) != len(wheel_names):
+        raise CommandError(WRONG_SIZE, f'{len(effort)} efforts for {len(wheel_names)} wheels')
+    if not all(math.isfinite(e) for e in effort):
+        raise CommandError(NOT_FINITE, f'effort not finite: {effort}')
+    return tuple(effort)
+
+
+def torques_to_commands(torques: Sequence[float]) -> Float64MultiArray:
+    """Torques in wheel_names order -> Float64MultiArray for a forward effort controller."""
+    msg = Float64MultiArray()
+    msg.data = [float(t) for t in torques]
+    return msg
+
+
+def command_to_controller_state(command: Command) -> Float64MultiArray:
+    """A command and its law output -> controller_state (contract.CONTROLLER_STATE_FIELDS).
+
+    Values the law did not compute (a zero-torque command) are NaN.
+    """
+    sec, nanosec = divmod(int(command.stamp_ns), 1_000_000_000)
+    out = command.output
+    if out is None:
+        values = [math.nan] * 12
+    else:
+        values = [*out.errors, *out.rates, *out.sliding, *out.u]
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=' '.join(CONTROLLER_STATE_FIELDS),
+                                          size=len(CONTROLLER_STATE_FIELDS),
+                                          stride=len(CONTROLLER_STATE_FIELDS))]
+    msg.data = [float(sec), float(nanosec), 1.0 if command.engaged else 0.0,
+                *(float(v) for v in values)]
+    return msg
+
+
+def controller_state_to_dict(msg) -> dict:
+    """controller_state -> {label: value}, reading the labels from the layout."""
+    labels = msg.layout.dim[0].label.split() if msg.layout.dim else CONTROLLER_STATE_FIELDS
+    return dict(zip(labels, msg.data))
+
+
+# --- diagnostics --------------------------------------------------------------------
+
+def diagnostic_status(name: str, level, message: str, values: Mapping[str, object],
+                      hardware_id: str = '') -> DiagnosticStatus:
+    """One DiagnosticStatus; ``values`` become KeyValue pairs (str() of each value)."""
+    return DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
+                            values=[KeyValue(key=str(k), value=str(v))
+                                    for k, v in values.items()])
+
+
+def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
+    """A DiagnosticArray of the given statuses."""
+    msg = DiagnosticArray()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.status = list(statuses)
+    return msg
+
+
+def diagnostic_values(msg) -> dict:
+    """{status name: {key: value}} of a DiagnosticArray (for tests and tools)."""
+    return {s.name: {kv.key: kv.value for kv in s.values} for s in msg.status}

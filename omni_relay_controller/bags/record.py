@@ -1,0 +1,276 @@
+"""``record``: write ROS 2 topics to a rosbag2 bag (MCAP or sqlite3) that Jazzy reads.
+
+Subscriptions are raw (CDR bytes, nothing decoded) and every message is written in its
+callback with its rmw receive timestamp (ns, system clock); header stamps stay inside the
+data. Topic types come from the ROS graph (bounded wait, then polled twice a second for
+late publishers); QoS offered by the publishers is recorded, and the subscription adapts
+to it as rosbag2's does (reliable only if every publisher is). SIGINT, SIGTERM, the end
+of ``--duration`` and ``--max-messages`` all close the bag cleanly. See docs/bags.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import signal
+import sys
+import time
+
+from omni_relay_controller.bags import bagio
+from omni_relay_controller.bags.bagio import BagError
+
+
+def contract_topics() -> list[str]:
+    """Every topic of the contract (omni_msgs_config.contract: its ``*_TOPIC`` names)."""
+    from omni_msgs_config import contract
+    return [value for name, value in vars(contract).items()
+            if name.endswith('_TOPIC') and isinstance(value, str)]
+
+
+def _resolve(name: str, namespace: str) -> str:
+    """Absolute topic name: relative names live in the recorder's namespace."""
+    if name.startswith('/'):
+        return name
+    return namespace.rstrip('/') + '/' + name.lstrip('~/')
+
+
+def _message_class(msgtype: str):
+    """Import the rclpy message class of ``pkg/msg/Name``; None if it is not installed."""
+    import importlib
+    package, _, name = msgtype.partition('/msg/')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+class Recorder:
+    """Subscriptions and writing; ``poll_graph`` adds the topics that appear."""
+
+    def __init__(self, node, writer: bagio.BagWriter, topics=(), regex=None,
+                 qos_depth: int = 1000, max_messages: int | None = None, log=print):
+        self.node = node
+        self.writer = writer
+        self.explicit = {_resolve(t, node.get_namespace()) for t in topics}
+        self.regex = re.compile(regex) if regex else None
+        self.qos_depth = qos_depth
+        self.max_messages = max_messages
+        self.log = log
+        self.subscriptions = {}
+        self.skipped: dict[str, str] = {}
+        self.received = 0
+        self.done = False
+        #: Receive time (ns) after which messages are left out: set when stopping.
+        self.cutoff_ns: int | None = None
+
+    def wanted(self, name: str) -> bool:
+        return name in self.explicit or bool(self.regex and self.regex.search(name))
+
+    def poll_graph(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and is not yet recorded."""
+        from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
+                               ReliabilityPolicy)
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.subscriptions or name in self.skipped or not self.wanted(name):
+                continue
+            publishers = self.node.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue  # only subscribers so far; the offered QoS is unknown
+            msgtype = types[0]
+            if len(types) > 1:
+                self.log(f'warning: {name} has several types {types}; recording {msgtype}')
+            if not bagio.known_type(msgtype) or _message_class(msgtype) is None:
+                reason = (f'type {msgtype} is not in the Jazzy typestore' if not
+                          bagio.known_type(msgtype) else f'type {msgtype} is not installed')
+                self.skipped[name] = reason
+                self.log(f'warning: not recording {name}: {reason}')
+                continue
+            offered = [bagio.qos_from_profile(p.qos_profile) for p in publishers]
+            reliability = bagio.adapted_reliability(offered)
+            durability = bagio.adapted_durability(offered)
+            # KEEP_ALL: with reliable publishers DDS then holds samples back instead of
+            # overwriting the oldest when the recorder falls behind (measured: KEEP_LAST
+            # 1000 lost 12% at 4 x 1 kHz, bench/bench_bags.py).
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=self.qos_depth,
+                             reliability=ReliabilityPolicy[reliability.upper()],
+                             durability=DurabilityPolicy[durability.upper()])
+            self.writer.add_topic(name, msgtype, offered)
+            self.subscriptions[name] = self.node.create_subscription(
+                _message_class(msgtype), name, self._callback_for(name), qos, raw=True)
+            self.log(f'recording {name} [{msgtype}] ({reliability}, {durability})')
+
+    def _callback_for(self, topic: str):
+        writer = self.writer
+        clock = time.time_ns
+
+        def callback(data, info):
+            if self.done:
+                return
+            # rmw's receive time (system clock, ns); the callback time if it is absent.
+            stamp = info.get('received_timestamp') or clock()
+            if self.cutoff_ns is not None and stamp > self.cutoff_ns:
+                return
+            writer.write(topic, stamp, data)
+            self.received += 1
+            if self.max_messages is not None and self.received >= self.max_messages:
+                self.done = True
+        return callback
+
+    @property
+    def missing(self) -> list[str]:
+        return sorted(self.explicit - set(self.subscriptions) - set(self.skipped))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='record', description='Record ROS 2 topics to a rosbag2 bag (Jazzy format, '
+        'metadata version 9). Without topics or --regex: every topic of the contract.')
+    parser.add_argument('topics', nargs='*', help='topic names (relative ones are resolved '
+                        'in the recorder namespace)')
+    parser.add_argument('--regex', '-e', help='also record every topic matching this regex')
+    parser.add_argument('-o', '--output', help='bag directory (default: '
+                        'rosbag2_YYYY_MM_DD-HH_MM_SS)')
+    parser.add_argument('--storage', '-s', choices=bagio.STORAGES, default='mcap')
+    parser.add_argument('--compression', choices=('zstd',), help='compress with zstd')
+    parser.add_argument('--compression-mode', choices=('storage', 'message', 'file'),
+                        help='storage: zstd MCAP chunks (MCAP default); message: each '
+                        'message (sqlite3 default); file: the whole file at close')
+    parser.add_argument('--duration', '-d', type=float, help='stop after this many seconds')
+    parser.add_argument('--max-messages', type=int, help='stop after this many messages')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace an existing bag at the output path')
+    parser.add_argument('--config', help='config YAML of the run, stored in the bag metadata')
+    parser.add_argument('--qos-depth', type=int, default=1000,
+                        help='history depth of the subscriptions (default 1000)')
+    parser.add_argument('--discovery-timeout', type=float, default=5.0,
+                        help='seconds to wait for the requested topics (default 5)')
+    parser.add_argument('--chunk-size', type=int, default=bagio.DEFAULT_CHUNK_BYTES,
+                        help='MCAP chunk size in bytes before compression (default 262144)')
+    parser.add_argument('--chunk-period', type=float, default=bagio.DEFAULT_CHUNK_PERIOD_S,
+                        help='close the MCAP chunk / commit sqlite3 at least this often, in '
+                        's: what a kill can lose (default 0.5)')
+    return parser
+
+
+def _check_args(parser, args) -> None:
+    for name in ('duration', 'chunk_period'):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            parser.error(f'--{name.replace("_", "-")} must be > 0, got {value}')
+    for name in ('max_messages', 'qos_depth', 'chunk_size'):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            parser.error(f'--{name.replace("_", "-")} must be > 0, got {value}')
+    if args.regex:
+        try:
+            re.compile(args.regex)
+        except re.error as error:
+            parser.error(f'--regex: invalid regular expression: {error}')
+    if args.compression_mode and not args.compression:
+        parser.error('--compression-mode needs --compression zstd')
+
+
+def main(argv=None) -> int:
+    """Entry point of ``record``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _check_args(parser, args)
+    topics = list(args.topics)
+    if not topics and not args.regex:
+        topics = contract_topics()
+    output = args.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+    stop = {'signal': None}
+
+    def on_signal(signum, _frame):
+        stop['signal'] = signal.Signals(signum).name
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        return _record(args, topics, output, stop)
+    except BagError as error:
+        print(f'record: error: {error}', file=sys.stderr)
+        return 1
+
+
+def _log(text: str) -> None:
+    print(f'record: {text}', file=sys.stderr, flush=True)
+
+
+def _record(args, topics, output, stop) -> int:
+    custom = bagio.run_metadata(args.config, ['record', *sys.argv[1:]])
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    writer = bagio.BagWriter(output, storage=args.storage, compression=args.compression,
+                             compression_mode=args.compression_mode,
+                             overwrite=args.overwrite, custom_data=custom,
+                             chunk_bytes=args.chunk_size, chunk_period_s=args.chunk_period)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node('omni_bag_recorder')
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        recorder = Recorder(node, writer, topics, args.regex, args.qos_depth,
+                            args.max_messages, log=_log)
+        deadline = time.monotonic() + args.discovery_timeout
+        while not stop['signal']:
+            recorder.poll_graph()
+            if recorder.explicit and not recorder.missing:
+                break
+            if not recorder.explicit and recorder.subscriptions:
+                break
+            if time.monotonic() >= deadline:
+                break
+            time.sleep(0.05)
+        bad = [f'{t} ({recorder.skipped[t]})' for t in recorder.skipped
+               if t in recorder.explicit]
+        if bad:
+            raise BagError('cannot record ' + ', '.join(bad))
+        if not recorder.subscriptions and not stop['signal']:
+            raise BagError(f'no publisher of {", ".join(recorder.missing) or args.regex} '
+                           f'appeared within {args.discovery_timeout:g} s (ROS_DOMAIN_ID='
+                           f'{bagio.environment_domain()}); is the system running?')
+        if recorder.missing:
+            _log('waiting for ' + ', '.join(recorder.missing))
+        _log(f'recording to {output}')
+        started = time.monotonic()
+        next_poll = started + 0.5
+        while not stop['signal'] and not recorder.done:
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if args.duration is not None and now - started >= args.duration:
+                break
+            if now >= next_poll:
+                recorder.poll_graph()
+                writer.maybe_flush()
+                next_poll = now + 0.5
+        _drain(executor, recorder)
+    finally:
+        writer.close()
+        rclpy.try_shutdown()
+    reason = stop['signal'] or ('max-messages' if recorder.done else 'duration')
+    _log(f'stopped ({reason}); wrote {writer.message_count} messages to {output}: '
+         + ', '.join(f'{t} {n}' for t, n in writer.counts.items()))
+    return 0
+
+
+def _drain(executor, recorder, quiet_s: float = 0.1, limit_s: float = 2.0) -> None:
+    """Take what was received before the stop: spin until no such message for ``quiet_s``.
+
+    Messages received after the stop are left out, so a busy topic does not hold the
+    recorder open.
+    """
+    recorder.cutoff_ns = time.time_ns()
+    end = time.monotonic() + limit_s
+    last, quiet_since = recorder.received, time.monotonic()
+    while not recorder.done and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+        if recorder.received != last:
+            last, quiet_since = recorder.received, time.monotonic()
+        elif time.monotonic() - quiet_since >= quiet_s:
+            break
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Launch-free harness: controller, plant and reference nodes in one process (issue 3).
+
+:func:`run_lockstep` creates a private rclpy Context, builds the three nodes with
+parameter overrides in one SingleThreadedExecutor, holds the plant paused until the
+controller has the reference, runs the lockstep loop for ``duration`` s of simulated
+time and returns the sampled run as numpy arrays; everything is shut down on return,
+also on error. No sleeping: simulated time advances only when the loop does, and every
+wait is bounded in wall time (:class:`HarnessError` on a timeout).
+
+The plant side (``omni_sim_plant``) is imported inside the function, so importing this
+module on a robot (controller side only) does not need the simulator.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from omni_msgs_config.params import Config, flatten
+from omni_relay_controller.metrics import tracking_metrics, TrackingMetrics
+
+
+class HarnessError(RuntimeError):
+    """The loop did not get where it should within its wall-time bound."""
+
+
+@dataclass
+class HarnessResult:
+    """A lockstep run; row k is control period k at ``t[k]`` (as ``SimulationResult``)."""
+
+    t: np.ndarray  # (K,) s
+    state: np.ndarray  # (K + 1, 6) xi, eta, psi, xi', eta', psi' (row K at t_K)
+    reference: np.ndarray  # (K, 3) xi0, eta0, psi0 the controller tracked
+    errors: np.ndarray  # (K, 3) x1, x2, x3 (x3 wrapped)
+    sliding: np.ndarray  # (K, 3) z1, z2, z3
+    u_command: np.ndarray  # (K, 3) law output, body N, N, N*m
+    torques: np.ndarray  # (K, N) wheel-shaft torques the plant applied, N*m
+    engaged: np.ndarray  # (K,) bool: the relay law ran for this period
+    wall_time_s: float
+    control_rate: float
+    counters: dict = field(default_factory=dict)
+
+    def metrics(self, window: float = 10.0) -> TrackingMetrics:
+        """Tracking metrics over the last ``window`` s (law output u, as the paper plots)."""
+        return tracking_metrics(self.t, self.errors, self.u_command, window)
+
+
+def _overrides(values: Mapping[str, object]) -> list:
+    return [Parameter(name, value=list(v) if isinstance(v, tuple) else v)
+            for name, v in values.items()]
+
+
+def _section_values(config: Config, sections) -> dict:
+    return {k: v for k, v in flatten(config).items() if k.split('.')[0] in sections}
+
+
+def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
+                 controller_parameters: Mapping | None = None,
+                 plant_parameters: Mapping | None = None,
+                 reference_parameters: Mapping | None = None,
+                 namespace: str = '', wall_timeout_s: float | None = None) -> HarnessResult:
+    """Run ``duration`` s of lockstep simulated time; see the module docstring.
+
+    ``config`` (default: the defaults) goes to every node as parameters; the
+    ``*_parameters`` mappings override single parameters of one node. The wall-time
+    bound defaults to 30 s plus 20 ms per simulated period.
+    """
+    from omni_sim_plant.plant_node import PlantNode, PLANT_SECTIONS
+    from omni_sim_plant.reference_node import ReferenceNode
+
+    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
+
+    config = config or Config()
+    rate = config.simulation.control_rate
+    steps = int(round(duration * rate))
+    if wall_timeout_s is None:
+        wall_timeout_s = 30.0 + 0.02 * steps
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes = []
+    executor = None
+    try:
+        common = {'context': context, 'namespace': namespace}
+        sim_time = {'use_sim_time': True}
+        reference_node = ReferenceNode(parameter_overrides=_overrides({
+            **_section_values(config, ('reference',)), **sim_time,
+            # One chunk covers the run: no republishing race with the loop.
+            'horizon': duration + 1.0, 'republish_period': duration + 0.5,
+            **(reference_parameters or {})}), **common)
+        nodes.append(reference_node)
+        controller = ControllerNode(parameter_overrides=_overrides({
+            **_section_values(config, CONTROLLER_SECTIONS), **sim_time, 'trigger': 'odometry',
+            **(controller_parameters or {})}), **common)
+        nodes.append(controller)
+        plant = PlantNode(parameter_overrides=_overrides({
+            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'lockstep',
+            'paused': True, 'stop_after': steps / rate, **(plant_parameters or {})}), **common)
+        nodes.append(plant)
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        commands = {}
+        controller.command_listeners.append(lambda c: commands.__setitem__(c.stamp_ns, c))
+        applied = []
+        plant.step_listeners.append(lambda t_ns, s, tau: applied.append((t_ns, s, tau)))
+        started = time.monotonic()
+
+        def spin_until(done, what):
+            while not done():
+                if time.monotonic() - started > wall_timeout_s:
+                    raise HarnessError(f'timed out after {wall_timeout_s:g} s waiting for '
+                                       f'{what}')
+                executor.spin_once(timeout_sec=0.05)
+
+        spin_until(lambda: controller.tracker.reference is not None,
+                   'the controller to receive the reference')
+        plant.set_parameters([Parameter('paused', value=False)])
+        spin_until(lambda: plant.finished, f'{steps} lockstep periods')
+        wall = time.monotonic() - started
+        final_state = plant.state
+        counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
+                    'controller_rejected_odometry': dict(controller.tracker.rejected_odometry),
+                    'controller_duplicates': controller.tracker.duplicates}
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)
+    t = np.array([a[0] for a in applied]) * 1e-9
+    nan3 = (np.nan,) * 3
+    rows = [commands.get(a[0]) for a in applied]
+    return HarnessResult(
+        t=t,
+        state=np.array([a[1] for a in applied] + [final_state]),
+        reference=np.array([c.reference.position if c and c.reference else nan3
+                            for c in rows]),
+        errors=np.array([c.output.errors if c and c.output else nan3 for c in rows]),
+        sliding=np.array([c.output.sliding if c and c.output else nan3 for c in rows]),
+        u_command=np.array([c.output.u if c and c.output else nan3 for c in rows]),
+        torques=np.array([a[2] for a in applied]),
+        engaged=np.array([bool(c and c.engaged) for c in rows]),
+        wall_time_s=wall, control_rate=rate, counters=counters)

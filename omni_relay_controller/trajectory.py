@@ -1,0 +1,181 @@
+"""A reference trajectory from timed points: cubic Hermite between them, hold after the last.
+
+This is the core form of a trajectory_msgs/MultiDOFJointTrajectory (issue 3): points at
+times ``start + time_from_start`` with a pose (x, y, yaw), a velocity and, optionally,
+an acceleration, all in the odom frame. Between points k and k+1 (duration h, local
+time s = (t - t_k) / h) the pose is the cubic Hermite polynomial of the two positions
+and velocities
+
+    p(s) = h00(s) p_k + h h10(s) v_k + h01(s) p_k1 + h h11(s) v_k1,
+    h00 = 2s^3 - 3s^2 + 1, h10 = s^3 - 2s^2 + s, h01 = -2s^3 + 3s^2, h11 = s^3 - s^2,
+
+and the velocity its derivative. Accelerations are linearly interpolated when the
+points carry them, else taken from the cubic. Before the first point and after the last
+the first or last pose is held with zero velocity and acceleration. Yaw arrives wrapped
+(it travels as a quaternion); it is unwrapped between consecutive points, i.e. each yaw
+is moved by a multiple of 2 pi to within pi of the previous one.
+
+No rclpy here: times are integer nanoseconds, so a trajectory sampled at the same
+instants gives bit-identical samples whichever node or replay computes them.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import Sequence
+
+from omni_msgs_config.numerics import wrap_angle
+from omni_msgs_config.references import Reference, ReferenceSample
+
+#: Causes of a rejected trajectory (the counters of the controller use them).
+EMPTY = 'empty'
+UNEQUAL_SIZES = 'unequal_sizes'
+NON_INCREASING_TIME = 'non_increasing_time'
+NOT_FINITE = 'not_finite'
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+class TrajectoryError(ValueError):
+    """A trajectory that cannot be sampled; ``cause`` is one of the module's causes."""
+
+    def __init__(self, cause: str, message: str):
+        super().__init__(message)
+        self.cause = cause
+
+
+def _finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+class TrajectoryReference:
+    """Timed points (odom frame) sampled by Hermite interpolation; see the module docstring.
+
+    ``start_ns`` is the header stamp (0 means "start on receipt", see :meth:`started_at`);
+    ``time_from_start_ns`` the point times; ``positions``/``velocities`` (x, y, yaw)
+    triples, one per point; ``accelerations`` one per point or empty. The constructor
+    never raises: a defective trajectory records ``cause`` and ``defect`` (one line naming
+    the defect) so a controller can reject it whole and count the cause; :meth:`sample`
+    refuses it.
+    """
+
+    def __init__(self, start_ns: int, time_from_start_ns: Sequence[int],
+                 positions: Sequence[Sequence[float]], velocities: Sequence[Sequence[float]],
+                 accelerations: Sequence[Sequence[float]] = (), frame_id: str = 'odom'):
+        self.start_ns = int(start_ns)
+        self.time_from_start_ns = tuple(int(t) for t in time_from_start_ns)
+        self.positions = tuple(tuple(float(c) for c in p) for p in positions)
+        self.velocities = tuple(tuple(float(c) for c in v) for v in velocities)
+        self.accelerations = tuple(tuple(float(c) for c in a) for a in accelerations)
+        self.frame_id = frame_id
+        self.cause, self.defect = self._validate()
+        if self.cause is None:
+            self._unwrap_yaw()
+
+    def _validate(self):
+        n = len(self.time_from_start_ns)
+        if n == 0:
+            return EMPTY, 'trajectory has no points'
+        sizes = {'positions': len(self.positions), 'velocities': len(self.velocities)}
+        if self.accelerations:
+            sizes['accelerations'] = len(self.accelerations)
+        wrong = {k: v for k, v in sizes.items() if v != n}
+        if wrong:
+            listed = ', '.join(f'{v} {k}' for k, v in wrong.items())
+            return UNEQUAL_SIZES, f'unequal sizes: {n} points but {listed}'
+        for kind in ('positions', 'velocities', 'accelerations'):
+            for i, triple in enumerate(getattr(self, kind)):
+                if len(triple) != 3:
+                    return UNEQUAL_SIZES, f'{kind}[{i}] has {len(triple)} values, not 3'
+                if not _finite(triple):
+                    return NOT_FINITE, f'{kind}[{i}] is not finite: {triple}'
+        times = self.time_from_start_ns
+        for i in range(1, n):
+            if not times[i] > times[i - 1]:
+                return NON_INCREASING_TIME, (f'time_from_start not increasing at point {i}: '
+                                             f'{times[i]} ns after {times[i - 1]} ns')
+        return None, None
+
+    def _unwrap_yaw(self):
+        unwrapped = [self.positions[0]]
+        for x, y, yaw in self.positions[1:]:
+            previous = unwrapped[-1][2]
+            unwrapped.append((x, y, previous + wrap_angle(yaw - previous)))
+        self.positions = tuple(unwrapped)
+
+    @property
+    def valid(self) -> bool:
+        """Whether the trajectory can be sampled."""
+        return self.cause is None
+
+    def started_at(self, start_ns: int) -> 'TrajectoryReference':
+        """The same points with another start time (a zero stamp means "start on receipt")."""
+        copy = object.__new__(TrajectoryReference)
+        copy.__dict__.update(self.__dict__)
+        copy.start_ns = int(start_ns)
+        return copy
+
+    @property
+    def end_ns(self) -> int:
+        """Absolute time of the last point."""
+        return self.start_ns + self.time_from_start_ns[-1]
+
+    def sample(self, t_ns: int) -> ReferenceSample:
+        """Pose, velocity and acceleration at absolute time ``t_ns`` (ns)."""
+        if self.cause is not None:
+            raise TrajectoryError(self.cause, self.defect)
+        local = int(t_ns) - self.start_ns
+        times = self.time_from_start_ns
+        last = len(times) - 1
+        if local < times[0]:
+            return ReferenceSample(self.positions[0], _ZERO3, _ZERO3)
+        if local > times[-1]:
+            return ReferenceSample(self.positions[-1], _ZERO3, _ZERO3)
+        k = min(bisect.bisect_right(times, local) - 1, last)
+        if local == times[k]:
+            # A point itself: its values exactly (no rounding through the basis).
+            if self.accelerations:
+                acc = self.accelerations[k]
+            elif last == 0:
+                acc = _ZERO3
+            else:
+                acc = self._cubic_acceleration(min(k, last - 1), 1.0 if k == last else 0.0)
+            return ReferenceSample(self.positions[k], self.velocities[k], acc)
+        h_ns = times[k + 1] - times[k]
+        h = h_ns * 1e-9
+        s = (local - times[k]) / h_ns
+        s2, s3 = s * s, s * s * s
+        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+        d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
+        p0, p1 = self.positions[k], self.positions[k + 1]
+        v0, v1 = self.velocities[k], self.velocities[k + 1]
+        pos = tuple(h00 * a + h * h10 * b + h01 * c + h * h11 * d
+                    for a, b, c, d in zip(p0, v0, p1, v1))
+        vel = tuple((d00 * a + h * d10 * b + d01 * c + h * d11 * d) / h
+                    for a, b, c, d in zip(p0, v0, p1, v1))
+        if self.accelerations:
+            a0, a1 = self.accelerations[k], self.accelerations[k + 1]
+            acc = tuple(a + s * (b - a) for a, b in zip(a0, a1))
+        else:
+            acc = self._cubic_acceleration(k, s)
+        return ReferenceSample(pos, vel, acc)
+
+    def _cubic_acceleration(self, k: int, s: float) -> tuple:
+        """Second derivative of segment k's cubic at local time s."""
+        h = (self.time_from_start_ns[k + 1] - self.time_from_start_ns[k]) * 1e-9
+        e00, e10, e01, e11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
+        return tuple((e00 * a + h * e10 * b + e01 * c + h * e11 * d) / (h * h)
+                     for a, b, c, d in zip(self.positions[k], self.velocities[k],
+                                           self.positions[k + 1], self.velocities[k + 1]))
+
+    @classmethod
+    def from_reference(cls, reference: Reference, start_ns: int, step_ns: int,
+                       count: int, frame_id: str = 'odom') -> 'TrajectoryReference':
+        """``count`` points of a core reference (3) on the grid start_ns + i * step_ns."""
+        if step_ns <= 0 or count < 1:
+            raise ValueError(f'need step_ns > 0 and count >= 1, got {step_ns}, {count}')
+        times = [i * step_ns for i in range(count)]
+        samples = [reference.sample((start_ns + t) * 1e-9) for t in times]
+        return cls(start_ns, times, [s.position for s in samples],
+                   [s.velocity for s in samples], [s.acceleration for s in samples], frame_id)

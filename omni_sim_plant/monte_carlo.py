@@ -1,0 +1,344 @@
+"""Monte Carlo check of Theorem 1 under sampling: draws, the sampling band, success bounds.
+
+The paper's claim (Theorem 1) is that every run that starts in region (12), with any
+|dm| < dm0 and |dI| < dI0, tracks the reference. A relay sampled at period T cannot do
+that exactly: it is practically stable, the errors settle into a band that scales with
+T (READING.md, "Discrete"). This module states that band as a formula, draws runs that
+Theorem 1 covers, runs them vectorized with :func:`omni_sim_plant.simulator.simulate_batch`
+and reports the share that converged into the band with an exact (Clopper-Pearson)
+confidence bound.
+
+The sampling band (a first-order sigma-delta argument)
+-------------------------------------------------------
+Between two samples the relay holds sign(z_i(t_k)). From (14), once the errors are small
+the rate of z_i is the relay term plus the reference's disturbance,
+
+    z1' = -mu1 (sigma1 sign z1(t_k) + d1(t)) / (m + dm) + O(|x|, |z|),
+
+with |d1| <= D1 = (m + dm0) xi2max + h xi1max + (m_d psi1max + c_F) eta1max, the constant
+term of (8) (D2 likewise from (9); D3 = (I + dI0) psi2max + 2L^2 h psi1max from (10) with
+mu2 and I + dI). One held period therefore moves z_i by at most
+
+    step_i = mu_i (sigma_i + D_i) T / M_min,   M_min = m - dm0 (translation), I - dI0 (yaw),
+
+always towards zero while |z_i| > step_i (because sigma_i > D_i is what (8)-(10) demand),
+so the samples of z_i end up within one step of zero, and |z_i(t)| <= step_i between
+them. On the sliding surface the error obeys v x_i + mu_i x_i' = z_i, a low-pass of time
+constant mu_i / v, hence
+
+    |x_i| <= band_i = step_i / v        (after the transient has died out).
+
+The position band is sqrt(band_1^2 + band_2^2) and the heading band band_3. The bound is
+conservative: it takes the worst mass, the largest disturbance and a z that sits at its
+extreme for ever, while the low-pass actually sees the mean of the toggling z.
+``docs/simulation.md`` compares it with the measured band (about 7-16x smaller).
+
+The exponential tail: on z = 0 the error decays like exp(-v t / mu_i) (mu1 / v = 3.3 s
+for the default gains), so a run from |x| ~ 1 m still carries ~1 mm at t = 25 s. The
+evaluation window must start late enough for that tail to be small against the band:
+:func:`tail_bound` gives delta * exp(-v t / mu) for the window start and the report
+includes it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from omni_msgs_config.params import Config
+from omni_relay_controller.theorem1 import in_initial_region, theorem_inputs
+
+from .simulator import simulate_batch
+
+# ---------------------------------------------------------------------------------------
+# Exact binomial confidence bounds (Clopper-Pearson), without scipy at run time
+# ---------------------------------------------------------------------------------------
+
+
+def _log_binomial_pmf(j: int, n: int, p: float) -> float:
+    """Return log P(X = j) for X ~ Binomial(n, p), 0 < p < 1."""
+    return (math.lgamma(n + 1) - math.lgamma(j + 1) - math.lgamma(n - j + 1)
+            + j * math.log(p) + (n - j) * math.log1p(-p))
+
+
+def binomial_sf(k: int, n: int, p: float) -> float:
+    """P(X >= k) for X ~ Binomial(n, p), summed in log space (stable for n ~ 1e5)."""
+    if k <= 0:
+        return 1.0
+    if k > n:
+        return 0.0
+    if p <= 0.0:
+        return 0.0
+    if p >= 1.0:
+        return 1.0
+    logs = [_log_binomial_pmf(j, n, p) for j in range(k, n + 1)]
+    top = max(logs)
+    return min(1.0, math.exp(top) * math.fsum(math.exp(x - top) for x in logs))
+
+
+def _bisect_increasing(f, target: float, iterations: int = 200) -> float:
+    """Find the p in [0, 1] where the increasing function f(p) crosses ``target``."""
+    low, high = 0.0, 1.0
+    for _ in range(iterations):
+        mid = 0.5 * (low + high)
+        if f(mid) < target:
+            low = mid
+        else:
+            high = mid
+        if high - low < 1e-15:
+            break
+    return 0.5 * (low + high)
+
+
+def clopper_pearson_lower(successes: int, trials: int, confidence: float = 0.95) -> float:
+    """One-sided lower confidence bound on a binomial rate (Clopper-Pearson, exact).
+
+    The p with P(X >= successes | p) = alpha, alpha = 1 - confidence. For
+    successes == trials it has the closed form alpha**(1 / trials) (the "rule of three"
+    regime); otherwise P(X >= k | p) increases in p and a bisection finds it.
+    """
+    _check_counts(successes, trials, confidence)
+    alpha = 1.0 - confidence
+    if successes == 0:
+        return 0.0
+    if successes == trials:
+        return alpha ** (1.0 / trials)
+    return _bisect_increasing(lambda p: binomial_sf(successes, trials, p), alpha)
+
+
+def clopper_pearson(successes: int, trials: int, confidence: float = 0.95) -> tuple:
+    """Two-sided exact (Clopper-Pearson) interval (lower, upper) on a binomial rate.
+
+    lower solves P(X >= k | p) = alpha / 2, upper solves P(X <= k | p) = alpha / 2;
+    the ends have the closed forms (alpha/2)**(1/n) for k = n and 1 - (alpha/2)**(1/n)
+    for k = 0.
+    """
+    _check_counts(successes, trials, confidence)
+    half = (1.0 - confidence) / 2.0
+    lower = clopper_pearson_lower(successes, trials, 1.0 - half)
+    if successes == trials:
+        upper = 1.0
+    elif successes == 0:
+        upper = 1.0 - half ** (1.0 / trials)
+    else:
+        # P(X <= k | p) = 1 - P(X >= k + 1 | p) decreases in p.
+        upper = _bisect_increasing(lambda p: binomial_sf(successes + 1, trials, p), 1.0 - half)
+    return lower, upper
+
+
+def _check_counts(successes: int, trials: int, confidence: float) -> None:
+    if not (isinstance(trials, (int, np.integer)) and trials >= 1):
+        raise ValueError(f'trials must be an integer >= 1, got {trials!r}')
+    if not (isinstance(successes, (int, np.integer)) and 0 <= successes <= trials):
+        raise ValueError(f'successes must be an integer in 0..{trials}, got {successes!r}')
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f'confidence must be in (0, 1), got {confidence!r}')
+
+
+# ---------------------------------------------------------------------------------------
+# The sampling band
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SamplingBand:
+    """Band the sampled relay settles into (module docstring); m and rad, N and N*m."""
+
+    control_rate: float  # Hz
+    disturbance: tuple  # D1, D2 (N), D3 (N*m): constant terms of (8)-(10)
+    step: tuple  # largest change of z1, z2 (m), z3 (rad) in one held period
+    axis: tuple  # band_i = step_i / v on |x1|, |x2| (m), |x3| (rad)
+    position: float  # sqrt(band_1^2 + band_2^2), m
+    heading: float  # band_3, rad
+
+    def as_dict(self) -> dict:
+        """JSON-ready mapping."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+def sampling_band(config: Config, control_rate: float | None = None) -> SamplingBand:
+    """Conservative steady error band of relay (7) sampled at ``control_rate`` (Hz).
+
+    step_i = mu_i (sigma_i + D_i) T / M_min with M_min = m - dm0 (i = 1, 2) or I - dI0
+    (i = 3), band_i = step_i / v; D_i are the reference-disturbance terms of (8)-(10)
+    (module docstring for the derivation).
+    """
+    rate = config.simulation.control_rate if control_rate is None else float(control_rate)
+    period = 1.0 / rate
+    p = theorem_inputs(config)
+    b = p.bounds
+    d1 = (p.m + p.dm0) * b.xi2 + p.h * b.xi1 + (p.m_d * b.psi1 + p.c_F) * b.eta1
+    d2 = (p.m + p.dm0) * b.eta2 + p.h * b.eta1 + (p.m_d * b.psi1 + p.c_F) * b.xi1
+    d3 = (p.inertia + p.dI0) * b.psi2 + p.h_rotation * b.psi1
+    mass_low, inertia_low = p.m - p.dm0, p.inertia - p.dI0
+    s1, s2, s3 = p.sigma_newton
+    step = (p.mu1 * (s1 + d1) * period / mass_low, p.mu1 * (s2 + d2) * period / mass_low,
+            p.mu2 * (s3 + d3) * period / inertia_low)
+    axis = tuple(s / p.v for s in step)
+    return SamplingBand(rate, (d1, d2, d3), step, axis, math.hypot(axis[0], axis[1]),
+                        axis[2])
+
+
+def tail_bound(config: Config, t: float) -> tuple:
+    """Transient left at time t on the sliding surface: (delta1 e^(-v t/mu1), delta2 e^(-v t/mu2)).
+
+    On z = 0, v x + mu x' = 0, so x decays like exp(-v t / mu) from |x| < delta (12);
+    the reaching phase is ignored (it is short: the relay outweighs D by a margin).
+    """
+    g, region = config.gains, config.theorem
+    return (region.delta_translation * math.exp(-g.v * t / g.mu_translation),
+            region.delta_rotation * math.exp(-g.v * t / g.mu_rotation))
+
+
+# ---------------------------------------------------------------------------------------
+# Draws inside region (12)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Draws:
+    """R sampled runs: true deviations and initial errors (4) with their rates."""
+
+    delta_mass: np.ndarray  # (R,) kg
+    delta_inertia: np.ndarray  # (R,) kg*m^2
+    initial_error: np.ndarray  # (R, 3) m, m, rad
+    initial_velocity_error: np.ndarray  # (R, 3) m/s, m/s, rad/s
+
+
+def _open_uniform(rng: np.random.Generator, bound: float, shape) -> np.ndarray:
+    """Uniform draws in the open interval (-bound, bound) (redraws the measure-zero end)."""
+    values = rng.uniform(-bound, bound, shape)
+    while True:
+        edge = values == -bound
+        if not edge.any():
+            return values
+        values[edge] = rng.uniform(-bound, bound, int(edge.sum()))
+
+
+def draw_runs(config: Config, runs: int, rng: np.random.Generator) -> Draws:
+    """Draw ``runs`` robots and initial states that Theorem 1 covers.
+
+    dm ~ U(-dm0, dm0), dI ~ U(-dI0, dI0) (the config's uncertainty bounds); x_i and z_i
+    uniform in the open boxes of (16) (|x1|, |x2|, |z1|, |z2| < delta1, |x3|, |z3| < delta2)
+    and the rates from (13): x_i' = (z_i - v x_i) / mu_i. Every draw is checked with
+    :func:`theorem1.in_initial_region`.
+    """
+    if runs < 1:
+        raise ValueError(f'runs must be >= 1, got {runs}')
+    g, region, unc = config.gains, config.theorem, config.uncertainty
+    delta_mass = rng.uniform(-unc.delta_mass_bound, unc.delta_mass_bound, runs)
+    delta_inertia = rng.uniform(-unc.delta_inertia_bound, unc.delta_inertia_bound, runs)
+    bounds = np.array([region.delta_translation, region.delta_translation,
+                       region.delta_rotation])
+    mu = np.array([g.mu_translation, g.mu_translation, g.mu_rotation])
+    x = np.empty((runs, 3))
+    rates = np.empty((runs, 3))
+    todo = np.arange(runs)
+    while todo.size:
+        xs = np.column_stack([_open_uniform(rng, b, todo.size) for b in bounds])
+        zs = np.column_stack([_open_uniform(rng, b, todo.size) for b in bounds])
+        x[todo], rates[todo] = xs, (zs - g.v * xs) / mu
+        # Rounding in (z - v x) / mu can, rarely, put z back on the boundary: redraw those.
+        inside = in_initial_region(tuple(x[todo].T), tuple(rates[todo].T), g, region)
+        todo = todo[~inside]
+    return Draws(delta_mass, delta_inertia, x, rates)
+
+
+# ---------------------------------------------------------------------------------------
+# The Monte Carlo run
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass
+class MonteCarloResult:
+    """Outcome of :func:`run_monte_carlo`; ``as_dict`` is the --json form."""
+
+    runs: int
+    successes: int
+    success_rate: float
+    confidence: float
+    lower_bound: float  # one-sided Clopper-Pearson lower bound on the success rate
+    interval: tuple  # two-sided Clopper-Pearson interval
+    band: SamplingBand
+    tail: tuple  # transient bound at the window start (m, rad)
+    worst: dict
+    max_position_error: dict  # over runs: median, p95, max of the window maxima (m)
+    max_heading_error: dict  # likewise (rad)
+    wall_time_s: float
+    settings: dict
+
+    def as_dict(self) -> dict:
+        """JSON-ready mapping."""
+        out = asdict(self)
+        out['band'] = self.band.as_dict()
+        out['interval'] = list(self.interval)
+        out['tail'] = list(self.tail)
+        return out
+
+
+def _summary(values: np.ndarray) -> dict:
+    return {'median': float(np.median(values)), 'p95': float(np.percentile(values, 95)),
+            'max': float(np.max(values))}
+
+
+def run_monte_carlo(config: Config, runs: int, *, seed: int | None = None,
+                    duration: float | None = None, control_rate: float | None = None,
+                    window: float | None = None, confidence: float = 0.95,
+                    progress=None) -> MonteCarloResult:
+    """Draw ``runs`` runs (:func:`draw_runs`), simulate them as one batch, judge each.
+
+    A run succeeds when over the last ``window`` seconds its largest position error is
+    within the position band and its largest heading error within the heading band
+    (:func:`sampling_band`, at the run's control rate): "converged into the sampling
+    band". The worst run is the one with the largest error-to-band ratio.
+    """
+    sim = config.simulation
+    seed = sim.seed if seed is None else int(seed)
+    duration = sim.duration if duration is None else float(duration)
+    rate = sim.control_rate if control_rate is None else float(control_rate)
+    window = sim.metrics_window if window is None else float(window)
+    if not (math.isfinite(window) and 0.0 < window < duration):
+        raise ValueError(f'window must be in (0, duration = {duration:g}) s, got {window:g}')
+    rng = np.random.default_rng(seed)
+    draws = draw_runs(config, runs, rng)
+    started = time.perf_counter()
+    batch = simulate_batch(config, draws.delta_mass, draws.delta_inertia, draws.initial_error,
+                           draws.initial_velocity_error, duration=duration,
+                           control_rate=rate, window=window, progress=progress)
+    wall = time.perf_counter() - started
+    band = sampling_band(config, rate)
+    ratio_pos = batch.max_position_error / band.position
+    ratio_head = batch.max_heading_error / band.heading
+    ratio = np.maximum(ratio_pos, ratio_head)
+    success = (ratio_pos <= 1.0) & (ratio_head <= 1.0)
+    successes = int(np.sum(success))
+    w = int(np.argmax(ratio))
+    worst = {
+        'index': w, 'converged': bool(success[w]),
+        'delta_mass': float(draws.delta_mass[w]),
+        'delta_inertia': float(draws.delta_inertia[w]),
+        'initial_error': draws.initial_error[w].tolist(),
+        'initial_velocity_error': draws.initial_velocity_error[w].tolist(),
+        'max_position_error': float(batch.max_position_error[w]),
+        'max_heading_error': float(batch.max_heading_error[w]),
+        'rms_position_error': float(batch.rms_position_error[w]),
+        'rms_heading_error': float(batch.rms_heading_error[w]),
+        'error_to_band_ratio': float(ratio[w]),
+    }
+    settings = {'config': config.name, 'runs': runs, 'seed': seed, 'duration_s': duration,
+                'control_rate_hz': rate, 'window_s': window,
+                'delta_mass_bound': config.uncertainty.delta_mass_bound,
+                'delta_inertia_bound': config.uncertainty.delta_inertia_bound,
+                'delta1': config.theorem.delta_translation,
+                'delta2': config.theorem.delta_rotation, 'reference': config.reference.type}
+    return MonteCarloResult(
+        runs=runs, successes=successes, success_rate=successes / runs, confidence=confidence,
+        lower_bound=clopper_pearson_lower(successes, runs, confidence),
+        interval=clopper_pearson(successes, runs, confidence), band=band,
+        tail=tail_bound(config, duration - window), worst=worst,
+        max_position_error=_summary(batch.max_position_error),
+        max_heading_error=_summary(batch.max_heading_error), wall_time_s=wall,
+        settings=settings)

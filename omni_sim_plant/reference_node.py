@@ -1,0 +1,85 @@
+"""Reference node: a core reference (3) published as MultiDOFJointTrajectory (issue 3).
+
+It samples ``omni_msgs_config.references`` (circle (26) by default, figure_eight,
+constant) on a fixed global time grid (every ``step`` s of the node clock) over a
+``horizon``, with explicit stamps (the grid time of the first point), and republishes
+every ``republish_period``, before the horizon runs out. Because every chunk samples the
+same grid, the controller's Hermite interpolation gives the same values whichever chunk
+is in force (interpolation error ~1e-9 at 10 ms, so the relay signs match the offline
+``simulate``). Transient-local QoS lets a late controller receive the chunk in force.
+A chunk starting at time 0 carries stamp 0, which the contract reads as "start on
+receipt": under simulated time that is 0 too.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+from rclpy.node import Node
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from omni_msgs_config import contract, conversions
+from omni_msgs_config.params import _Section, ConfigError, spec
+from omni_msgs_config.references import make_reference
+from omni_relay_controller.controller_node import run_node
+from omni_relay_controller.ros_params import NodeParameters
+from omni_relay_controller.trajectory import TrajectoryReference
+
+
+@dataclass(frozen=True)
+class ReferenceSettings(_Section):
+    """Parameters of the reference node itself (top-level names)."""
+
+    SECTION = ''
+    step: float = spec(0.01, 'Time between trajectory points (the global grid)', 's',
+                       minimum=0.0, exclusive_minimum=True, read_only=True)
+    horizon: float = spec(2.0, 'Time covered by one message', 's', minimum=0.0,
+                          exclusive_minimum=True, read_only=True)
+    republish_period: float = spec(1.0, 'Publish a new chunk this often (node clock); must '
+                                   'be shorter than horizon', 's', minimum=0.0,
+                                   exclusive_minimum=True, read_only=True)
+
+
+class ReferenceNode(Node):
+    """Publishes the reference of ``reference.*`` parameters; see the module docstring."""
+
+    def __init__(self, node_name: str = 'reference', **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        self.params = NodeParameters(self, ('reference',), ReferenceSettings)
+        settings = self.params.settings
+        if not settings.republish_period < settings.horizon:
+            raise ConfigError(f'republish_period ({settings.republish_period:g} s) must be '
+                              f'shorter than horizon ({settings.horizon:g} s)')
+        self.step_ns = int(round(settings.step * 1e9))
+        # One point beyond the horizon, so the chunk covers all of it.
+        self.count = int(round(settings.horizon / settings.step)) + 1
+        self.reference = make_reference(self.params.config.reference)
+        self.published = 0
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
+                                         contract.REFERENCE_QOS)
+        self.params.listeners.append(self._on_parameters)
+        self.create_timer(settings.republish_period, self.publish_chunk)
+        self.publish_chunk()
+
+    def _on_parameters(self, config, settings, names):
+        self.reference = make_reference(config.reference)
+        self.publish_chunk()
+
+    def publish_chunk(self):
+        """Publish points from the grid time at or before now (one step back) on."""
+        now = self.get_clock().now().nanoseconds
+        start = max(0, (now // self.step_ns - 1) * self.step_ns)
+        trajectory = TrajectoryReference.from_reference(self.reference, start, self.step_ns,
+                                                        self.count, contract.ODOM_FRAME)
+        self.pub.publish(conversions.reference_to_trajectory(trajectory))
+        self.published += 1
+
+
+def main(args=None) -> int:
+    """Entry point ``reference``."""
+    return run_node(ReferenceNode, args if args is not None else sys.argv, 'reference')
+
+
+if __name__ == '__main__':
+    sys.exit(main())

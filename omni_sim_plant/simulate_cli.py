@@ -1,0 +1,268 @@
+r"""``simulate``: run the closed loop offline, or a Monte Carlo of it, and report metrics.
+
+One run (default)::
+
+    simulate --duration 40 --control-rate 1000 --initial-error 0.3 -0.2 0.3 \
+        --delta-mass 5 --json - --csv run.csv --plot run.png
+
+Monte Carlo (vectorized, Theorem 1's region (12) and uncertainty bounds)::
+
+    simulate --monte-carlo 1000 --duration 30 --window 5 --seed 1 --json mc.json
+
+Every setting defaults to the config's (``--config FILE``, else the package default
+:class:`~omni_msgs_config.params.Config`); overrides are validated by the same rules as
+the YAML file. A bad input is reported on one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+
+from omni_msgs_config.params import Config, ConfigError, load_config
+from omni_msgs_config.references import make_reference
+
+from .monte_carlo import run_monte_carlo, sampling_band
+from .simulator import initial_state, simulate
+
+#: Show a progress bar on a non-terminal stderr only once a run has taken this long.
+PROGRESS_DELAY_S = 3.0
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump), exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command-line interface of ``simulate``."""
+    p = _Parser(prog='simulate', description=__doc__.split('\n\n')[0],
+                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument('--config', metavar='FILE', help='YAML config (default: package default)')
+    p.add_argument('--duration', type=float, metavar='S', help='simulated time (s)')
+    p.add_argument('--control-rate', type=float, metavar='HZ',
+                   help='sampling rate of the relay law (Hz)')
+    p.add_argument('--initial-error', type=float, nargs=3, metavar=('DX', 'DY', 'DPSI'),
+                   help='initial error (4): x1 (m), x2 (m), x3 (rad)')
+    p.add_argument('--initial-velocity-error', type=float, nargs=3,
+                   metavar=('DVX', 'DVY', 'DW'),
+                   help='initial error rates (m/s, m/s, rad/s); default: the config\'s, '
+                   'zero in the default config (the robot starts at the reference velocity)')
+    p.add_argument('--delta-mass', type=float, metavar='KG',
+                   help='true mass deviation dm of the simulated robot (kg)')
+    p.add_argument('--delta-inertia', type=float, metavar='KGM2',
+                   help='true inertia deviation dI of the simulated robot (kg*m^2)')
+    p.add_argument('--reference', choices=('circle', 'figure_eight', 'constant'),
+                   help='reference trajectory')
+    p.add_argument('--seed', type=int, help='seed of the Monte Carlo draws')
+    p.add_argument('--window', type=float, metavar='S',
+                   help='metrics window at the end of the run (s)')
+    p.add_argument('--monte-carlo', type=int, metavar='N',
+                   help='run N vectorized runs with dm, dI and initial errors drawn '
+                   'inside Theorem 1\'s bounds and region (12)')
+    p.add_argument('--json', metavar='FILE|-', help='write the metrics as JSON (- = stdout)')
+    p.add_argument('--csv', metavar='FILE', help='write the sampled run as CSV (single run)')
+    p.add_argument('--plot', metavar='FILE.png', help='write a figure of the run (single run)')
+    p.add_argument('--no-progress', action='store_true', help='never show a progress bar')
+    return p
+
+
+def _check_finite(name: str, values) -> None:
+    for value in values if isinstance(values, (list, tuple)) else [values]:
+        if value is not None and not math.isfinite(value):
+            raise ConfigError(f'{name}: must be finite, got {value}')
+
+
+def config_from_args(args) -> Config:
+    """Load the config file (or the default) and apply the command-line overrides, checked."""
+    config = load_config(args.config) if args.config else Config()
+    for name in ('duration', 'control_rate', 'delta_mass', 'delta_inertia', 'window',
+                 'initial_error', 'initial_velocity_error'):
+        _check_finite('--' + name.replace('_', '-'), getattr(args, name))
+    simulation = {key: value for key, value in (
+        ('duration', args.duration), ('control_rate', args.control_rate),
+        ('initial_error', args.initial_error),
+        ('initial_velocity_error', args.initial_velocity_error), ('seed', args.seed),
+        ('metrics_window', args.window)) if value is not None}
+    plant = {key: value for key, value in (('delta_mass', args.delta_mass),
+                                           ('delta_inertia', args.delta_inertia))
+             if value is not None}
+    updates = {'simulation': simulation, 'plant': plant}
+    if args.reference is not None:
+        updates['reference'] = {'type': args.reference}
+    return config.replace(**updates)
+
+
+def _progress_bar(total: int, enabled: bool, unit: str):
+    """Make a tqdm bar on stderr and its per-1000-periods callback (None when disabled)."""
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+    tty = sys.stderr.isatty()
+    bar = tqdm(total=total, unit=unit, file=sys.stderr, delay=0.0 if tty else PROGRESS_DELAY_S,
+               mininterval=0.2 if tty else 5.0, leave=False)
+    done = [0]
+
+    def callback(k):
+        bar.update(k - done[0])
+        done[0] = k
+
+    return bar, callback
+
+
+def _settings(config: Config) -> dict:
+    sim, plant = config.simulation, config.plant
+    return {'config': config.name, 'duration_s': sim.duration,
+            'control_rate_hz': sim.control_rate, 'integration_substep_s': sim.integration_substep,
+            'initial_error': list(sim.initial_error),
+            'initial_velocity_error': list(sim.initial_velocity_error),
+            'delta_mass': plant.delta_mass, 'delta_inertia': plant.delta_inertia,
+            'reference': config.reference.type, 'seed': sim.seed,
+            'window_s': sim.metrics_window, 'sigma_unit': config.gains.sigma_unit}
+
+
+def write_csv(result, path) -> None:
+    """Write the sampled run: t, pose, reference pose, applied u (N, N, N*m), wheel torques."""
+    header = ['t', 'xi', 'eta', 'psi', 'xi_ref', 'eta_ref', 'psi_ref', 'u1', 'u2', 'u3']
+    header += [f'tau{i + 1}' for i in range(result.torques.shape[1])]
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        for k in range(len(result.t)):
+            writer.writerow([repr(float(result.t[k])), *map(repr, result.state[k, :3].tolist()),
+                             *map(repr, result.reference[k].tolist()),
+                             *map(repr, result.u_applied[k].tolist()),
+                             *map(repr, result.torques[k].tolist())])
+
+
+def run_single(config: Config, args, show_progress: bool) -> dict:
+    """One closed-loop run of ``config``; writes the CSV and plot asked for; returns metrics."""
+    sim = config.simulation
+    steps = int(round(sim.duration * sim.control_rate))
+    bar, callback = _progress_bar(steps, show_progress, 'period')
+    try:
+        result = simulate(config, progress=callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    metrics = result.metrics(sim.metrics_window).as_dict()
+    band = sampling_band(config)
+    out = {'mode': 'single', 'config': config.name, 'settings': _settings(config)}
+    out.update(metrics)
+    out['chattering'] = metrics['chattering_total_variation']
+    out['saturation_share'] = result.saturation_share
+    out['wall_time_s'] = result.wall_time_s
+    out['real_time_factor'] = sim.duration / result.wall_time_s
+    out['band'] = band.as_dict()
+    out['within_band'] = bool(metrics['max_position_error'] <= band.position
+                              and metrics['max_heading_error'] <= band.heading)
+    if args.csv:
+        write_csv(result, args.csv)
+    if args.plot:
+        from .plotting import plot_runs
+        plot_runs([(f'dm = {config.plant.delta_mass:g} kg, dI = '
+                    f'{config.plant.delta_inertia:g} kg*m^2', result)], args.plot,
+                  title=f'{config.name}: {config.reference.type}, '
+                  f'{sim.control_rate:g} Hz, x(0) = {tuple(sim.initial_error)}',
+                  band=(band.position, band.heading))
+    return out
+
+
+def run_mc(config: Config, runs: int, show_progress: bool) -> dict:
+    """Monte Carlo of ``runs`` runs (:func:`monte_carlo.run_monte_carlo`)."""
+    sim = config.simulation
+    steps = int(round(sim.duration * sim.control_rate))
+    bar, callback = _progress_bar(steps, show_progress, 'period')
+    try:
+        result = run_monte_carlo(config, runs, progress=callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    out = {'mode': 'monte_carlo', 'config': config.name}
+    out.update(result.as_dict())
+    return out
+
+
+def _summary_lines(out: dict) -> list:
+    if out['mode'] == 'single':
+        return [
+            f"config {out['config']}: {out['settings']['duration_s']:g} s at "
+            f"{out['settings']['control_rate_hz']:g} Hz, last {out['window_s']:g} s:",
+            f"  position error rms {out['rms_position_error'] * 1e3:.3f} mm, max "
+            f"{out['max_position_error'] * 1e3:.3f} mm (band {out['band']['position'] * 1e3:.1f}"
+            f" mm)",
+            f"  heading error rms {out['rms_heading_error']:.4f} rad, max "
+            f"{out['max_heading_error']:.4f} rad (band {out['band']['heading']:.3f} rad)",
+            f"  wall {out['wall_time_s']:.2f} s, {out['real_time_factor']:.1f}x real time, "
+            f"saturation share {out['saturation_share']:.3f}"]
+    low, high = out['interval']
+    worst = out['worst']
+    return [
+        f"config {out['config']}: {out['runs']} runs, {out['settings']['duration_s']:g} s at "
+        f"{out['settings']['control_rate_hz']:g} Hz, window last {out['settings']['window_s']:g}"
+        f" s",
+        f"  converged into the sampling band (position {out['band']['position'] * 1e3:.1f} mm,"
+        f" heading {out['band']['heading']:.3f} rad): {out['successes']}/{out['runs']} = "
+        f"{out['success_rate']:.4f}",
+        f"  {out['confidence'] * 100:g} % Clopper-Pearson: rate >= {out['lower_bound']:.4f} "
+        f"(one-sided), [{low:.4f}, {high:.4f}] (two-sided)",
+        f"  worst run #{worst['index']}: dm {worst['delta_mass']:+.3f} kg, dI "
+        f"{worst['delta_inertia']:+.4f} kg*m^2, x(0) "
+        f"{[round(v, 3) for v in worst['initial_error']]}, max errors "
+        f"{worst['max_position_error'] * 1e3:.2f} mm, {worst['max_heading_error']:.4f} rad "
+        f"({worst['error_to_band_ratio']:.2f} of the band)",
+        f"  wall {out['wall_time_s']:.1f} s"]
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit status (0 ok, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        config = config_from_args(args)
+        if args.monte_carlo is not None:
+            if args.monte_carlo < 1:
+                raise ConfigError(f'--monte-carlo: must be >= 1 runs, got {args.monte_carlo}')
+            given = [flag for flag, value in (
+                ('--initial-error', args.initial_error),
+                ('--initial-velocity-error', args.initial_velocity_error),
+                ('--delta-mass', args.delta_mass), ('--delta-inertia', args.delta_inertia),
+                ('--csv', args.csv), ('--plot', args.plot)) if value is not None]
+            if given:
+                raise ConfigError(f'{", ".join(given)}: not used with --monte-carlo (the runs '
+                                  f'draw dm, dI and the initial errors)')
+        steps = int(round(config.simulation.duration * config.simulation.control_rate))
+        if steps < 2:
+            raise ConfigError(f'--duration * --control-rate: a run needs at least 2 control '
+                              f'periods, got {steps}')
+        # Make sure the initial state is computable before a long run starts.
+        initial_state(make_reference(config.reference), config.simulation.initial_error,
+                      config.simulation.initial_velocity_error)
+        show_progress = not args.no_progress and args.json != '-'
+        if args.monte_carlo is not None:
+            out = run_mc(config, args.monte_carlo, show_progress)
+        else:
+            out = run_single(config, args, show_progress)
+        if args.json == '-':
+            json.dump(out, sys.stdout, indent=2)
+            sys.stdout.write('\n')
+        else:
+            if args.json:
+                with open(args.json, 'w', encoding='utf-8') as stream:
+                    json.dump(out, stream, indent=2)
+            print('\n'.join(_summary_lines(out)))
+    except (ConfigError, ValueError) as error:
+        parser.exit(2, f'simulate: error: {error}\n')
+    except OSError as error:
+        where = f' {error.filename}' if error.filename else ''
+        parser.exit(2, f'simulate: error: cannot write{where}: {error.strerror}\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,86 @@
+"""Tests of ``analyze_bag`` (omni_relay_controller/bags/analyze.py) on the regression bag."""
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from bag_helpers import run_cli
+from omni_relay_controller.bags import bagio
+from omni_relay_controller.bags.analyze import analyze, extract_run
+from omni_relay_controller.bags.replay import config_of
+
+DATA = Path(__file__).parent / 'data' / 'section4_lockstep'
+
+
+def test_errors_start_at_the_configured_initial_error():
+    bag = bagio.open_bag(DATA)
+    config = config_of(bag)
+    run = extract_run(bag, config)
+    assert len(run.t) == 1000 and run.control_rate == 500.0
+    # make_section4_bag starts the robot at the reference plus simulation.initial_error
+    # (0.3 m, -0.2 m, 0.3 rad in paper_volt.yaml); the odometry quaternion round trip
+    # costs ~1e-16.
+    assert np.allclose(run.errors[0], config.simulation.initial_error, atol=1e-12)
+    v, mu1, mu2 = config.gains.v, config.gains.mu_translation, config.gains.mu_rotation
+    # z = v x + mu x' (13), with x' = 0 at t = 0 (initial_velocity_error is zero).
+    assert np.allclose(run.sliding[0], [v * 0.3, v * -0.2, v * 0.3], atol=1e-12)
+    assert mu1 > 0 and mu2 > 0
+
+
+def test_metrics_match_a_hand_computed_effort():
+    bag = bagio.open_bag(DATA)
+    result, run = analyze(bag, config_of(bag), window=1.0)
+    # Control effort: sum over samples of |u_k|^2 * 2 ms (zero-order hold, 500 Hz).
+    assert math.isclose(result['control_effort'],
+                        float(np.sum(run.u_applied ** 2) * 0.002), rel_tol=1e-9)
+    assert math.isclose(result['max_position_error'],
+                        float(np.max(np.hypot(run.errors[-501:, 0], run.errors[-501:, 1]))),
+                        rel_tol=1e-12)
+    assert result['status'] == 'complete' and result['samples'] == 1000
+
+
+def test_cli_writes_json_and_plots(tmp_path):
+    result = run_cli('analyze', DATA, '--json', tmp_path / 'm.json', '--plot',
+                     tmp_path / 'run.png')
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((tmp_path / 'm.json').read_text())
+    assert metrics['samples'] == 1000 and 'rms_position_error' in metrics
+    assert (tmp_path / 'run.png').stat().st_size > 10_000
+    assert (tmp_path / 'run_sliding.png').stat().st_size > 10_000
+
+
+def test_missing_reference_topic_is_one_line(tmp_path):
+    source = bagio.open_bag(DATA)
+    out = tmp_path / 'odom_only'
+    writer = bagio.BagWriter(out, custom_data=source.custom_data)
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry')
+    for topic, stamp, data in source.messages(['/odom']):
+        writer.write(topic, stamp, data)
+    writer.close()
+    result = run_cli('analyze', out)
+    assert result.returncode == 1
+    assert 'no reference messages' in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_killed_recording_is_reported_and_salvaged(tmp_path):
+    bag = tmp_path / 'killed'
+    shutil.copytree(DATA, bag)
+    (bag / 'metadata.yaml').unlink()
+    mcap = bag / 'section4_lockstep.mcap'
+    mcap.write_bytes(mcap.read_bytes()[:int(mcap.stat().st_size * 0.8)])
+    result = run_cli('analyze', bag, '--write-recovered', tmp_path / 'recovered')
+    assert result.returncode == 0, result.stderr
+    assert 'no metadata.yaml' in result.stderr
+    metrics = json.loads(result.stdout)
+    assert metrics['status'] == 'salvaged' and 0 < metrics['samples'] < 1000
+    recovered = bagio.open_bag(tmp_path / 'recovered')
+    assert recovered.status == 'complete'
+    assert recovered.topics['/odom'].count == bagio.open_bag(bag).topics['/odom'].count
+
+
+def test_missing_bag(tmp_path):
+    result = run_cli('analyze', tmp_path / 'none')
+    assert result.returncode == 1 and 'no bag at' in result.stderr

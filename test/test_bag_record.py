@@ -1,0 +1,200 @@
+"""Tests of ``record`` (omni_relay_controller/bags/record.py) and the writer of bagio.
+
+The recorder runs as a subprocess; this process publishes with rclpy, so the expected
+counts and contents are what we published, and the expected type hashes are the ones
+rclpy's C type support reports for the publishers (independent of rosbags' Python).
+"""
+
+import signal
+import time
+
+import pytest
+import yaml
+
+from bag_helpers import odometry, Publishers, RecorderProcess, run_cli
+from omni_relay_controller.bags import bagio
+
+N = 300  # messages per topic: small, and still several chunks with --chunk-period 0.1
+
+
+@pytest.fixture
+def pubs():
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Float64
+    node = Publishers()
+    node.add('/bagtest/odom', Odometry)
+    node.add('/bagtest/value', Float64)
+    yield node
+    node.close()
+
+
+def _publish(pubs, count=N, period=0.001):
+    from std_msgs.msg import Float64
+    for k in range(count):
+        pubs.publishers['/bagtest/odom'].publish(odometry(k))
+        pubs.publishers['/bagtest/value'].publish(Float64(data=float(k)))
+        time.sleep(period)
+
+
+def _record(pubs, out, *extra, sig=signal.SIGINT, settle=0.5):
+    rec = RecorderProcess('/bagtest/odom', '/bagtest/value', '-o', out, *extra)
+    rec.wait_ready()
+    pubs.wait_subscribed(['/bagtest/odom', '/bagtest/value'])
+    _publish(pubs)
+    time.sleep(settle)
+    code = rec.stop(sig)
+    return code, rec
+
+
+def _check_contents(bag):
+    """Every published message is in the bag, once, in order, with its fields."""
+    assert bag.topics['/bagtest/odom'].count == N
+    assert bag.topics['/bagtest/value'].count == N
+    odom = [bagio.deserialize(d, 'nav_msgs/msg/Odometry')
+            for _, _, d in bag.messages(['/bagtest/odom'])]
+    # Expected fields: those odometry(k) set, k = 0..N-1 (bag_helpers.odometry).
+    assert [m.twist.twist.angular.z for m in odom] == [float(k) for k in range(N)]
+    assert [m.pose.pose.position.y for m in odom] == [-k * 0.5 for k in range(N)]
+    assert all(m.header.frame_id == 'odom' and m.child_frame_id == 'base_link' for m in odom)
+    values = [bagio.deserialize(d, 'std_msgs/msg/Float64').data
+              for _, _, d in bag.messages(['/bagtest/value'])]
+    assert values == [float(k) for k in range(N)]
+    stamps = [t for _, t, _ in bag.messages()]
+    assert stamps == sorted(stamps)
+    # Receive times are system-clock ns: within the last minute.
+    assert abs(stamps[-1] - time.time_ns()) < 60e9
+
+
+def test_round_trip_mcap_sigint(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    code, rec = _record(pubs, out, '--config', 'config/default.yaml')
+    assert code == 0, rec.log
+    bag = bagio.open_bag(out)
+    assert bag.status == 'complete' and bag.storage == 'mcap'
+    _check_contents(bag)
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9
+    assert meta['storage_identifier'] == 'mcap'
+    topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+    # Hashes: what rclpy reports for the live publishers (C type support, RIHS01).
+    for name in ('/bagtest/odom', '/bagtest/value'):
+        offered = pubs.node.get_publishers_info_by_topic(name)
+        assert topics[name]['topic_metadata']['type_description_hash'] == \
+            str(offered[0].topic_type_hash)
+        qos = topics[name]['topic_metadata']['offered_qos_profiles']
+        assert [q['reliability'] for q in qos] == ['reliable']
+        assert [q['durability'] for q in qos] == ['volatile']
+    run = bag.run
+    assert run['package_version'] == bagio.package_version()
+    assert run['config_yaml'] == open('config/default.yaml').read()
+    assert len(run['git_commit'].split('+')[0]) in (40, len('unknown'))
+
+
+def test_sigterm_sqlite3_zstd_message(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    code, rec = _record(pubs, out, '--storage', 'sqlite3', '--compression', 'zstd',
+                        sig=signal.SIGTERM)
+    assert code == 0, rec.log
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['storage_identifier'] == 'sqlite3'
+    assert (meta['compression_mode'], meta['compression_format']) == ('message', 'zstd')
+    bag = bagio.open_bag(out)
+    assert bag.status == 'complete' and bag.storage == 'sqlite3'
+    _check_contents(bag)
+
+
+def test_mcap_zstd_chunks_and_max_messages(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    rec = RecorderProcess('/bagtest/odom', '/bagtest/value', '-o', out, '--compression',
+                          'zstd', '--max-messages', 2 * N)
+    rec.wait_ready()
+    pubs.wait_subscribed(['/bagtest/odom', '/bagtest/value'])
+    _publish(pubs)
+    assert rec.wait(30) == 0, rec.log
+    assert 'stopped (max-messages)' in rec.log
+    data = next(out.glob('*.mcap')).read_bytes()
+    assert b'zstd' in data  # chunk records name their compression
+    _check_contents(bagio.open_bag(out))
+
+
+def test_sigkill_leaves_salvageable_mcap(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    # Idle for more than a poll (0.5 s) after publishing: every chunk is closed by then.
+    code, rec = _record(pubs, out, '--chunk-period', '0.1', sig=signal.SIGKILL, settle=1.5)
+    assert code == -signal.SIGKILL
+    assert not (out / 'metadata.yaml').exists()
+    bag = bagio.open_bag(out)
+    assert bag.status == 'salvaged'
+    assert any('no metadata.yaml' in note for note in bag.notes)
+    _check_contents(bag)
+    recovered = tmp_path / 'recovered'
+    assert bagio.write_recovered(bag, recovered) == 2 * N
+    again = bagio.open_bag(recovered)
+    assert again.status == 'complete'
+    _check_contents(again)
+
+
+def test_sigkill_while_publishing_loses_at_most_the_open_chunk(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    rec = RecorderProcess('/bagtest/odom', '/bagtest/value', '-o', out, '--chunk-period',
+                          '0.1')
+    rec.wait_ready()
+    pubs.wait_subscribed(['/bagtest/odom', '/bagtest/value'])
+    _publish(pubs, count=N)
+    rec.stop(signal.SIGKILL)
+    bag = bagio.open_bag(out)
+    kept = bag.topics['/bagtest/odom'].count
+    # Published N at 1 kHz-ish; a closed chunk every <= 0.1 s, so most survive.
+    assert 0 < kept <= N
+    values = [bagio.deserialize(d, 'std_msgs/msg/Float64').data
+              for _, _, d in bag.messages(['/bagtest/value'])]
+    assert values == [float(k) for k in range(len(values))]  # a prefix, no gaps
+
+
+def test_refuses_to_overwrite(tmp_path):
+    out = tmp_path / 'bag'
+    out.mkdir()
+    (out / 'keep.txt').write_text('mine')
+    result = run_cli('record', '/nothing', '-o', out, '--discovery-timeout', '0.2')
+    assert result.returncode == 1
+    assert 'exists; pass --overwrite' in result.stderr
+    assert 'Traceback' not in result.stderr
+    assert (out / 'keep.txt').read_text() == 'mine'
+
+
+def test_overwrite_replaces_a_bag(tmp_path, pubs):
+    out = tmp_path / 'bag'
+    _record(pubs, out)
+    code, rec = _record(pubs, out, '--overwrite', '--storage', 'sqlite3')
+    assert code == 0, rec.log
+    assert sorted(p.suffix for p in out.iterdir()) == ['.db3', '.yaml']
+    _check_contents(bagio.open_bag(out))
+
+
+def test_no_publisher_is_a_clear_error(tmp_path):
+    result = run_cli('record', '/no_such_topic', '-o', tmp_path / 'bag',
+                     '--discovery-timeout', '0.5')
+    assert result.returncode == 1
+    assert 'no publisher of /no_such_topic' in result.stderr
+    assert 'Traceback' not in result.stderr
+
+
+def test_bad_arguments_exit_nonzero(tmp_path):
+    result = run_cli('record', '/x', '--duration', '-1', '-o', tmp_path / 'b')
+    assert result.returncode == 2 and '--duration must be > 0' in result.stderr
+    result = run_cli('record', '--regex', '(', '-o', tmp_path / 'b')
+    assert result.returncode == 2 and 'invalid regular expression' in result.stderr
+
+
+def test_writer_rejects_unknown_type(tmp_path):
+    writer = bagio.BagWriter(tmp_path / 'bag')
+    with pytest.raises(bagio.BagError, match='not in the Jazzy typestore'):
+        writer.add_topic('/x', 'no_pkg/msg/Nothing')
+    writer.close()
+
+
+def test_contract_topics_are_the_default():
+    from omni_msgs_config import contract
+    from omni_relay_controller.bags.record import contract_topics
+    topics = contract_topics()
+    assert contract.ODOM_TOPIC in topics and '/clock' in topics

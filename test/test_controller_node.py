@@ -1,0 +1,309 @@
+"""Controller node through ROS: safety cases, parameters, start-up refusal, SIGINT/SIGTERM.
+
+Each in-process test gets a private rclpy Context and a probe node that plays plant and
+reference; waits are bounded and time is driven by publishing odometry (trigger
+odometry) or /clock (sim time), never by sleeping. Expected torques: zero where the
+contract says so; the engaged case is checked against the pure TrackingController fed
+the same inputs (the node must only convert and forward).
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from diagnostic_msgs.msg import DiagnosticArray
+
+from omni_msgs_config import contract, conversions
+from omni_msgs_config.params import Config
+from omni_msgs_config.references import make_reference
+from omni_relay_controller.controller_node import ControllerNode
+from omni_relay_controller.tracking import OdometrySample, TrackingController
+from omni_relay_controller.trajectory import TrajectoryReference
+
+VENV_BIN = os.path.join(os.path.dirname(sys.executable))
+
+
+class Loop:
+    """A private context with a controller and a probe node in one executor."""
+
+    def __init__(self, **params):
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        # Sim time that nobody advances: now = 0, so the small test stamps are fresh.
+        defaults = {'trigger': 'odometry', 'use_sim_time': True}
+        overrides = [Parameter(k, value=v) for k, v in {**defaults, **params}.items()]
+        self.controller = ControllerNode(context=self.context, parameter_overrides=overrides)
+        self.probe = rclpy.create_node('probe', context=self.context)
+        self.odom_pub = self.probe.create_publisher(Odometry, contract.ODOM_TOPIC,
+                                                    contract.CONTROL_QOS)
+        self.ref_pub = self.probe.create_publisher(MultiDOFJointTrajectory,
+                                                   contract.REFERENCE_TOPIC,
+                                                   contract.REFERENCE_QOS)
+        self.clock_pub = self.probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC,
+                                                     contract.CLOCK_QOS)
+        self.torques, self.diagnostics = [], []
+        self.probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC,
+                                       self.torques.append, contract.CONTROL_QOS)
+        self.probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                       self.diagnostics.append, contract.MONITOR_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.controller)
+        self.executor.add_node(self.probe)
+        # Discovery: both ends matched before the first message.
+        self.spin_until(lambda: self.odom_pub.get_subscription_count() > 0
+                        and self.controller.torque_pub.get_subscription_count() > 0)
+
+    def spin_until(self, done, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while not done():
+            assert time.monotonic() < deadline, 'bounded wait expired'
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for_count(self, items, count, timeout=10.0):
+        self.spin_until(lambda: len(items) >= count, timeout)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.controller.destroy_node()
+        self.probe.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def loop():
+    created = []
+
+    def make(**params):
+        created.append(Loop(**params))
+        return created[-1]
+    yield make
+    for item in created:
+        item.close()
+
+
+CIRCLE = make_reference(Config().reference)
+STATE0 = (0.3, -0.7, 0.3, 0.4, 0.0, 0.5)  # a pose off the circle, for nonzero torques
+
+
+def circle_trajectory(start_ns=1):
+    return TrajectoryReference.from_reference(CIRCLE, start_ns, 10_000_000, 201)
+
+
+def send_reference(loop, trajectory):
+    loop.ref_pub.publish(conversions.reference_to_trajectory(trajectory))
+
+
+def send_odometry(loop, stamp_ns, state=STATE0, **kwargs):
+    loop.odom_pub.publish(conversions.sample_to_odometry(stamp_ns, state, **kwargs))
+
+
+def test_no_reference_gives_zero_torques(loop):
+    lp = loop()
+    send_odometry(lp, 1_000_000)
+    lp.spin_for_count(lp.torques, 1)
+    assert list(lp.torques[0].effort) == [0.0, 0.0, 0.0]
+    assert lp.controller.last_command.reason == 'no_reference'
+
+
+def test_engaged_torques_equal_the_pure_controller(loop):
+    lp = loop()
+    trajectory = circle_trajectory()
+    send_reference(lp, trajectory)
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    send_odometry(lp, 5_000_000)
+    lp.spin_for_count(lp.torques, 1)
+    # Independent path: the core fed the same (round-tripped) inputs, no node.
+    core = TrackingController(Config(), odom_timeout_s=0.01)
+    core.on_reference(conversions.trajectory_to_reference(
+        conversions.reference_to_trajectory(trajectory)))
+    core.on_odometry(conversions.odometry_to_sample(
+        conversions.sample_to_odometry(5_000_000, STATE0)))
+    expected = core.command(5_000_000)
+    assert expected.engaged and any(t != 0.0 for t in expected.torques)
+    msg = lp.torques[0]
+    assert tuple(msg.effort) == expected.torques
+    assert conversions.stamp_to_ns(msg.header.stamp) == 5_000_000  # the sample's stamp
+    assert list(msg.name) == list(contract.DEFAULT_WHEEL_NAMES)
+
+
+@pytest.mark.parametrize('case', ['nan', 'inf', 'zero_quaternion', 'wrong_frame'])
+def test_bad_odometry_rejected_counted_never_a_torque(loop, case):
+    lp = loop()
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    msg = conversions.sample_to_odometry(5_000_000, STATE0)
+    if case == 'nan':
+        msg.pose.pose.position.x = math.nan
+    elif case == 'inf':
+        msg.twist.twist.angular.z = math.inf
+    elif case == 'zero_quaternion':
+        q = msg.pose.pose.orientation
+        q.x = q.y = q.z = q.w = 0.0
+    else:
+        msg.header.frame_id = 'map'
+    lp.odom_pub.publish(msg)
+    cause = {'nan': 'not_finite', 'inf': 'not_finite'}.get(case, case)
+    lp.spin_until(lambda: lp.controller.tracker.rejected_odometry[cause] == 1)
+    # A good sample afterwards is answered: the only torque message is its answer.
+    send_odometry(lp, 6_000_000)
+    lp.spin_for_count(lp.torques, 1)
+    lp.executor.spin_once(timeout_sec=0.05)
+    assert len(lp.torques) == 1
+    assert conversions.stamp_to_ns(lp.torques[0].header.stamp) == 6_000_000
+    lp.controller.publish_diagnostics()
+    lp.spin_for_count(lp.diagnostics, 1)
+    values = next(iter(conversions.diagnostic_values(lp.diagnostics[-1]).values()))
+    assert values[f'rejected_odometry.{cause}'] == '1'
+
+
+def test_older_stamp_rejected_equal_stamp_answered_again(loop):
+    lp = loop()
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    send_odometry(lp, 5_000_000)
+    lp.spin_for_count(lp.torques, 1)
+    send_odometry(lp, 4_000_000)
+    lp.spin_until(lambda: lp.controller.tracker.rejected_odometry['older_stamp'] == 1)
+    send_odometry(lp, 5_000_000)  # the lockstep plant's retry
+    lp.spin_for_count(lp.torques, 2)
+    assert lp.torques[1].effort == lp.torques[0].effort
+    assert lp.torques[1].header.stamp == lp.torques[0].header.stamp
+
+
+def test_bad_reference_rejected_whole_previous_kept(loop):
+    lp = loop()
+    good = circle_trajectory()
+    send_reference(lp, good)
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    held = lp.controller.tracker.reference
+    bad = conversions.reference_to_trajectory(circle_trajectory())
+    bad.points[3].time_from_start = bad.points[2].time_from_start  # non-increasing
+    lp.ref_pub.publish(bad)
+    lp.spin_until(lambda: lp.controller.tracker.rejected_reference['non_increasing_time'] == 1)
+    assert lp.controller.tracker.reference is held
+
+
+def test_stale_odometry_gives_zero_torques_in_timer_mode(loop):
+    # Sim time driven by the probe's /clock: odometry at t = 1 s, then time moves on.
+    lp = loop(trigger='timer', use_sim_time=True, control_rate=100.0, odom_timeout=0.05)
+    send_reference(lp, circle_trajectory(start_ns=1_000_000_000))
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+
+    def set_clock(ns):
+        lp.clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(ns)))
+        lp.spin_until(lambda: lp.controller.now_ns() == ns)
+
+    set_clock(1_000_000_000)
+    send_odometry(lp, 1_000_000_000)
+    lp.spin_until(lambda: lp.controller.tracker.odometry is not None)
+    set_clock(1_020_000_000)  # 20 ms old: fresh
+    lp.spin_until(lambda: lp.controller.last_command is not None
+                  and lp.controller.last_command.engaged)
+    set_clock(1_200_000_000)  # 200 ms old: beyond odom_timeout
+    lp.spin_until(lambda: lp.controller.last_command.reason == 'odometry_timeout')
+    lp.spin_until(lambda: list(lp.torques[-1].effort) == [0.0, 0.0, 0.0])
+    lp.controller.publish_diagnostics()
+    lp.spin_for_count(lp.diagnostics, 1)
+    values = next(iter(conversions.diagnostic_values(lp.diagnostics[-1]).values()))
+    assert values['safe_stop'] == 'True' and values['state'] == 'odometry_timeout'
+
+
+def test_parameter_set_is_validated(loop):
+    lp = loop()
+    node = lp.controller
+    result = node.set_parameters([Parameter('gains.v', value=-1.0)])[0]
+    assert not result.successful and 'gains.v' in result.reason
+    result = node.set_parameters([Parameter('wheels.count', value=4)])[0]
+    assert not result.successful  # read only
+    result = node.set_parameters([Parameter('gains.v', value=1.2)])[0]
+    assert result.successful
+    assert node.tracker.config.gains.v == 1.2
+    descriptor = node.describe_parameter('gains.mu_translation')
+    assert '[s]' in descriptor.description
+    assert descriptor.floating_point_range[0].from_value == 0.0
+
+
+def test_overrides_stack_on_config_file(loop, tmp_path):
+    path = tmp_path / 'c.yaml'
+    path.write_text('gains:\n  v: 1.3\n  mu_translation: 3.0\n')
+    lp = loop(config_file=str(path), **{'gains.v': 1.4})
+    config = lp.controller.tracker.config
+    assert config.gains.v == 1.4 and config.gains.mu_translation == 3.0
+
+
+def _run_cli(*ros_args, timeout=60):
+    return subprocess.run([os.path.join(VENV_BIN, 'python'), '-m',
+                           'omni_relay_controller.controller_node', '--ros-args', *ros_args],
+                          capture_output=True, text=True, timeout=timeout,
+                          cwd=os.path.dirname(os.path.dirname(__file__)))
+
+
+@pytest.mark.parametrize('args, named', [
+    (('-p', 'gains.vv:=1.0'), 'gains.vv'),
+    (('-p', 'gains.v:=abc'), 'gains.v'),
+    (('-p', 'strict_theorem:=true', '-p', 'gains.v:=1.0'), 'Theorem 1'),
+])
+def test_cli_refuses_to_start_with_one_line(args, named):
+    done = _run_cli(*args)
+    assert done.returncode == 2
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and named in lines[0] and 'Traceback' not in done.stderr
+
+
+def test_cli_unknown_key_in_config_file(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('gains:\n  bogus: 2\n')
+    done = _run_cli('-p', f'config_file:={path}')
+    assert done.returncode == 2 and 'bogus' in done.stderr and 'Traceback' not in done.stderr
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_signal_publishes_zero_torques_once_and_exits_0(signum):
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    probe = rclpy.create_node('probe', context=context)
+    received = []
+    subscription = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC,
+                                             received.append, contract.CONTROL_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    # trigger odometry and no odometry: the controller publishes nothing until stopped.
+    process = subprocess.Popen([os.path.join(VENV_BIN, 'python'), '-m',
+                                'omni_relay_controller.controller_node', '--ros-args',
+                                '-p', 'trigger:=odometry'],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               cwd=os.path.dirname(os.path.dirname(__file__)))
+    try:
+        deadline = time.monotonic() + 30
+        # Matched at our reader (the subscription's own count), not just on the graph.
+        while subscription.get_publisher_count() == 0:
+            assert time.monotonic() < deadline and process.poll() is None
+            executor.spin_once(timeout_sec=0.05)
+        assert received == []
+        process.send_signal(signum)
+        returncode = process.wait(timeout=20)
+        deadline = time.monotonic() + 5
+        while not received and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert returncode == 0, process.stderr.read()
+        assert len(received) == 1
+        assert list(received[0].effort) == [0.0, 0.0, 0.0]
+    finally:
+        if process.poll() is None:
+            process.kill()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)

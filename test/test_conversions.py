@@ -1,0 +1,159 @@
+"""Message conversions: frames, angles, times, torques, diagnostics; rclpy and rosbags.
+
+Expected values are hand calculations (noted per test); the rosbags test checks that
+the decoders work by attribute access on messages rosbags deserializes from CDR.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from omni_msgs_config import contract, conversions
+from omni_msgs_config.params import Config
+from omni_msgs_config.references import make_reference
+from omni_relay_controller.tracking import Command
+from omni_relay_controller.relay_law import ControlOutput
+from omni_relay_controller.trajectory import TrajectoryReference
+
+MS = 1_000_000
+
+
+def test_time_round_trip_and_split():
+    stamp = conversions.ns_to_stamp(12_345_678_901)
+    assert (stamp.sec, stamp.nanosec) == (12, 345_678_901)
+    assert conversions.stamp_to_ns(stamp) == 12_345_678_901
+    assert conversions.duration_to_ns(conversions.ns_to_duration(1_500_000_000)) == 1.5e9
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.5, -2.0, math.pi, 3 * math.pi / 2])
+def test_yaw_quaternion_round_trip_wraps(yaw):
+    q = conversions.yaw_to_quaternion(yaw)
+    # q = (0, 0, sin(yaw/2), cos(yaw/2)) by definition of a rotation about z.
+    assert q[2] == pytest.approx(math.sin(yaw / 2)) and q[3] == pytest.approx(math.cos(yaw / 2))
+    back = conversions.quaternion_to_yaw(*q)
+    assert math.remainder(back - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert -math.pi <= back <= math.pi
+
+
+def test_unnormalised_quaternion_and_zero_quaternion():
+    q = [3 * c for c in conversions.yaw_to_quaternion(0.7)]
+    assert conversions.quaternion_to_yaw(*q) == pytest.approx(0.7)
+    assert math.isnan(conversions.quaternion_to_yaw(0.0, 0.0, 0.0, 0.0))
+
+
+def test_odometry_twist_is_body_frame():
+    # Heading 90 deg, world velocity (0, 1): in base_link that is forward, vx = 1, vy = 0.
+    msg = conversions.sample_to_odometry(5 * MS, (1.0, 2.0, math.pi / 2, 0.0, 1.0, 0.3))
+    assert msg.header.frame_id == contract.ODOM_FRAME
+    assert msg.child_frame_id == contract.BASE_FRAME
+    assert msg.twist.twist.linear.x == pytest.approx(1.0)
+    assert msg.twist.twist.linear.y == pytest.approx(0.0, abs=1e-15)
+    sample = conversions.odometry_to_sample(msg)
+    assert sample.stamp_ns == 5 * MS and sample.defect == ''
+    assert sample.state == pytest.approx((1.0, 2.0, math.pi / 2, 0.0, 1.0, 0.3))
+
+
+def test_odometry_decoder_hand_case():
+    # Body twist (vx, vy) = (1, 0) at psi = pi/6: world (cos, sin) = (0.8660, 0.5).
+    msg = Odometry()
+    o = msg.pose.pose.orientation
+    o.z, o.w = math.sin(math.pi / 12), math.cos(math.pi / 12)
+    msg.twist.twist.linear.x = 1.0
+    msg.header.frame_id, msg.child_frame_id = 'odom', 'base_link'
+    state = conversions.odometry_to_sample(msg).state
+    assert state[3:5] == pytest.approx((math.sqrt(3) / 2, 0.5))
+
+
+def test_zero_quaternion_is_flagged():
+    msg = Odometry()
+    msg.pose.pose.orientation.w = 0.0
+    sample = conversions.odometry_to_sample(msg)
+    assert sample.defect == 'zero_quaternion' and math.isnan(sample.state[2])
+
+
+def test_trajectory_round_trip_keeps_the_samples():
+    circle = make_reference(Config().reference)
+    core = TrajectoryReference.from_reference(circle, 2_000 * MS, 10 * MS, 50)
+    msg = conversions.reference_to_trajectory(core)
+    assert conversions.stamp_to_ns(msg.header.stamp) == 2_000 * MS
+    assert len(msg.points) == 50 and msg.joint_names == [conversions.BASE_JOINT]
+    back = conversions.trajectory_to_reference(msg)
+    assert back.valid and back.start_ns == core.start_ns
+    for t_ns in (2_000 * MS, 2_013 * MS, 2_400 * MS):
+        a, b = core.sample(t_ns), back.sample(t_ns)
+        assert b.position[:2] == pytest.approx(a.position[:2], abs=1e-15)
+        # Yaw travels wrapped; the difference is a multiple of 2 pi.
+        assert math.remainder(b.position[2] - a.position[2], 2 * math.pi) == \
+            pytest.approx(0.0, abs=1e-12)
+        assert b.velocity == pytest.approx(a.velocity, abs=1e-15)
+
+
+def test_trajectory_with_an_extra_transform_has_unequal_sizes():
+    core = TrajectoryReference(0, [0, 10 * MS], [(0, 0, 0)] * 2, [(0, 0, 0)] * 2)
+    msg = conversions.reference_to_trajectory(core)
+    msg.points[1].transforms.append(msg.points[1].transforms[0])
+    assert conversions.trajectory_to_reference(msg).cause == 'unequal_sizes'
+
+
+def test_joint_state_by_name_any_order_and_errors():
+    names = contract.DEFAULT_WHEEL_NAMES
+    msg = conversions.torques_to_joint_state(7, (1.0, -2.0, 3.0), names)
+    assert list(msg.name) == list(names) and conversions.stamp_to_ns(msg.header.stamp) == 7
+    shuffled = JointState(name=['wheel_2', 'wheel_0', 'wheel_1'], effort=[3.0, 1.0, -2.0])
+    assert conversions.joint_state_to_torques(shuffled, names) == (1.0, -2.0, 3.0)
+    unnamed = JointState(effort=[1.0, 2.0, 3.0])
+    assert conversions.joint_state_to_torques(unnamed, names) == (1.0, 2.0, 3.0)
+    for bad, cause in ((JointState(effort=[1.0, 2.0]), 'wrong_size'),
+                       (JointState(effort=[1.0, math.nan, 2.0]), 'not_finite'),
+                       (JointState(name=['a', 'b', 'c'], effort=[0.0] * 3), 'unknown_joint')):
+        with pytest.raises(conversions.CommandError) as info:
+            conversions.joint_state_to_torques(bad, names)
+        assert info.value.cause == cause
+
+
+def test_controller_state_layout():
+    out = ControlOutput((1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.4, 0.5, 0.6), (0.7, 0.8, 0.9))
+    msg = conversions.command_to_controller_state(
+        Command(3_000_000_005, (0.0,) * 3, True, 'engaged', out))
+    values = conversions.controller_state_to_dict(msg)
+    assert list(values) == list(contract.CONTROLLER_STATE_FIELDS)
+    assert (values['stamp_sec'], values['stamp_nanosec']) == (3.0, 5.0)
+    assert values['x2'] == 0.2 and values['z3'] == 0.9 and values['u1'] == 1.0
+    idle = conversions.controller_state_to_dict(conversions.command_to_controller_state(
+        Command(0, (0.0,) * 3, False, 'no_reference')))
+    assert idle['engaged'] == 0.0 and math.isnan(idle['x1'])
+
+
+def test_diagnostics_builders():
+    status = conversions.diagnostic_status('c', conversions.WARN, 'm', {'a': 1, 'b': 'x'})
+    msg = conversions.diagnostic_array(5, [status])
+    assert conversions.diagnostic_values(msg) == {'c': {'a': '1', 'b': 'x'}}
+
+
+def test_decoders_accept_rosbags_messages():
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    odom = conversions.sample_to_odometry(9 * MS, (1.0, 2.0, 0.4, 0.1, 0.2, 0.3))
+    decoded = store.deserialize_cdr(serialize_message(odom), 'nav_msgs/msg/Odometry')
+    assert conversions.odometry_to_sample(decoded) == conversions.odometry_to_sample(odom)
+    core = TrajectoryReference(4 * MS, [0, 10 * MS], [(0, 0, 0.1), (1, 1, 0.2)],
+                               [(0, 0, 0), (1, 0, 0)])
+    traj = conversions.reference_to_trajectory(core)
+    decoded = store.deserialize_cdr(serialize_message(traj),
+                                    'trajectory_msgs/msg/MultiDOFJointTrajectory')
+    a, b = conversions.trajectory_to_reference(decoded), conversions.trajectory_to_reference(traj)
+    assert a.valid and a.positions == b.positions and a.start_ns == b.start_ns
+    # A JointState with empty position/velocity does not survive serialize_message ->
+    # rosbags here (rclpy appends 8 stray bytes; rosbags' strict size check refuses), so
+    # the rosbags message is built natively: the decoder only needs the attributes.
+    names = contract.DEFAULT_WHEEL_NAMES
+    js_type = store.types['sensor_msgs/msg/JointState']
+    header = store.types['std_msgs/msg/Header'](
+        stamp=store.types['builtin_interfaces/msg/Time'](sec=0, nanosec=1), frame_id='')
+    native = js_type(header=header, name=list(names), position=np.array([]),
+                     velocity=np.array([]), effort=np.array([1.0, 2.0, 3.0]))
+    assert conversions.joint_state_to_torques(native, names) == (1.0, 2.0, 3.0)

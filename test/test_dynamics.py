@@ -1,0 +1,155 @@
+"""Tests of model (2) and its zero-order-hold RK4 (omni_sim_plant.dynamics).
+
+Expected values come from closed forms derived by hand from (2), not from the code:
+the energy balance (the gyroscopic and skew terms do no work), the first-order yaw
+response and the translational steady state of a constant force.
+"""
+
+import math
+import random
+
+import numpy as np
+import pytest
+
+from omni_msgs_config.numerics import ARRAY, SCALAR
+from omni_msgs_config.params import Config
+from omni_sim_plant.dynamics import (PlantModel, integrate_zoh, state_derivative,
+                                     substeps_for, zoh_stepper)
+from omni_sim_plant.simulator import simulate
+
+CONFIG = Config()
+
+
+def _model(dm=1.5, di=0.04):
+    return PlantModel.from_config(CONFIG, dm, di)
+
+
+def _energy(model, state):
+    """Kinetic energy 1/2 M (xi'^2 + eta'^2) + 1/2 J psi'^2 (J)."""
+    _, _, _, vx, vy, w = state
+    return 0.5 * model.mass * (vx * vx + vy * vy) + 0.5 * model.inertia * w * w
+
+
+def _dissipation(model, state):
+    """Power lost to damping, h (xi'^2 + eta'^2) + 2 L^2 h psi'^2 (W), by hand from (2)."""
+    _, _, _, vx, vy, w = state
+    return model.h * (vx * vx + vy * vy) + model.h_rotation * w * w
+
+
+def test_energy_rate_is_the_damping_alone():
+    # d/dt E = M (xi' xi'' + eta' eta'') + J psi' psi''; with u = 0 the coupling terms
+    # -(m_d psi' - c_F)(eta' xi' - xi' eta') cancel, leaving -h|v|^2 - 2L^2h psi'^2.
+    model = _model()
+    rng = random.Random(4)
+    for _ in range(200):
+        state = tuple(rng.uniform(-3.0, 3.0) for _ in range(6))
+        d = state_derivative(model, state, (0.0, 0.0, 0.0))
+        rate = (model.mass * (state[3] * d[3] + state[4] * d[4])
+                + model.inertia * state[5] * d[5])
+        assert rate == pytest.approx(-_dissipation(model, state), rel=1e-12, abs=1e-12)
+
+
+def test_energy_balance_along_a_trajectory():
+    # Integrated: E(0) - E(T) = int_0^T (h|v|^2 + 2L^2h psi'^2) dt, the coupling (m_d psi'
+    # gyroscopic, c_F skew) doing no work even with psi' large.
+    model = _model()
+    state = (0.0, 0.0, 0.3, 1.2, -0.7, 6.0)
+    period, steps = 1e-4, 5000
+    e0 = _energy(model, state)
+    losses = [_dissipation(model, state)]
+    for _ in range(steps):
+        state = integrate_zoh(model, state, (0.0, 0.0, 0.0), period, 1)
+        losses.append(_dissipation(model, state))
+    # Simpson's rule on the loss, exact enough against RK4's own 1e-4 s steps.
+    lost = period / 3.0 * (losses[0] + losses[-1] + 4.0 * sum(losses[1:-1:2])
+                           + 2.0 * sum(losses[2:-1:2]))
+    assert e0 - _energy(model, state) == pytest.approx(lost, rel=1e-8)
+    assert _energy(model, state) < 1e-3 * e0  # and it did dissipate (time constants ~0.1 s)
+
+
+def test_power_of_a_held_force_is_its_work():
+    # With u != 0: dE/dt = F_world . v + u3 psi' - losses, F_world = R(psi) (u1, u2).
+    model = _model()
+    state = (0.0, 0.0, 0.8, 0.3, -0.4, 1.1)
+    u = (40.0, -25.0, 3.0)
+    d = state_derivative(model, state, u)
+    c, s = math.cos(state[2]), math.sin(state[2])
+    fx, fy = c * u[0] - s * u[1], s * u[0] + c * u[1]
+    power = fx * state[3] + fy * state[4] + u[2] * state[5] - _dissipation(model, state)
+    rate = model.mass * (state[3] * d[3] + state[4] * d[4]) + model.inertia * state[5] * d[5]
+    assert rate == pytest.approx(power, rel=1e-12)
+
+
+def test_pure_yaw_is_a_first_order_lag():
+    # J psi'' + 2L^2h psi' = u3 from rest: psi'(t) = u3/(2L^2h) (1 - exp(-t/tau)),
+    # tau = J/(2L^2h); psi(t) = u3/(2L^2h) (t - tau (1 - exp(-t/tau))).
+    model = _model(0.0, 0.05)
+    u3 = 4.0
+    tau = model.inertia / model.h_rotation
+    final = u3 / model.h_rotation
+    advance = zoh_stepper(model, 1e-3, 1)
+    state = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    # RK4 at dt / tau = 0.05 is exact to about (dt / tau)^4 / 120 = 5e-8 relative.
+    for k in range(1, 301):
+        state = advance(state, (0.0, 0.0, u3))
+        t = k * 1e-3
+        assert state[5] == pytest.approx(final * (1.0 - math.exp(-t / tau)), rel=1e-6)
+        # psi starts as O(t^2), so its first steps are judged on an absolute scale.
+        assert state[2] == pytest.approx(final * (t - tau * (1.0 - math.exp(-t / tau))),
+                                         rel=1e-6, abs=1e-10)
+    assert state[0] == state[1] == 0.0  # no translation without a force
+
+
+def test_constant_force_steady_state():
+    # psi' = 0 (u3 = 0, at rest), psi = 0: M v' = (u1, 0) - [[h, -c_F], [c_F, h]] v, so the
+    # steady state solves h vx - c_F vy = u1, c_F vx + h vy = 0:
+    # vx = h u1 / (h^2 + c_F^2), vy = -c_F u1 / (h^2 + c_F^2) (the lateral friction skews it).
+    model = _model(-2.0, 0.0)
+    u1 = 50.0
+    h, c_f = model.h, model.c_F
+    advance = zoh_stepper(model, 1e-3, 1)
+    state = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for _ in range(3000):  # 3 s >> M / h = 0.09 s
+        state = advance(state, (u1, 0.0, 0.0))
+    assert state[3] == pytest.approx(h * u1 / (h * h + c_f * c_f), rel=1e-9)
+    assert state[4] == pytest.approx(-c_f * u1 / (h * h + c_f * c_f), rel=1e-9)
+    assert state[2] == 0.0 and state[5] == 0.0
+
+
+def test_halving_the_substep_converges_at_fourth_order():
+    # A 10 s closed loop (relay sampled at 1 kHz) with RK4 sub-steps of 1, 0.5 and
+    # 0.25 ms: with no relay decision changed, the differences shrink by 2^4 = 16.
+    runs = [simulate(CONFIG.replace(simulation={'integration_substep': step}), duration=10.0)
+            for step in (1e-3, 5e-4, 2.5e-4)]
+    for run in runs[1:]:
+        assert np.array_equal(np.sign(run.sliding), np.sign(runs[0].sliding))
+    d1 = np.max(np.abs(runs[0].state - runs[1].state)[:, :3])
+    d2 = np.max(np.abs(runs[1].state - runs[2].state)[:, :3])
+    assert d1 < 1e-8  # stated tolerance: 10 nm / 10 nrad over the 10 s run
+    assert 8.0 < d1 / d2 < 32.0
+
+
+def test_array_ops_equal_scalar_ops():
+    rng = np.random.default_rng(7)
+    n = 50
+    dm = rng.uniform(-5.0, 5.0, n)
+    di = rng.uniform(-0.1, 0.1, n)
+    states = rng.uniform(-2.0, 2.0, (n, 6))
+    u = rng.uniform(-200.0, 200.0, (n, 3))
+    batch = PlantModel.from_config(CONFIG, dm, di)
+    d_arr = state_derivative(batch, tuple(states.T), tuple(u.T), ARRAY)
+    z_arr = integrate_zoh(batch, tuple(states.T), tuple(u.T), 2e-3, 2, ARRAY)
+    for i in range(n):
+        single = PlantModel.from_config(CONFIG, float(dm[i]), float(di[i]))
+        s, ui = tuple(states[i]), tuple(u[i])
+        np.testing.assert_allclose([c[i] for c in d_arr], state_derivative(single, s, ui, SCALAR),
+                                   rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose([c[i] for c in z_arr],
+                                   integrate_zoh(single, s, ui, 2e-3, 2, SCALAR),
+                                   rtol=1e-13, atol=1e-13)
+
+
+def test_substeps_for():
+    assert substeps_for(1e-3, 1e-3) == 1  # despite 0.001 / 0.001 rounding
+    assert substeps_for(4e-3, 1e-3) == 4
+    assert substeps_for(2.5e-3, 1e-3) == 3  # none longer than the limit

@@ -1,0 +1,125 @@
+"""Tests of the Monte Carlo tools: Clopper-Pearson bounds, draws in (12), the band."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from omni_msgs_config.params import Config
+from omni_relay_controller.relay_law import sliding_variables
+from omni_relay_controller.theorem1 import in_initial_region
+from omni_sim_plant.monte_carlo import (binomial_sf, clopper_pearson, clopper_pearson_lower,
+                                        draw_runs, run_monte_carlo, sampling_band, tail_bound)
+
+CONFIG = Config()
+
+
+@pytest.mark.parametrize('k, n', [(0, 1), (1, 1), (0, 10), (3, 10), (9, 10), (10, 10),
+                                  (995, 1000), (1000, 1000), (1, 5000)])
+def test_clopper_pearson_matches_scipy(k, n):
+    # scipy's exact binomial interval is the independent implementation.
+    ci = stats.binomtest(k, n).proportion_ci(0.95, method='exact')
+    low, high = clopper_pearson(k, n, 0.95)
+    assert low == pytest.approx(ci.low, abs=1e-10)
+    assert high == pytest.approx(ci.high, abs=1e-10)
+    # One-sided lower bound: the alpha quantile of Beta(k, n - k + 1).
+    expected = 0.0 if k == 0 else stats.beta.ppf(0.05, k, n - k + 1)
+    assert clopper_pearson_lower(k, n, 0.95) == pytest.approx(expected, abs=1e-10)
+
+
+def test_clopper_pearson_closed_forms():
+    # All successes: P(X = n | p) = p^n = alpha, so p = alpha^(1/n); 0.05^(1/10) by hand
+    # is exp(ln(0.05) / 10) = exp(-0.29957) = 0.74113.
+    assert clopper_pearson_lower(10, 10) == pytest.approx(0.74113, abs=1e-5)
+    assert clopper_pearson(10, 10) == pytest.approx((0.025 ** 0.1, 1.0))
+    # 1000 / 1000: the "rule of three" says about 1 - 3/n.
+    assert clopper_pearson_lower(1000, 1000) == pytest.approx(1.0 - 3.0 / 1000, abs=2e-4)
+
+
+def test_binomial_sf_matches_scipy():
+    for k, n, p in [(1, 10, 0.3), (5, 10, 0.5), (990, 1000, 0.99), (3, 3, 0.2), (0, 4, 0.5)]:
+        assert binomial_sf(k, n, p) == pytest.approx(stats.binom.sf(k - 1, n, p), rel=1e-10)
+
+
+@pytest.mark.parametrize('args', [(0, 0), (5, 4), (-1, 3), (1, 2, 1.0)])
+def test_clopper_pearson_rejects_bad_counts(args):
+    with pytest.raises(ValueError):
+        clopper_pearson(*args)
+
+
+def test_draws_lie_in_region_12_and_the_bounds():
+    g, region = CONFIG.gains, CONFIG.theorem
+    draws = draw_runs(CONFIG, 4000, np.random.default_rng(11))
+    x, rates = draws.initial_error, draws.initial_velocity_error
+    assert np.all(in_initial_region(tuple(x.T), tuple(rates.T), g, region))
+    # The boxes of (16), recomputed here: z = v x + mu x'.
+    z = np.array(sliding_variables(tuple(x.T), tuple(rates.T), g)).T
+    assert np.all(np.abs(x[:, :2]) < region.delta_translation)
+    assert np.all(np.abs(z[:, :2]) < region.delta_translation)
+    assert np.all(np.abs(x[:, 2]) < region.delta_rotation)
+    assert np.all(np.abs(z[:, 2]) < region.delta_rotation)
+    assert np.all(np.abs(draws.delta_mass) < CONFIG.uncertainty.delta_mass_bound)
+    assert np.all(np.abs(draws.delta_inertia) < CONFIG.uncertainty.delta_inertia_bound)
+    # Uniform: the box is filled (each coordinate reaches 95 % of its range), mean ~ 0.
+    assert np.all(np.max(np.abs(x), axis=0) > 0.95 * np.array([1.0, 1.0, 1.0]))
+    assert np.all(np.abs(np.mean(z, axis=0)) < 0.05)
+
+
+def test_draws_are_reproducible_from_the_seed():
+    a = draw_runs(CONFIG, 50, np.random.default_rng(5))
+    b = draw_runs(CONFIG, 50, np.random.default_rng(5))
+    c = draw_runs(CONFIG, 50, np.random.default_rng(6))
+    assert np.array_equal(a.initial_error, b.initial_error)
+    assert np.array_equal(a.delta_mass, b.delta_mass)
+    assert not np.array_equal(a.initial_error, c.initial_error)
+
+
+def test_sampling_band_by_hand():
+    # READING.md's derived values: m = 20.43304, m_d = 0.43304, h = 205.911, c_F = 73.5,
+    # kappa = 5.739 N/V, 2L^2h = 18.596; I = 0.34011. Circle (26): r w = 0.4, r w^2 = 0.32,
+    # varpi = pi/6. D1 = 25.43304 * 0.32 + 205.911 * 0.4 + (0.43304 pi/6 + 73.5) * 0.4
+    # = 8.1386 + 82.3644 + 29.4907 = 119.994 N; D3 = 18.596 * pi/6 = 9.737 N*m.
+    band = sampling_band(CONFIG, 1000.0)
+    assert band.disturbance[0] == pytest.approx(119.994, rel=1e-4)
+    assert band.disturbance[2] == pytest.approx(9.737, rel=1e-3)
+    step1 = 3.5 * (5.739 * 30.0 + 119.994) * 1e-3 / (20.43304 - 5.0)
+    step3 = 2.0 * (5.739 * 5.0 + 9.737) * 1e-3 / (0.34011 - 0.1)
+    assert band.step[0] == pytest.approx(step1, rel=1e-3)
+    assert band.step[2] == pytest.approx(step3, rel=1e-3)
+    assert band.position == pytest.approx(math.sqrt(2.0) * step1 / 1.05, rel=1e-3)
+    assert band.heading == pytest.approx(step3 / 1.05, rel=1e-3)
+    # Linear in the period.
+    assert sampling_band(CONFIG, 250.0).position == pytest.approx(4.0 * band.position)
+
+
+def test_tail_bound():
+    # delta1 exp(-v t / mu1) at t = 25 s: exp(-1.05 * 25 / 3.5) = exp(-7.5) = 5.53e-4.
+    assert tail_bound(CONFIG, 25.0)[0] == pytest.approx(5.5308e-4, rel=1e-4)
+
+
+def test_small_monte_carlo_is_reproducible_and_converges():
+    # 6 runs x 12 s at 1 kHz, window the last 2 s: the paper's claim, every run converges
+    # into the band (it could fail: the newton reading below does not).
+    kwargs = dict(seed=3, duration=12.0, control_rate=1000.0, window=2.0)
+    a = run_monte_carlo(CONFIG, 6, **kwargs).as_dict()
+    b = run_monte_carlo(CONFIG, 6, **kwargs).as_dict()
+    for result in (a, b):
+        result.pop('wall_time_s')
+    assert a == b
+    assert a['successes'] == 6 and a['success_rate'] == 1.0
+    assert a['lower_bound'] == pytest.approx(0.05 ** (1 / 6))
+    assert a['worst']['max_position_error'] == a['max_position_error']['max'] or \
+        a['worst']['max_heading_error'] == a['max_heading_error']['max']
+
+
+def test_monte_carlo_of_the_newton_reading_fails(repo_root):
+    from omni_msgs_config.params import load_config
+    config = load_config(repo_root / 'config' / 'paper_newton.yaml')
+    result = run_monte_carlo(config, 4, seed=1, duration=12.0, control_rate=500.0, window=2.0)
+    assert result.success_rate < 1.0
+
+
+def test_window_must_fit_the_run():
+    with pytest.raises(ValueError):
+        run_monte_carlo(CONFIG, 2, duration=2.0, window=2.0)

@@ -1,0 +1,108 @@
+"""Tests of the ``simulate`` command line (omni_sim_plant.simulate_cli)."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from omni_sim_plant.simulate_cli import main
+
+METRIC_KEYS = {'rms_position_error', 'rms_heading_error', 'max_position_error',
+               'max_heading_error', 'wall_time_s', 'real_time_factor', 'settling_time',
+               'control_effort', 'chattering', 'saturation_share', 'config', 'settings', 'band'}
+
+
+def _run_main(argv, capsys):
+    """Call main() and return (exit status, stdout, stderr)."""
+    try:
+        status = main(argv)
+    except SystemExit as error:
+        status = error.code
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_json_to_stdout_has_the_metrics_and_settings(capsys):
+    status, out, err = _run_main(['--duration', '0.5', '--control-rate', '500', '--initial-error',
+                                  '0.1', '0.0', '-0.1', '--delta-mass', '2', '--json', '-'],
+                                 capsys)
+    assert status == 0
+    data = json.loads(out)
+    assert METRIC_KEYS <= set(data)
+    assert data['config'] == 'default'
+    settings = data['settings']
+    assert settings['duration_s'] == 0.5 and settings['control_rate_hz'] == 500.0
+    assert settings['initial_error'] == [0.1, 0.0, -0.1]
+    assert settings['initial_velocity_error'] == [0.0, 0.0, 0.0]
+    assert settings['delta_mass'] == 2.0
+    assert data['real_time_factor'] == pytest.approx(0.5 / data['wall_time_s'])
+    assert err == ''  # no progress bar with --json -
+
+
+def test_csv_columns_and_rows(tmp_path, capsys):
+    path = tmp_path / 'run.csv'
+    status, out, _ = _run_main(['--duration', '0.2', '--csv', str(path)], capsys)
+    assert status == 0 and 'position error' in out
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0] == ['t', 'xi', 'eta', 'psi', 'xi_ref', 'eta_ref', 'psi_ref', 'u1', 'u2', 'u3',
+                       'tau1', 'tau2', 'tau3']
+    assert len(rows) == 1 + 200  # 0.2 s at the default 1 kHz
+    first = [float(v) for v in rows[1]]
+    # Default initial error (0.3, -0.2, 0.3) on circle (26) at t = 0: (0, -0.5, 0).
+    assert first[:7] == pytest.approx([0.0, 0.3, -0.7, 0.3, 0.0, -0.5, 0.0])
+    assert float(rows[2][0]) == pytest.approx(1e-3)
+
+
+def test_plot_file_is_a_png(tmp_path, capsys):
+    path = tmp_path / 'run.png'
+    status, _, _ = _run_main(['--duration', '0.3', '--plot', str(path)], capsys)
+    assert status == 0
+    assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert path.stat().st_size > 20000
+
+
+@pytest.mark.parametrize('argv, words', [
+    (['--control-rate', '0'], 'control_rate'),
+    (['--control-rate', 'nan'], 'finite'),
+    (['--duration', '-1'], 'duration'),
+    (['--initial-error', '0', 'inf', '0'], 'finite'),
+    (['--config', '/nonexistent/config.yaml'], 'cannot read'),
+    (['--duration', 'abc'], 'invalid float'),
+    (['--monte-carlo', '0'], 'monte-carlo'),
+    (['--monte-carlo', '3', '--delta-mass', '1'], 'not used with --monte-carlo'),
+    (['--duration', '0.1', '--json', '/nonexistent/dir/x.json'], 'cannot write'),
+    (['--duration', '1', '--delta-mass', '-30'], 'm + dm'),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
+    status, _, err = _run_main(argv, capsys)
+    assert status == 2
+    assert err.count('\n') == 1 and err.startswith('simulate: error:')
+    assert words in err
+    assert 'Traceback' not in err
+
+
+def test_bad_config_file_through_the_console_script(tmp_path, repo_root):
+    # A real process: exit status and stderr as a user sees them.
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('gains:\n  v: -1\n')
+    proc = subprocess.run([sys.executable, '-m', 'omni_sim_plant.simulate_cli', '--config',
+                           str(bad)], capture_output=True, text=True, timeout=60,
+                          cwd=repo_root)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith('simulate: error:') and 'gains.v' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+
+
+def test_monte_carlo_json(capsys):
+    status, out, _ = _run_main(['--monte-carlo', '3', '--duration', '2', '--window', '0.5',
+                                '--control-rate', '500', '--seed', '4', '--json', '-'], capsys)
+    assert status == 0
+    data = json.loads(out)
+    assert {'success_rate', 'runs', 'worst', 'band', 'lower_bound', 'interval',
+            'wall_time_s', 'successes', 'settings'} <= set(data)
+    assert data['runs'] == 3 and data['settings']['seed'] == 4
+    assert {'delta_mass', 'delta_inertia', 'initial_error', 'max_position_error',
+            'max_heading_error'} <= set(data['worst'])

@@ -1,0 +1,109 @@
+"""TrajectoryReference: Hermite interpolation, hold, yaw unwrapping, validation.
+
+Expected values: closed forms. A cubic Hermite segment reproduces any cubic exactly
+when given its positions and derivatives at the ends, so a cubic path is the exact
+check; the circle (26) checks the ~h^4 error the issue quotes.
+"""
+
+import math
+
+import pytest
+
+from omni_msgs_config.params import ReferenceSpec
+from omni_msgs_config.references import Circle
+from omni_relay_controller.trajectory import (NON_INCREASING_TIME, NOT_FINITE,
+                                              TrajectoryError, TrajectoryReference,
+                                              UNEQUAL_SIZES)
+
+MS = 1_000_000
+
+
+def cubic(t):
+    """p(t) = 1 + 2t - t^2 + 0.5 t^3 and its derivatives (per axis, same for all)."""
+    return 1 + 2 * t - t * t + 0.5 * t ** 3, 2 - 2 * t + 1.5 * t * t, -2 + 3 * t
+
+
+def cubic_points(times_s):
+    return [(cubic(t)[0],) * 3 for t in times_s], [(cubic(t)[1],) * 3 for t in times_s]
+
+
+def test_hermite_reproduces_a_cubic_exactly():
+    times = [0.0, 0.3, 0.5, 1.2]
+    pos, vel = cubic_points(times)
+    traj = TrajectoryReference(0, [int(t * 1e9) for t in times], pos, vel)
+    for t in (0.1, 0.3, 0.41, 0.77, 1.19):
+        sample = traj.sample(int(round(t * 1e9)))
+        p, v, a = cubic(t)
+        assert sample.position[0] == pytest.approx(p, abs=1e-12)
+        assert sample.velocity[1] == pytest.approx(v, abs=1e-12)
+        assert sample.acceleration[0] == pytest.approx(a, abs=1e-9)  # from the cubic
+
+
+def test_absolute_time_uses_the_start_stamp():
+    pos, vel = cubic_points([0.0, 1.0])
+    traj = TrajectoryReference(5_000 * MS, [0, 1000 * MS], pos, vel)
+    assert traj.sample(5_500 * MS).position[0] == pytest.approx(cubic(0.5)[0], abs=1e-12)
+    assert traj.end_ns == 6_000 * MS
+
+
+def test_hold_after_last_and_before_first():
+    traj = TrajectoryReference(0, [10 * MS, 20 * MS], [(1, 2, 3), (4, 5, 6)],
+                               [(1, 1, 1), (2, 2, 2)])
+    after = traj.sample(25 * MS)
+    assert after.position == (4.0, 5.0, 6.0) and after.velocity == (0.0, 0.0, 0.0)
+    at_end = traj.sample(20 * MS)
+    assert at_end.velocity == (2.0, 2.0, 2.0)  # the point itself, not the hold
+    before = traj.sample(0)
+    assert before.position == (1.0, 2.0, 3.0) and before.velocity == (0.0, 0.0, 0.0)
+
+
+def test_circle_on_a_10ms_grid_within_1e_9():
+    circle = Circle(ReferenceSpec())
+    traj = TrajectoryReference.from_reference(circle, 0, 10 * MS, 301)
+    worst_p = worst_v = 0.0
+    for k in range(0, 3000, 7):
+        t_ns = k * MS
+        exact, got = circle.sample(t_ns * 1e-9), traj.sample(t_ns)
+        worst_p = max(worst_p, *(abs(a - b) for a, b in zip(exact.position, got.position)))
+        worst_v = max(worst_v, *(abs(a - b) for a, b in zip(exact.velocity, got.velocity)))
+    # Error bounds of cubic Hermite interpolation (e.g. Birkhoff & Priver 1967):
+    # |f - p| <= h^4/384 max|f''''| and |f' - p'| <= sqrt(3)/216 h^3 max|f''''|, with
+    # h = 0.01 s and max|f''''| = r omega^4 = 0.2048 m/s^4: 5.33e-12 m and 1.64e-9 m/s.
+    # Both are nearly attained (the circle's f'''' is extremal at some samples).
+    d4 = 0.5 * 0.8 ** 4
+    assert worst_p <= 1.001 * 0.01 ** 4 / 384 * d4
+    assert worst_v <= 1.001 * math.sqrt(3) / 216 * 0.01 ** 3 * d4
+
+
+def test_yaw_is_unwrapped_between_points():
+    # Yaw 3.0 then -3.0 (wrapped): the short way is +0.283 rad, through pi.
+    traj = TrajectoryReference(0, [0, 1000 * MS], [(0, 0, 3.0), (0, 0, -3.0)],
+                               [(0, 0, 0), (0, 0, 0)])
+    assert traj.positions[1][2] == pytest.approx(2 * math.pi - 3.0)
+    mid = traj.sample(500 * MS).position[2]
+    assert mid == pytest.approx(math.pi)  # half way, by symmetry of the Hermite basis
+
+
+@pytest.mark.parametrize('kwargs, cause', [
+    ({'velocities': [(0, 0, 0)]}, UNEQUAL_SIZES),
+    ({'accelerations': [(0, 0, 0)]}, UNEQUAL_SIZES),
+    ({'times': [0, 0]}, NON_INCREASING_TIME),
+    ({'times': [10, 5]}, NON_INCREASING_TIME),
+    ({'positions': [(0, 0, 0), (math.nan, 0, 0)]}, NOT_FINITE),
+    ({'velocities': [(0, 0, 0), (0, math.inf, 0)]}, NOT_FINITE),
+])
+def test_defects_are_named_and_sampling_refuses(kwargs, cause):
+    args = {'times': [0, 10], 'positions': [(0, 0, 0), (1, 1, 1)],
+            'velocities': [(0, 0, 0), (0, 0, 0)], 'accelerations': ()}
+    args.update(kwargs)
+    traj = TrajectoryReference(0, args['times'], args['positions'], args['velocities'],
+                               args['accelerations'])
+    assert not traj.valid and traj.cause == cause and traj.defect
+    with pytest.raises(TrajectoryError):
+        traj.sample(0)
+
+
+def test_given_accelerations_are_interpolated_linearly():
+    traj = TrajectoryReference(0, [0, 10 * MS], [(0, 0, 0), (0, 0, 0)],
+                               [(0, 0, 0), (0, 0, 0)], [(1, 2, 3), (3, 4, 5)])
+    assert traj.sample(5 * MS).acceleration == pytest.approx((2, 3, 4))
