@@ -48,17 +48,17 @@ def _make_echo_node(rclpy_node_cls, context, name='pingpong_echo'):
     return node
 
 
-def echo_main() -> int:
+def echo_main(executor_kind='single') -> int:
     """Child process: run the echo node until SIGINT."""
     if 'ROS_DOMAIN_ID' not in os.environ:  # started by hand rather than by run_pingpong
         common.claim_ros_domain()
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     rclpy.init()
     node = _make_echo_node(Node, None)
-    executor = SingleThreadedExecutor()
+    executor = common.make_executor(executor_kind)
     executor.add_node(node)
     try:
         executor.spin()
@@ -71,27 +71,29 @@ def echo_main() -> int:
     return 0
 
 
-def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0) -> dict:
+def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0,
+                 executor_kind='single') -> dict:
     """Measure ``round_trips`` Odometry -> JointState round trips; return latency stats.
 
     mode 'processes': the echo side is a child process (as plant and controller are);
     'inprocess': both nodes in this process, one executor (as the lockstep harness).
+    ``executor_kind``: 'single' (SingleThreadedExecutor, as the nodes) or 'events'.
     Returns round trips per second and p50/p99/max of the round-trip time in ms.
     """
     common.claim_ros_domain()
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
     child = None
     if mode == 'processes':
-        child = common.start_process([sys.executable, __file__, '--role', 'echo'])
+        child = common.start_process([sys.executable, __file__, '--role', 'echo',
+                                      '--executor', executor_kind])
     context = Context()
     rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = common.make_executor(executor_kind, context)
     try:
         node = Node('pingpong_ping', context=context)
         executor.add_node(node)
@@ -136,7 +138,7 @@ def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0) -
         rclpy.try_shutdown(context=context)
         if child is not None:
             common.stop_process(child)
-    return {'mode': mode, 'round_trips': round_trips,
+    return {'mode': mode, 'executor': executor_kind, 'round_trips': round_trips,
             'round_trips_per_s': round_trips / elapsed,
             'rtt_ms': common.percentiles(rtts, 1e3)}
 
@@ -155,21 +157,25 @@ def main(argv=None) -> int:
     parser.add_argument('--role', choices=['ping', 'echo'], default='ping',
                         help='echo: the child side (started by the ping side)')
     parser.add_argument('--mode', choices=['processes', 'inprocess'], default='processes')
+    parser.add_argument('--executor', choices=['single', 'events'], default='single',
+                        help='single: SingleThreadedExecutor (as the nodes); events: '
+                        'rclpy.experimental.EventsExecutor')
     parser.add_argument('--round-trips', type=int, default=2000)
     parser.add_argument('--warmup', type=int, default=200)
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--json', action='store_true', help='print the runs as JSON')
     args = parser.parse_args(argv)
     if args.role == 'echo':
-        return echo_main()
+        return echo_main(args.executor)
     if args.round_trips < 1 or args.repeats < 1 or args.warmup < 0:
         parser.error('--round-trips and --repeats must be >= 1, --warmup >= 0')
-    runs = [run_pingpong(args.round_trips, args.warmup, args.mode)
-            for _ in range(args.repeats)]
+    runs = [run_pingpong(args.round_trips, args.warmup, args.mode,
+                         executor_kind=args.executor) for _ in range(args.repeats)]
     summary = summarize(runs)
     if args.json:
         print(json.dumps({'runs': runs, 'median': summary}, indent=2))
-    print(f"ping-pong ({args.mode}, Odometry -> JointState, {args.round_trips} round trips, "
+    print(f"ping-pong ({args.mode}, {args.executor} executor, Odometry -> JointState, "
+          f"{args.round_trips} round trips, "
           f"median of {args.repeats}): {summary['round_trips_per_s']:.0f} round trips/s, "
           f"RTT p50 {summary['rtt_p50_ms']:.3f} ms, p99 {summary['rtt_p99_ms']:.3f} ms")
     return 0

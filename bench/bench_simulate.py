@@ -99,18 +99,19 @@ def main(argv=None) -> int:
 
     fast, fast_cpu, generic = [], [], []
     for _ in range(args.repeats):
-        cpu = time.process_time()
-        fast.append(simulate(config, duration=args.duration).wall_time_s)
+        # Wall and CPU time of the whole call (set-up, loop, the arrays at the end).
+        wall, cpu = time.perf_counter(), time.process_time()
+        simulate(config, duration=args.duration)
         fast_cpu.append(time.process_time() - cpu)
+        fast.append(time.perf_counter() - wall)
         generic.append(generic_loop(config, args.duration)[0])
     fast_s, generic_s = statistics.median(fast), statistics.median(generic)
-    # CPU time of the whole call (loop plus the arrays at the end): on a shared machine
-    # it shows what one core does when it is not taken away by other processes.
     cpu_s = statistics.median(fast_cpu)
     print(f'(a) {args.duration:g} s at {rate:g} Hz: simulate() {fast_s:.3f} s wall = '
-          f'{args.duration / fast_s:.1f}x real time ({cpu_s:.3f} s CPU = '
-          f'{args.duration / cpu_s:.1f}x); generic _step loop {generic_s:.3f} s = '
-          f'{args.duration / generic_s:.1f}x; speed-up {generic_s / fast_s:.2f}x')
+          f'{args.duration / fast_s:.1f}x real time (best {args.duration / min(fast):.1f}x; '
+          f'CPU {cpu_s:.3f} s = {args.duration / cpu_s:.1f}x); generic _step loop '
+          f'{generic_s:.3f} s = {args.duration / generic_s:.1f}x; speed-up '
+          f'{generic_s / fast_s:.2f}x')
 
     short = [simulate(config, duration=args.ivp_duration) for _ in range(args.repeats)]
     short_s = statistics.median(r.wall_time_s for r in short)
@@ -133,6 +134,7 @@ def main(argv=None) -> int:
     figures = {'duration_s': args.duration, 'control_rate_hz': rate, 'repeats': args.repeats,
                'simulate_wall_s': fast_s, 'real_time_factor': args.duration / fast_s,
                'simulate_cpu_s': cpu_s, 'real_time_factor_cpu': args.duration / cpu_s,
+               'real_time_factor_best': args.duration / min(fast),
                'generic_wall_s': generic_s, 'speedup_vs_generic': generic_s / fast_s,
                'ivp_duration_s': args.ivp_duration, 'ivp_wall_s': ivp_med,
                'simulate_short_wall_s': short_s, 'ivp_ratio': ivp_med / short_s,

@@ -105,6 +105,19 @@ def wait_until(predicate, timeout, spin=None, period=0.01) -> bool:
     return predicate()
 
 
+def make_executor(kind='single', context=None):
+    """Return rclpy's SingleThreadedExecutor ('single', what the nodes use) or 'events'.
+
+    'events' is rclpy.experimental.EventsExecutor (C++, in this rclpy 7.1 wheel), to
+    show how much of a loop's cost is the Python executor's own.
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
 # --------------------------------------------------------------------------- the nodes
 
 def ros_value(value) -> str:

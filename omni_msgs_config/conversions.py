@@ -167,7 +167,7 @@ def _twist(triple) -> Twist:
 
 def reference_to_trajectory(reference: TrajectoryReference, stamp_ns: int | None = None,
                             joint_name: str = BASE_JOINT) -> MultiDOFJointTrajectory:
-    """TrajectoryReference -> MultiDOFJointTrajectory (header.stamp = its start)."""
+    """Encode a TrajectoryReference as MultiDOFJointTrajectory (header.stamp: its start)."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = ns_to_stamp(reference.start_ns if stamp_ns is None else stamp_ns)
     msg.header.frame_id = reference.frame_id
@@ -217,6 +217,8 @@ def joint_state_to_torques(msg, wheel_names: Sequence[str]) -> tuple:
     if names:
         if len(names) != len(effort):
             raise CommandError(WRONG_SIZE, f'{len(names)} names but {len(effort)} efforts')
+        if len(names) != len(wheel_names):
+            raise CommandError(WRONG_SIZE, f'{len(names)} joints for {len(wheel_names)} wheels')
         by_name = dict(zip(names, effort))
         missing = [n for n in wheel_names if n not in by_name]
         extra = [n for n in names if n not in wheel_names]
@@ -239,7 +241,7 @@ def torques_to_commands(torques: Sequence[float]) -> Float64MultiArray:
 
 
 def command_to_controller_state(command: Command) -> Float64MultiArray:
-    """A command and its law output -> controller_state (contract.CONTROLLER_STATE_FIELDS).
+    """Encode a command and its law output as controller_state (CONTROLLER_STATE_FIELDS).
 
     Values the law did not compute (a zero-torque command) are NaN.
     """
@@ -275,7 +277,7 @@ def diagnostic_status(name: str, level, message: str, values: Mapping[str, objec
 
 
 def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
-    """A DiagnosticArray of the given statuses."""
+    """Wrap the statuses in a stamped DiagnosticArray."""
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.status = list(statuses)

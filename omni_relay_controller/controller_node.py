@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -145,7 +146,7 @@ class ControllerNode(Node):
                                f'{"holds" if self.theorem_satisfied else "fails"}')
 
     def now_ns(self) -> int:
-        """The node clock (sim time under use_sim_time) in ns."""
+        """Return the node clock (sim time under use_sim_time) in ns."""
         return self.get_clock().now().nanoseconds
 
     def _log_once(self, key: str, text: str):
@@ -205,6 +206,8 @@ class ControllerNode(Node):
             stamp, self.tracker.zero_torques, self.wheel_names))
         if self.commands_pub is not None:
             self.commands_pub.publish(conversions.torques_to_commands(self.tracker.zero_torques))
+        # Reliable delivery before the process goes: wait (bounded) for the acks.
+        self.torque_pub.wait_for_all_acked(Duration(seconds=1.0))
         self.get_logger().info(f'published zero torques ({reason})')
 
     def safe_stop_state(self) -> str:

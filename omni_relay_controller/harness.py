@@ -150,3 +150,63 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
         torques=np.array([a[2] for a in applied]),
         engaged=np.array([bool(c and c.engaged) for c in rows]),
         wall_time_s=wall, control_rate=rate, counters=counters)
+
+
+def run_realtime(config: Config | None = None, wall_duration_s: float = 4.0, *,
+                 controller_parameters: Mapping | None = None,
+                 plant_parameters: Mapping | None = None,
+                 reference_parameters: Mapping | None = None,
+                 namespace: str = '') -> dict:
+    """Run the three nodes in real time (wall clock) in one executor; return counts.
+
+    The controller runs on its timer, the plant on its own; nothing is paced by the
+    other. Returns the number of commands, engaged commands, zero-torque reasons,
+    plant steps and the final position and heading errors of the last engaged command.
+    """
+    from omni_sim_plant.plant_node import PlantNode, PLANT_SECTIONS
+    from omni_sim_plant.reference_node import ReferenceNode
+
+    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
+
+    config = config or Config()
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes, executor = [], None
+    try:
+        common = {'context': context, 'namespace': namespace}
+        nodes.append(ReferenceNode(parameter_overrides=_overrides({
+            **_section_values(config, ('reference',)), **(reference_parameters or {})}),
+            **common))
+        controller = ControllerNode(parameter_overrides=_overrides({
+            **_section_values(config, CONTROLLER_SECTIONS), **(controller_parameters or {})}),
+            **common)
+        nodes.append(controller)
+        plant = PlantNode(parameter_overrides=_overrides({
+            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'realtime',
+            **(plant_parameters or {})}), **common)
+        nodes.append(plant)
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        commands = []
+        controller.command_listeners.append(commands.append)
+        started = time.monotonic()
+        while time.monotonic() - started < wall_duration_s:
+            executor.spin_once(timeout_sec=0.01)
+        wall = time.monotonic() - started
+        engaged = [c for c in commands if c.engaged]
+        last = engaged[-1].output.errors if engaged else (np.nan,) * 3
+        return {'wall_s': wall, 'commands': len(commands), 'engaged': len(engaged),
+                'commands_per_s': len(commands) / wall,
+                'zero_reasons': dict(controller.tracker.zero_reasons),
+                'plant_steps': plant.counters['steps'],
+                'plant_steps_per_s': plant.counters['steps'] / wall,
+                'final_position_error': float(np.hypot(last[0], last[1])),
+                'final_heading_error': float(last[2])}
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)

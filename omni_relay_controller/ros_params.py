@@ -44,7 +44,7 @@ def _parameter_type(default) -> int:
 
 def descriptor_for(name: str, fld: dataclasses.Field, read_only: bool = False
                    ) -> ParameterDescriptor:
-    """ParameterDescriptor of one dataclass field: description with unit, range, read_only."""
+    """Build the ParameterDescriptor of a field: description with unit, range, read_only."""
     meta = fld.metadata
     unit = meta.get('unit') or ''
     text = meta.get('description', '') + (f' [{unit}]' if unit else '')
@@ -68,14 +68,14 @@ def descriptor_for(name: str, fld: dataclasses.Field, read_only: bool = False
 
 
 def _plain(value: Any) -> Any:
-    """A parameter value as the dataclasses take it (arrays become lists)."""
+    """Return a parameter value as the dataclasses take it (arrays become lists)."""
     if isinstance(value, (str, bytes, bool, int, float)) or value is None:
         return value
     return list(value)
 
 
 def _ros_value(default, value):
-    """A validated dataclass value as rclpy declares it (tuples -> lists)."""
+    """Return a validated dataclass value as rclpy declares it (tuples -> lists)."""
     return list(value) if isinstance(default, tuple) else value
 
 
@@ -151,7 +151,7 @@ class NodeParameters:
         return value
 
     def _validate(self, parameters: Sequence[Parameter]):
-        """New (config, settings) with the changes applied; ConfigError if invalid."""
+        """Return (config, settings, names) with the changes applied; ConfigError if invalid."""
         config_updates: dict[str, dict] = {}
         settings_values = self.settings.to_mapping()
         names = []

@@ -159,7 +159,7 @@ class TrackingController:
         return Verdict(True, ACCEPTED)
 
     def odometry_age_ns(self, now_ns: int) -> int | None:
-        """now - stamp of the held odometry sample, or None without one."""
+        """Return now - stamp of the held odometry sample, or None without one."""
         return None if self.odometry is None else int(now_ns) - self.odometry.stamp_ns
 
     def command(self, now_ns: int) -> Command:

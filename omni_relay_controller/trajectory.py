@@ -110,7 +110,7 @@ class TrajectoryReference:
         return self.cause is None
 
     def started_at(self, start_ns: int) -> 'TrajectoryReference':
-        """The same points with another start time (a zero stamp means "start on receipt")."""
+        """Return the same points with another start time (for a zero "start now" stamp)."""
         copy = object.__new__(TrajectoryReference)
         copy.__dict__.update(self.__dict__)
         copy.start_ns = int(start_ns)
@@ -171,11 +171,15 @@ class TrajectoryReference:
 
     @classmethod
     def from_reference(cls, reference: Reference, start_ns: int, step_ns: int,
-                       count: int, frame_id: str = 'odom') -> 'TrajectoryReference':
-        """``count`` points of a core reference (3) on the grid start_ns + i * step_ns."""
+                       count: int, frame_id: str = 'odom', origin_ns: int = 0
+                       ) -> 'TrajectoryReference':
+        """``count`` points of a core reference (3) on the grid start_ns + i * step_ns.
+
+        The reference's own time is t - ``origin_ns`` (its t = 0 happens at origin_ns).
+        """
         if step_ns <= 0 or count < 1:
             raise ValueError(f'need step_ns > 0 and count >= 1, got {step_ns}, {count}')
         times = [i * step_ns for i in range(count)]
-        samples = [reference.sample((start_ns + t) * 1e-9) for t in times]
+        samples = [reference.sample((start_ns + t - origin_ns) * 1e-9) for t in times]
         return cls(start_ns, times, [s.position for s in samples],
                    [s.velocity for s in samples], [s.acceleration for s in samples], frame_id)

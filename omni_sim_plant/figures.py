@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from omni_msgs_config.params import ConfigError, Config, load_config
+from omni_relay_controller.relay_law import sigma_generalized
 from omni_relay_controller.theorem1 import in_initial_region
 
 from .monte_carlo import sampling_band
@@ -66,11 +67,19 @@ def mass_extremes(config: Config, out: Path, name: str, duration: float) -> None
         runs.append((f'dm = {dm:+g} kg', result))
         print(_line(f'dm = {dm:+g} kg', c, result))
     band = sampling_band(base)
-    print(f'  sampling band (conservative): position {band.position * 1e3:.1f} mm, heading '
-          f'{band.heading:.3f} rad')
+    if band.relay_dominates:
+        print(f'  sampling band (conservative): position {band.position * 1e3:.1f} mm, heading '
+              f'{band.heading:.3f} rad')
+    else:
+        print(f'  no sampling band: sigma (N, N, N*m) {tuple(round(s, 2) for s in _sigma(base))}'
+              f' does not exceed the disturbance D {tuple(round(d, 2) for d in band.disturbance)}')
     plot_runs(runs, out / name, title=f'{base.name} ({base.gains.sigma_unit} reading): circle '
               f'(26), {base.simulation.control_rate:g} Hz, x(0) = {INITIAL_ERROR}',
-              band=(band.position, band.heading))
+              band=(band.position, band.heading) if band.relay_dominates else None)
+
+
+def _sigma(config: Config) -> tuple:
+    return sigma_generalized(config.gains, config.coefficients.kappa)
 
 
 def band_table(config: Config, out: Path, duration: float = 40.0) -> None:

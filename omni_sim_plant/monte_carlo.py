@@ -31,7 +31,8 @@ constant mu_i / v, hence
 The position band is sqrt(band_1^2 + band_2^2) and the heading band band_3. The bound is
 conservative: it takes the worst mass, the largest disturbance and a z that sits at its
 extreme for ever, while the low-pass actually sees the mean of the toggling z.
-``docs/simulation.md`` compares it with the measured band (about 7-16x smaller).
+``docs/simulation.md`` compares it with the measured band (3-5x smaller in heading,
+16x in position).
 
 The exponential tail: on z = 0 the error decays like exp(-v t / mu_i) (mu1 / v = 3.3 s
 for the default gains), so a run from |x| ~ 1 m still carries ~1 mm at t = 25 s. The
@@ -53,15 +54,19 @@ from omni_relay_controller.theorem1 import in_initial_region, theorem_inputs
 
 from .simulator import simulate_batch
 
+#: Largest memory the batch may keep for the window's errors (bytes).
+MAX_KEPT_BYTES = 2e9
+
 # ---------------------------------------------------------------------------------------
 # Exact binomial confidence bounds (Clopper-Pearson), without scipy at run time
 # ---------------------------------------------------------------------------------------
 
 
-def _log_binomial_pmf(j: int, n: int, p: float) -> float:
-    """Return log P(X = j) for X ~ Binomial(n, p), 0 < p < 1."""
-    return (math.lgamma(n + 1) - math.lgamma(j + 1) - math.lgamma(n - j + 1)
-            + j * math.log(p) + (n - j) * math.log1p(-p))
+def _log_binomial_coefficients(k: int, n: int) -> np.ndarray:
+    """Return log C(n, j) for j = k..n, by the recurrence C(n, j+1) = C(n, j) (n-j)/(j+1)."""
+    j = np.arange(k, n)
+    first = math.lgamma(n + 1) - math.lgamma(k + 1) - math.lgamma(n - k + 1)
+    return first + np.concatenate(([0.0], np.cumsum(np.log(n - j) - np.log(j + 1))))
 
 
 def binomial_sf(k: int, n: int, p: float) -> float:
@@ -74,9 +79,10 @@ def binomial_sf(k: int, n: int, p: float) -> float:
         return 0.0
     if p >= 1.0:
         return 1.0
-    logs = [_log_binomial_pmf(j, n, p) for j in range(k, n + 1)]
-    top = max(logs)
-    return min(1.0, math.exp(top) * math.fsum(math.exp(x - top) for x in logs))
+    j = np.arange(k, n + 1)
+    logs = _log_binomial_coefficients(k, n) + j * math.log(p) + (n - j) * math.log1p(-p)
+    top = float(np.max(logs))
+    return min(1.0, math.exp(top) * math.fsum(np.exp(logs - top).tolist()))
 
 
 def _bisect_increasing(f, target: float, iterations: int = 200) -> float:
@@ -153,6 +159,7 @@ class SamplingBand:
     axis: tuple  # band_i = step_i / v on |x1|, |x2| (m), |x3| (rad)
     position: float  # sqrt(band_1^2 + band_2^2), m
     heading: float  # band_3, rad
+    relay_dominates: bool  # sigma_i > D_i on every axis; without it there is no band
 
     def as_dict(self) -> dict:
         """JSON-ready mapping."""
@@ -164,7 +171,8 @@ def sampling_band(config: Config, control_rate: float | None = None) -> Sampling
 
     step_i = mu_i (sigma_i + D_i) T / M_min with M_min = m - dm0 (i = 1, 2) or I - dI0
     (i = 3), band_i = step_i / v; D_i are the reference-disturbance terms of (8)-(10)
-    (module docstring for the derivation).
+    (module docstring for the derivation). The argument needs sigma_i > D_i (the relay
+    outweighs the disturbance); ``relay_dominates`` says whether that holds.
     """
     rate = config.simulation.control_rate if control_rate is None else float(control_rate)
     period = 1.0 / rate
@@ -178,8 +186,9 @@ def sampling_band(config: Config, control_rate: float | None = None) -> Sampling
     step = (p.mu1 * (s1 + d1) * period / mass_low, p.mu1 * (s2 + d2) * period / mass_low,
             p.mu2 * (s3 + d3) * period / inertia_low)
     axis = tuple(s / p.v for s in step)
+    dominates = s1 > d1 and s2 > d2 and s3 > d3
     return SamplingBand(rate, (d1, d2, d3), step, axis, math.hypot(axis[0], axis[1]),
-                        axis[2])
+                        axis[2], dominates)
 
 
 def tail_bound(config: Config, t: float) -> tuple:
@@ -293,7 +302,8 @@ def run_monte_carlo(config: Config, runs: int, *, seed: int | None = None,
     A run succeeds when over the last ``window`` seconds its largest position error is
     within the position band and its largest heading error within the heading band
     (:func:`sampling_band`, at the run's control rate): "converged into the sampling
-    band". The worst run is the one with the largest error-to-band ratio.
+    band"; where the relay does not outweigh the disturbance (``relay_dominates`` false)
+    no run succeeds. The worst run is the one with the largest error-to-band ratio.
     """
     sim = config.simulation
     seed = sim.seed if seed is None else int(seed)
@@ -302,6 +312,12 @@ def run_monte_carlo(config: Config, runs: int, *, seed: int | None = None,
     window = sim.metrics_window if window is None else float(window)
     if not (math.isfinite(window) and 0.0 < window < duration):
         raise ValueError(f'window must be in (0, duration = {duration:g}) s, got {window:g}')
+    # simulate_batch keeps the window's position and heading errors of every run.
+    kept_bytes = 2 * 8 * runs * int(round(min(window, duration) * rate))
+    if kept_bytes > MAX_KEPT_BYTES:
+        raise ValueError(f'{runs} runs with a {window:g} s window at {rate:g} Hz keep '
+                         f'{kept_bytes / 1e9:.1f} GB of errors (limit '
+                         f'{MAX_KEPT_BYTES / 1e9:g} GB); use fewer runs or a shorter window')
     rng = np.random.default_rng(seed)
     draws = draw_runs(config, runs, rng)
     started = time.perf_counter()
@@ -313,7 +329,8 @@ def run_monte_carlo(config: Config, runs: int, *, seed: int | None = None,
     ratio_pos = batch.max_position_error / band.position
     ratio_head = batch.max_heading_error / band.heading
     ratio = np.maximum(ratio_pos, ratio_head)
-    success = (ratio_pos <= 1.0) & (ratio_head <= 1.0)
+    # Without sigma_i > D_i there is no band to converge into (e.g. the newton reading).
+    success = (ratio_pos <= 1.0) & (ratio_head <= 1.0) & band.relay_dominates
     successes = int(np.sum(success))
     w = int(np.argmax(ratio))
     worst = {

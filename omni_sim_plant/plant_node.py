@@ -22,6 +22,7 @@ keeps running forward, so stamps stay monotonic for the controller.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections import Counter
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from std_srvs.srv import Trigger
 
 from omni_msgs_config import contract, conversions
 from omni_msgs_config.numerics import SCALAR
-from omni_msgs_config.params import _Section, ConfigError, spec
+from omni_msgs_config.params import _Section, ConfigError, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.controller_node import run_node
@@ -46,6 +47,11 @@ from omni_sim_plant.simulator import initial_state
 
 #: Config sections the plant uses: the true robot and the simulated run.
 PLANT_SECTIONS = ('robot', 'wheels', 'plant', 'simulation', 'reference')
+
+
+def flatten_section(section: str) -> list:
+    """Field names of one config section."""
+    return [f.name for f in dataclasses.fields(SECTIONS[section])]
 
 
 @dataclass(frozen=True)
@@ -83,7 +89,12 @@ class PlantNode(Node):
 
     def __init__(self, node_name: str = 'plant', **node_kwargs):
         super().__init__(node_name, **node_kwargs)
-        self.params = NodeParameters(self, PLANT_SECTIONS, PlantSettings)
+        # Rate, sub-step and initial state are fixed for a run; model coefficients, dm,
+        # dI and the torque limit may change at run time.
+        fixed = [f'{section}.{name}' for section in ('simulation', 'reference')
+                 for name in flatten_section(section)]
+        self.params = NodeParameters(self, PLANT_SECTIONS, PlantSettings,
+                                     runtime_read_only=fixed)
         config, settings = self.params.config, self.params.settings
         if len(settings.wheel_names) != config.wheels.count:
             raise ConfigError(f'wheel_names: {len(settings.wheel_names)} names for '
@@ -151,7 +162,7 @@ class PlantNode(Node):
     # --- time --------------------------------------------------------------------
 
     def stamp_ns(self, k: int | None = None) -> int:
-        """Simulated time of period k (lockstep), integer ns."""
+        """Return the simulated time of period k (lockstep) in integer ns."""
         k = self.step_index if k is None else k
         return int(round(k * 1e9 / self.rate))
 

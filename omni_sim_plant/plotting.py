@@ -35,6 +35,10 @@ def plot_runs(runs: Sequence[tuple], path, title: str = '', band: tuple | None =
               mean_window_s: float = 0.05) -> None:
     """Write a 2x2 figure of ``runs`` = [(label, SimulationResult), ...] to ``path``.
 
+    A run is anything with the SimulationResult attributes read here: ``t``, ``state``,
+    ``reference``, ``errors``, ``torques`` and ``control_rate`` (``analyze_bag`` passes
+    recorded runs).
+
     Panels: (a) reference and actual path in the odom plane (xi, eta), as Fig. 2 of the
     paper; (b) position error sqrt(x1^2 + x2^2) and (c) heading error |x3| against time,
     on a log scale so the transient and the steady sampling band both show; (d) wheel

@@ -8,7 +8,8 @@ same grid, the controller's Hermite interpolation gives the same values whicheve
 is in force (interpolation error ~1e-9 at 10 ms, so the relay signs match the offline
 ``simulate``). Transient-local QoS lets a late controller receive the chunk in force.
 A chunk starting at time 0 carries stamp 0, which the contract reads as "start on
-receipt": under simulated time that is 0 too.
+receipt": under simulated time that is 0 too. In real time the reference's t = 0 is the
+grid point at the node's start.
 """
 
 from __future__ import annotations
@@ -56,6 +57,12 @@ class ReferenceNode(Node):
         self.count = int(round(settings.horizon / settings.step)) + 1
         self.reference = make_reference(self.params.config.reference)
         self.published = 0
+        # The reference's t = 0: simulated time 0, or (real time) the grid point at the
+        # node's start, so that a circle starts at its t = 0 pose rather than at the
+        # epoch's seconds.
+        use_sim_time = self.get_parameter('use_sim_time').value
+        now = self.get_clock().now().nanoseconds
+        self.origin_ns = 0 if use_sim_time else (now // self.step_ns) * self.step_ns
         self.pub = self.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
                                          contract.REFERENCE_QOS)
         self.params.listeners.append(self._on_parameters)
@@ -69,9 +76,10 @@ class ReferenceNode(Node):
     def publish_chunk(self):
         """Publish points from the grid time at or before now (one step back) on."""
         now = self.get_clock().now().nanoseconds
-        start = max(0, (now // self.step_ns - 1) * self.step_ns)
+        start = max(self.origin_ns, (now // self.step_ns - 1) * self.step_ns)
         trajectory = TrajectoryReference.from_reference(self.reference, start, self.step_ns,
-                                                        self.count, contract.ODOM_FRAME)
+                                                        self.count, contract.ODOM_FRAME,
+                                                        self.origin_ns)
         self.pub.publish(conversions.reference_to_trajectory(trajectory))
         self.published += 1
 

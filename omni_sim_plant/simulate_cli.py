@@ -159,7 +159,8 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
     out['wall_time_s'] = result.wall_time_s
     out['real_time_factor'] = sim.duration / result.wall_time_s
     out['band'] = band.as_dict()
-    out['within_band'] = bool(metrics['max_position_error'] <= band.position
+    out['within_band'] = bool(band.relay_dominates
+                              and metrics['max_position_error'] <= band.position
                               and metrics['max_heading_error'] <= band.heading)
     if args.csv:
         write_csv(result, args.csv)
@@ -169,7 +170,7 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
                     f'{config.plant.delta_inertia:g} kg*m^2', result)], args.plot,
                   title=f'{config.name}: {config.reference.type}, '
                   f'{sim.control_rate:g} Hz, x(0) = {tuple(sim.initial_error)}',
-                  band=(band.position, band.heading))
+                  band=(band.position, band.heading) if band.relay_dominates else None)
     return out
 
 

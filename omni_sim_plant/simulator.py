@@ -4,11 +4,16 @@ One control period k: sample the state at t_k = k / control_rate, compute u from
 (7), map it to wheel torques tau (saturated at the torque limit), apply the generalized
 forces those torques produce, and integrate (2) over the period with RK4. This is the
 same sequence the ROS plant and controller nodes run in lockstep, so the two agree.
+
+Speed: the per-run work (the RK4 stepper with the coefficients of (2) bound, the wheel
+rows) is done once per run, not once per period; ``simulate`` runs one robot in float
+arithmetic, ``simulate_batch`` many at once with numpy (the same functions, ``ARRAY``).
 """
 
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -170,15 +175,22 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
             state = advance(state, applied)
             if progress is not None and k % 1000 == 999:
                 progress(k + 1)
+        states.append(state)
+        arrays = [_stack(rows) for rows in (states, refs, errs, rates, zs, ucmd, uapp, taus)]
     finally:
+        # The wall time covers the loop and the arrays, what a caller waits for.
         wall = time.perf_counter() - started
         if collecting:
             gc.enable()
-    states.append(state)
     t = np.arange(steps) * period
-    return SimulationResult(t, np.array(states), np.array(refs), np.array(errs), np.array(rates),
-                            np.array(zs), np.array(ucmd), np.array(uapp), np.array(taus),
-                            wall, rate, wheels.torque_limit)
+    return SimulationResult(t, *arrays, wall, rate, wheels.torque_limit)
+
+
+def _stack(rows: list) -> np.ndarray:
+    """(K, n) float array of K equal-length tuples; fromiter is 3x faster than np.array."""
+    width = len(rows[0])
+    flat = np.fromiter(itertools.chain.from_iterable(rows), float, count=width * len(rows))
+    return flat.reshape(len(rows), width)
 
 
 @dataclass

@@ -30,7 +30,7 @@ from omni_msgs_config import contract, conversions
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
 from omni_relay_controller.controller_node import ControllerNode
-from omni_relay_controller.tracking import OdometrySample, TrackingController
+from omni_relay_controller.tracking import TrackingController
 from omni_relay_controller.trajectory import TrajectoryReference
 
 VENV_BIN = os.path.join(os.path.dirname(sys.executable))
@@ -278,6 +278,9 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
     received = []
     subscription = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC,
                                              received.append, contract.CONTROL_QOS)
+    diagnostics = []
+    probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
+                              contract.MONITOR_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     # trigger odometry and no odometry: the controller publishes nothing until stopped.
@@ -290,6 +293,10 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
         deadline = time.monotonic() + 30
         # Matched at our reader (the subscription's own count), not just on the graph.
         while subscription.get_publisher_count() == 0:
+            assert time.monotonic() < deadline and process.poll() is None
+            executor.spin_once(timeout_sec=0.05)
+        # Its first /diagnostics (after 1 s) shows discovery is done in its direction too.
+        while not diagnostics:
             assert time.monotonic() < deadline and process.poll() is None
             executor.spin_once(timeout_sec=0.05)
         assert received == []
@@ -307,3 +314,18 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
         executor.shutdown(timeout_sec=1.0)
         probe.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_wheel_commands_for_ros2_control_when_enabled(loop):
+    from std_msgs.msg import Float64MultiArray
+    lp = loop(publish_wheel_commands=True)
+    got = []
+    lp.probe.create_subscription(Float64MultiArray, contract.WHEEL_COMMANDS_TOPIC, got.append,
+                                 contract.CONTROL_QOS)
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None
+                  and lp.controller.commands_pub.get_subscription_count() > 0)
+    send_odometry(lp, 5_000_000)
+    lp.spin_until(lambda: got and lp.torques)
+    assert list(got[0].data) == list(lp.torques[0].effort)  # wheel_names order
+    assert any(v != 0.0 for v in got[0].data)

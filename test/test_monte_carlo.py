@@ -93,31 +93,51 @@ def test_sampling_band_by_hand():
     assert sampling_band(CONFIG, 250.0).position == pytest.approx(4.0 * band.position)
 
 
+def test_relay_dominates_only_in_the_volt_reading(repo_root):
+    # Volt reading: sigma1 = 172.2 N > D1 = 120.0 N and sigma3 = 28.7 > D3 = 9.74 N*m;
+    # newton reading: 30 N < 120 N (READING.md: about 82 N along the path from h alone).
+    from omni_msgs_config.params import load_config
+    assert sampling_band(CONFIG).relay_dominates
+    newton = load_config(repo_root / 'config' / 'paper_newton.yaml')
+    assert not sampling_band(newton).relay_dominates
+
+
 def test_tail_bound():
     # delta1 exp(-v t / mu1) at t = 25 s: exp(-1.05 * 25 / 3.5) = exp(-7.5) = 5.53e-4.
     assert tail_bound(CONFIG, 25.0)[0] == pytest.approx(5.5308e-4, rel=1e-4)
 
 
-def test_small_monte_carlo_is_reproducible_and_converges():
-    # 6 runs x 12 s at 1 kHz, window the last 2 s: the paper's claim, every run converges
-    # into the band (it could fail: the newton reading below does not).
-    kwargs = dict(seed=3, duration=12.0, control_rate=1000.0, window=2.0)
-    a = run_monte_carlo(CONFIG, 6, **kwargs).as_dict()
-    b = run_monte_carlo(CONFIG, 6, **kwargs).as_dict()
+def test_small_monte_carlo_is_reproducible():
+    kwargs = dict(seed=3, duration=1.0, control_rate=500.0, window=0.5)
+    a = run_monte_carlo(CONFIG, 3, **kwargs).as_dict()
+    b = run_monte_carlo(CONFIG, 3, **kwargs).as_dict()
     for result in (a, b):
         result.pop('wall_time_s')
     assert a == b
-    assert a['successes'] == 6 and a['success_rate'] == 1.0
-    assert a['lower_bound'] == pytest.approx(0.05 ** (1 / 6))
-    assert a['worst']['max_position_error'] == a['max_position_error']['max'] or \
-        a['worst']['max_heading_error'] == a['max_heading_error']['max']
+    assert a['settings']['seed'] == 3 and a['runs'] == 3
+
+
+def test_small_monte_carlo_converges():
+    # 6 runs x 12 s at 1 kHz, window the last 2 s: the paper's claim, every run converges
+    # into the band (it can fail: the newton reading below does not).
+    result = run_monte_carlo(CONFIG, 6, seed=3, duration=12.0, control_rate=1000.0,
+                             window=2.0)
+    assert result.successes == 6 and result.success_rate == 1.0
+    assert result.lower_bound == pytest.approx(0.05 ** (1 / 6))
+    worst = result.worst
+    assert worst['error_to_band_ratio'] == pytest.approx(max(
+        result.max_position_error['max'] / result.band.position,
+        result.max_heading_error['max'] / result.band.heading))
 
 
 def test_monte_carlo_of_the_newton_reading_fails(repo_root):
+    # sigma3 = 5 N*m cannot hold the yaw rate pi/6 against 2L^2h = 18.6 N*m*s (9.7 N*m
+    # needed): the heading slips away from the reference, by more than 1 rad in every run.
     from omni_msgs_config.params import load_config
     config = load_config(repo_root / 'config' / 'paper_newton.yaml')
-    result = run_monte_carlo(config, 4, seed=1, duration=12.0, control_rate=500.0, window=2.0)
-    assert result.success_rate < 1.0
+    result = run_monte_carlo(config, 4, seed=1, duration=12.0, control_rate=250.0, window=2.0)
+    assert result.success_rate == 0.0
+    assert result.max_heading_error['median'] > 1.0
 
 
 def test_window_must_fit_the_run():

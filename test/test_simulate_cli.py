@@ -73,6 +73,7 @@ def test_plot_file_is_a_png(tmp_path, capsys):
     (['--duration', 'abc'], 'invalid float'),
     (['--monte-carlo', '0'], 'monte-carlo'),
     (['--monte-carlo', '3', '--delta-mass', '1'], 'not used with --monte-carlo'),
+    (['--monte-carlo', '1000000', '--window', '10'], 'GB of errors'),
     (['--duration', '0.1', '--json', '/nonexistent/dir/x.json'], 'cannot write'),
     (['--duration', '1', '--delta-mass', '-30'], 'm + dm'),
 ])

@@ -1,0 +1,189 @@
+"""Plant node: lockstep stepping, pause, command checks, watchdog, retry and reset.
+
+Expected states come from ``omni_sim_plant.dynamics.integrate_zoh`` called directly
+(the plant must only convert, saturate and forward), and the initial state from
+``simulator.initial_state`` (what the offline simulate starts from). Each test has a
+private Context; waits are bounded.
+"""
+
+import math
+import time
+
+import pytest
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from omni_msgs_config import contract, conversions
+from omni_msgs_config.params import Config, ConfigError
+from omni_msgs_config.references import make_reference
+from omni_msgs_config.wheels import WheelMapping
+from omni_sim_plant.dynamics import integrate_zoh, PlantModel
+from omni_sim_plant.plant_node import PlantNode
+from omni_sim_plant.simulator import initial_state
+
+CONFIG = Config()
+NAMES = contract.DEFAULT_WHEEL_NAMES
+
+
+class Rig:
+    def __init__(self, **params):
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.plant = PlantNode(context=self.context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        self.probe = rclpy.create_node('probe', context=self.context)
+        self.odom, self.clock = [], []
+        self.probe.create_subscription(Odometry, contract.ODOM_TOPIC, self.odom.append,
+                                       contract.CONTROL_QOS)
+        self.probe.create_subscription(ClockMsg, contract.CLOCK_TOPIC, self.clock.append,
+                                       contract.CLOCK_QOS)
+        self.cmd_pub = self.probe.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC,
+                                                   contract.CONTROL_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.plant)
+        self.executor.add_node(self.probe)
+        self.spin_until(lambda: self.cmd_pub.get_subscription_count() > 0
+                        and self.plant.odom_pub.get_subscription_count() > 0)
+
+    def spin_until(self, done, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while not done():
+            assert time.monotonic() < deadline, 'bounded wait expired'
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def command(self, stamp_ns, torques, names=NAMES):
+        msg = conversions.torques_to_joint_state(stamp_ns, torques, NAMES)
+        msg.name = list(names)
+        self.cmd_pub.publish(msg)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.plant.destroy_node()
+        self.probe.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def rig():
+    made = []
+
+    def make(**params):
+        made.append(Rig(**params))
+        return made[-1]
+    yield make
+    for item in made:
+        item.close()
+
+
+def expected_initial():
+    sim = CONFIG.simulation
+    return initial_state(make_reference(CONFIG.reference), sim.initial_error,
+                         sim.initial_velocity_error)
+
+
+def test_paused_lockstep_waits_then_publishes_initial_state(rig):
+    r = rig(time_mode='lockstep', paused=True)
+    for _ in range(20):
+        r.executor.spin_once(timeout_sec=0.01)
+    assert r.odom == []
+    r.plant.set_parameters([Parameter('paused', value=False)])
+    r.spin_until(lambda: r.odom and r.clock)
+    sample = conversions.odometry_to_sample(r.odom[0])
+    assert sample.stamp_ns == 0 and conversions.stamp_to_ns(r.clock[0].clock) == 0
+    assert sample.state == pytest.approx(expected_initial(), abs=1e-12)
+
+
+def test_lockstep_advances_only_on_the_matching_command(rig):
+    r = rig(time_mode='lockstep')
+    r.spin_until(lambda: r.odom)
+    torques = (1.5, -0.5, 30.0)  # the last is above the 20 N*m limit: saturated
+    r.command(999, torques)  # not the sample's stamp: ignored
+    r.spin_until(lambda: r.plant.counters['unmatched_commands'] == 1)
+    assert r.plant.step_index == 0
+    r.command(0, torques)
+    r.spin_until(lambda: len(r.odom) >= 2 and len(r.clock) >= 2)
+    wheels = WheelMapping.from_config(CONFIG)
+    u = wheels.generalized_forces((1.5, -0.5, 20.0))
+    expected = integrate_zoh(PlantModel.from_config(CONFIG), expected_initial(), u, 0.001, 1)
+    sample = conversions.odometry_to_sample(r.odom[-1])
+    assert sample.stamp_ns == 1_000_000 and r.plant.step_index == 1
+    assert r.plant.state == expected  # bit-identical: same function, same inputs
+    assert conversions.stamp_to_ns(r.clock[-1].clock) == 1_000_000
+
+
+@pytest.mark.parametrize('torques, names, cause', [
+    ((1.0, 2.0), NAMES[:2], 'wrong_size'),
+    ((1.0, math.nan, 2.0), NAMES, 'not_finite'),
+    ((1.0, 2.0, 3.0), ('a', 'b', 'c'), 'unknown_joint'),
+])
+def test_bad_commands_rejected_and_counted(rig, torques, names, cause):
+    r = rig(time_mode='lockstep')
+    r.spin_until(lambda: r.odom)
+    msg = JointState(name=list(names), effort=list(torques))
+    r.cmd_pub.publish(msg)
+    r.spin_until(lambda: r.plant.rejected[cause] == 1)
+    assert r.plant.step_index == 0
+
+
+def test_unanswered_odometry_is_resent(rig):
+    r = rig(time_mode='lockstep', retry_period=0.02)
+    r.spin_until(lambda: len(r.odom) >= 3)
+    stamps = {conversions.stamp_to_ns(m.header.stamp) for m in r.odom}
+    assert stamps == {0} and r.plant.counters['odometry_retries'] >= 2
+
+
+def test_stop_after_finishes(rig):
+    r = rig(time_mode='lockstep', stop_after=0.002)
+    for k in range(2):
+        r.spin_until(lambda: len(r.odom) > k)
+        r.command(k * 1_000_000, (0.0, 0.0, 0.0))
+    r.spin_until(lambda: r.plant.finished)
+    assert r.plant.step_index == 2 and len(r.odom) == 2
+
+
+def test_realtime_watchdog_applies_zero_torque(rig):
+    r = rig(time_mode='realtime', command_timeout=0.02)
+    r.spin_until(lambda: r.odom)
+    r.command(0, (1.0, 1.0, 1.0))
+    r.spin_until(lambda: r.plant._command is not None)
+    # No further command: after 20 ms of wall time the watchdog takes over.
+    r.spin_until(lambda: r.plant.counters['watchdog_zero_periods'] > 0)
+    assert r.plant._log_once and 'watchdog' in r.plant._logged
+
+
+def test_reset_service_restores_the_initial_state(rig):
+    r = rig(time_mode='lockstep')
+    r.spin_until(lambda: r.odom)
+    r.command(0, (5.0, 5.0, 5.0))
+    r.spin_until(lambda: r.plant.step_index == 1)
+    assert r.plant.state != expected_initial()
+    client = r.probe.create_client(Trigger, contract.RESET_SERVICE)
+    r.spin_until(lambda: client.service_is_ready())
+    future = client.call_async(Trigger.Request())
+    r.spin_until(future.done)
+    assert future.result().success
+    assert r.plant.state == expected_initial() and r.plant.step_index == 1
+
+
+def test_explicit_initial_state(rig):
+    state = [1.0, 2.0, 0.5, 0.0, 0.0, 0.0]
+    r = rig(time_mode='lockstep', initial_state_mode='explicit', initial_state=state)
+    assert r.plant.state == tuple(state)
+
+
+def test_wheel_names_must_match_the_wheel_count():
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with pytest.raises(ConfigError, match='wheel_names'):
+            PlantNode(context=context, parameter_overrides=[
+                Parameter('wheel_names', value=['a', 'b'])])
+    finally:
+        rclpy.shutdown(context=context)

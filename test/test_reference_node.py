@@ -1,0 +1,88 @@
+"""Reference node: grid chunks of the core references, transient local, stamps.
+
+Expected values: the core references (omni_msgs_config.references) sampled at the grid
+times directly; at a grid point the Hermite trajectory returns the point itself.
+"""
+
+import math
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from omni_msgs_config import contract, conversions
+from omni_msgs_config.params import ConfigError, ReferenceSpec
+from omni_msgs_config.references import make_reference
+from omni_sim_plant.reference_node import ReferenceNode
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+def spin_until(executor, done, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not done():
+        assert time.monotonic() < deadline, 'bounded wait expired'
+        executor.spin_once(timeout_sec=0.02)
+
+
+def receive(context, params, clock_ns=None):
+    """Start the node, then (late) subscribe; return the decoded trajectory and node."""
+    node = ReferenceNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    if clock_ns is not None:
+        clock_pub = probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
+        spin_until(executor, lambda: clock_pub.get_subscription_count() > 0)
+        clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(clock_ns)))
+        spin_until(executor, lambda: node.get_clock().now().nanoseconds == clock_ns)
+        node.publish_chunk()
+    got = []
+    # Created after the first publish: transient local must still deliver it.
+    probe.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC, got.append,
+                              contract.REFERENCE_QOS)
+    spin_until(executor, lambda: got)
+    executor.shutdown(timeout_sec=1.0)
+    node.destroy_node()
+    probe.destroy_node()
+    return conversions.trajectory_to_reference(got[-1]), node
+
+
+@pytest.mark.parametrize('kind', ['circle', 'figure_eight', 'constant'])
+def test_late_joiner_gets_the_reference_on_the_grid(context, kind):
+    traj, node = receive(context, {'reference.type': kind, 'use_sim_time': True,
+                                   'horizon': 2.0, 'step': 0.01})
+    core = make_reference(ReferenceSpec(type=kind))
+    assert traj.valid and traj.start_ns == 0 and len(traj.time_from_start_ns) == 201
+    for t_ns in (0, 10_000_000, 1_230_000_000, 2_000_000_000):
+        exact, got = core.sample(t_ns * 1e-9), traj.sample(t_ns)
+        assert got.position[:2] == pytest.approx(exact.position[:2], abs=1e-15)
+        assert math.remainder(got.position[2] - exact.position[2], 2 * math.pi) == \
+            pytest.approx(0.0, abs=1e-12)
+        assert got.velocity == pytest.approx(exact.velocity, abs=1e-15)
+
+
+def test_chunk_starts_one_grid_step_before_now(context):
+    # now = 1.234 s: the grid point at or before now is 1.23 s; one step back is 1.22 s.
+    traj, _ = receive(context, {'use_sim_time': True}, clock_ns=1_234_000_000)
+    assert traj.start_ns == 1_220_000_000
+
+
+def test_republish_period_must_be_shorter_than_horizon(context):
+    with pytest.raises(ConfigError, match='republish_period'):
+        ReferenceNode(context=context, parameter_overrides=[
+            Parameter('horizon', value=1.0), Parameter('republish_period', value=1.0)])
