@@ -98,6 +98,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
         nodes.append(reference_node)
         controller = ControllerNode(parameter_overrides=_overrides({
             **_section_values(config, CONTROLLER_SECTIONS), **sim_time, 'trigger': 'odometry',
+            'control_rate': rate,
             **(controller_parameters or {})}), **common)
         nodes.append(controller)
         plant = PlantNode(parameter_overrides=_overrides({

@@ -25,8 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog='demo', description='Section 4 scenario: controller, plant and reference nodes '
         'in lockstep, compared with the offline simulator; writes a plot and metrics.')
     parser.add_argument('--config', help='YAML config (default: the package default)')
-    parser.add_argument('--duration', type=float, default=20.0,
-                        help='simulated seconds (default 20)')
+    parser.add_argument('--duration', type=float, default=30.0,
+                        help='simulated seconds (default 30)')
     parser.add_argument('--out', default='out', help='output folder (default out/)')
     return parser
 

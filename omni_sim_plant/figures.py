@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from omni_msgs_config.params import ConfigError, Config, load_config
+from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.relay_law import sigma_generalized
 from omni_relay_controller.theorem1 import in_initial_region
 
 from .monte_carlo import sampling_band
-from .plotting import plot_runs
 from .simulator import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

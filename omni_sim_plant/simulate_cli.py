@@ -165,7 +165,7 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
     if args.csv:
         write_csv(result, args.csv)
     if args.plot:
-        from .plotting import plot_runs
+        from omni_relay_controller.plotting import plot_runs
         plot_runs([(f'dm = {config.plant.delta_mass:g} kg, dI = '
                     f'{config.plant.delta_inertia:g} kg*m^2', result)], args.plot,
                   title=f'{config.name}: {config.reference.type}, '

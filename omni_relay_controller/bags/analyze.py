@@ -215,11 +215,11 @@ def main(argv=None) -> int:
 
 
 def _plot(run: RecordedRun, path: str, title: str) -> None:
-    # simulate's figure (omni_sim_plant.plotting.plot_runs) takes any object with the
+    # simulate's figure (omni_relay_controller.plotting.plot_runs) takes any object with the
     # SimulationResult attributes it reads; RecordedRun has them.
     from pathlib import Path
 
-    from omni_sim_plant.plotting import plot_runs
+    from omni_relay_controller.plotting import plot_runs
     plot_runs([('recorded', run)], path, title=title)
     target = Path(path)
     plot_sliding(run, target.with_name(target.stem + '_sliding' + target.suffix), title)

@@ -1,4 +1,4 @@
-"""Figures of simulated runs: the path as in the paper's Fig. 2, errors and wheel torques.
+"""Figures of a run (simulated or recorded): the path as in Fig. 2, errors, wheel torques.
 
 matplotlib with the Agg backend (no display needed); the functions write a PNG and
 return nothing. A figure shows one or more runs of the same reference, so the two
@@ -44,7 +44,7 @@ def plot_runs(runs: Sequence[tuple], path, title: str = '', band: tuple | None =
     on a log scale so the transient and the steady sampling band both show; (d) wheel
     torques of the first run, raw (the relay chatters at the control rate) and their
     moving mean over ``mean_window_s``. ``band`` = (position m, heading rad) draws the
-    sampling band of :func:`omni_sim_plant.monte_carlo.sampling_band`.
+    sampling band (``omni_sim_plant.monte_carlo.sampling_band`` computes it).
     """
     if not runs:
         raise ValueError('plot_runs needs at least one run')
