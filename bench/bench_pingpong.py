@@ -167,6 +167,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.role == 'echo':
         return echo_main(args.executor)
+    if args.executor == 'events' and args.mode == 'processes':
+        # Measured here: the EventsExecutor child never answered (busy loop, deaf to
+        # SIGTERM), so only the in-process comparison is offered.
+        parser.error('--executor events works with --mode inprocess only')
     if args.round_trips < 1 or args.repeats < 1 or args.warmup < 0:
         parser.error('--round-trips and --repeats must be >= 1, --warmup >= 0')
     runs = [run_pingpong(args.round_trips, args.warmup, args.mode,

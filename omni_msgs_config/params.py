@@ -89,7 +89,7 @@ def _coerce_field(section: str, fld: dataclasses.Field, value: Any) -> Any:
     return _check_number(where, value, meta)
 
 
-class _Section:
+class ParameterSection:
     """Validation shared by every parameter section (a mixin for frozen dataclasses)."""
 
     SECTION = ''
@@ -121,7 +121,7 @@ class _Section:
 
 
 @dataclass(frozen=True)
-class RobotParameters(_Section):
+class RobotParameters(ParameterSection):
     """Physical constants of the robot, Section 4 of the paper as defaults.
 
     ``base_mass`` is m0 (the paper's "m = 20 kg"); the total translational mass m of
@@ -156,7 +156,7 @@ class RobotParameters(_Section):
 
 
 @dataclass(frozen=True)
-class WheelGeometry(_Section):
+class WheelGeometry(ParameterSection):
     """Wheel layout: wheel i at body angle first_wheel_angle + 2*pi*i/count, at distance L."""
 
     SECTION = 'wheels'
@@ -169,7 +169,7 @@ class WheelGeometry(_Section):
 
 
 @dataclass(frozen=True)
-class UncertaintyBounds(_Section):
+class UncertaintyBounds(ParameterSection):
     """Bounds |dm| < dm0, |dI| < dI0 on the unknown mass and inertia (Section 2)."""
 
     SECTION = 'uncertainty'
@@ -180,7 +180,7 @@ class UncertaintyBounds(_Section):
 
 
 @dataclass(frozen=True)
-class PlantDeviation(_Section):
+class PlantDeviation(ParameterSection):
     """True mass and inertia deviations of a simulated robot (unknown to the controller)."""
 
     SECTION = 'plant'
@@ -190,7 +190,7 @@ class PlantDeviation(_Section):
 
 
 @dataclass(frozen=True)
-class RelayGains(_Section):
+class RelayGains(ParameterSection):
     """Gains of relay law (7): v, mu1 (translation), mu2 (rotation), sigma1..3.
 
     ``sigma_unit`` says how sigma is read: ``newton`` takes sigma1, sigma2 in N and sigma3
@@ -212,7 +212,7 @@ class RelayGains(_Section):
 
 
 @dataclass(frozen=True)
-class TheoremRegion(_Section):
+class TheoremRegion(ParameterSection):
     """Sizes delta1, delta2 of the region of initial deviations (12)."""
 
     SECTION = 'theorem'
@@ -223,7 +223,7 @@ class TheoremRegion(_Section):
 
 
 @dataclass(frozen=True)
-class ReferenceSpec(_Section):
+class ReferenceSpec(ParameterSection):
     """Reference trajectory: circle (26), figure-eight (Gerono lemniscate) or constant pose."""
 
     SECTION = 'reference'
@@ -237,7 +237,7 @@ class ReferenceSpec(_Section):
 
 
 @dataclass(frozen=True)
-class SimulationSettings(_Section):
+class SimulationSettings(ParameterSection):
     """Settings of the simulated loop: sampling, integration and initial state."""
 
     SECTION = 'simulation'

@@ -13,17 +13,12 @@ On SIGINT/SIGTERM ``main`` publishes zero torques once and exits 0.
 
 from __future__ import annotations
 
-import signal
 import sys
-import time
 from dataclasses import dataclass
 
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from nav_msgs.msg import Odometry
@@ -31,7 +26,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from diagnostic_msgs.msg import DiagnosticArray
 
 from omni_msgs_config import contract, conversions
-from omni_msgs_config.params import _Section, ConfigError, spec
+from omni_msgs_config.params import ParameterSection, ConfigError, spec
+from omni_relay_controller.node_main import run_node, StartupRefused
 from omni_relay_controller.ros_params import NodeParameters
 from omni_relay_controller.tracking import ENGAGED, TrackingController
 
@@ -40,12 +36,8 @@ from omni_relay_controller.tracking import ENGAGED, TrackingController
 CONTROLLER_SECTIONS = ('robot', 'wheels', 'uncertainty', 'gains', 'theorem', 'reference')
 
 
-class StartupRefused(RuntimeError):
-    """The node must not start (e.g. strict_theorem and Theorem 1 fails)."""
-
-
 @dataclass(frozen=True)
-class ControllerSettings(_Section):
+class ControllerSettings(ParameterSection):
     """Parameters of the controller node itself (top-level names)."""
 
     SECTION = ''
@@ -233,49 +225,6 @@ class ControllerNode(Node):
                                           message, values)]))
 
 
-def run_node(node_factory, args=None, name='node') -> int:
-    """Spin a node until SIGINT/SIGTERM; one-line errors for bad parameters.
-
-    rclpy's own signal handlers would shut the context down before a last message
-    could go out, so they are off and a flag set by ours ends the spin loop; the node's
-    ``on_shutdown()`` (if any) then still publishes.
-    """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-
-    def request_stop(signum, _frame):
-        stop.append(signum)
-
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    node = None
-    try:
-        try:
-            node = node_factory()
-        except (ConfigError, StartupRefused) as error:
-            print(f'{name}: error: {error}', file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-        if hasattr(node, 'on_shutdown'):
-            node.on_shutdown()
-            # Give DDS a moment to hand the last message to the transport.
-            deadline = time.monotonic() + 0.2
-            while time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.02)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-
-
 class _ControllerMain(ControllerNode):
     def on_shutdown(self):
         self.publish_zero('shutdown')
@@ -283,7 +232,8 @@ class _ControllerMain(ControllerNode):
 
 def main(args=None) -> int:
     """Entry point ``controller``."""
-    return run_node(_ControllerMain, args if args is not None else sys.argv, 'controller')
+    return run_node(_ControllerMain, args if args is not None else sys.argv, 'controller',
+                    CONTROLLER_SECTIONS, ControllerSettings, __doc__)
 
 
 if __name__ == '__main__':

@@ -87,7 +87,7 @@ class NodeParameters:
     """Declares a node's parameters and keeps the validated ``config`` and ``settings``.
 
     ``sections``: config sections the node uses (others keep the config file's values);
-    ``settings_cls``: a ``params._Section`` dataclass of node-specific parameters with
+    ``settings_cls``: a ``params.ParameterSection`` dataclass of node-specific parameters with
     top-level names. ``listeners`` are called with (config, settings, changed names)
     after an accepted run-time change.
     """

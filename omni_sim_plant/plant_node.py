@@ -37,10 +37,10 @@ from std_srvs.srv import Trigger
 
 from omni_msgs_config import contract, conversions
 from omni_msgs_config.numerics import SCALAR
-from omni_msgs_config.params import _Section, ConfigError, SECTIONS, spec
+from omni_msgs_config.params import ParameterSection, ConfigError, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
-from omni_relay_controller.controller_node import run_node
+from omni_relay_controller.node_main import run_node
 from omni_relay_controller.ros_params import NodeParameters
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
 from omni_sim_plant.simulator import initial_state
@@ -55,7 +55,7 @@ def flatten_section(section: str) -> list:
 
 
 @dataclass(frozen=True)
-class PlantSettings(_Section):
+class PlantSettings(ParameterSection):
     """Parameters of the plant node itself (top-level names)."""
 
     SECTION = ''
@@ -288,7 +288,8 @@ class PlantNode(Node):
 
 def main(args=None) -> int:
     """Entry point ``plant``."""
-    return run_node(PlantNode, args if args is not None else sys.argv, 'plant')
+    return run_node(PlantNode, args if args is not None else sys.argv, 'plant',
+                    PLANT_SECTIONS, PlantSettings, __doc__)
 
 
 if __name__ == '__main__':

@@ -21,15 +21,15 @@ from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, conversions
-from omni_msgs_config.params import _Section, ConfigError, spec
+from omni_msgs_config.params import ParameterSection, ConfigError, spec
 from omni_msgs_config.references import make_reference
-from omni_relay_controller.controller_node import run_node
+from omni_relay_controller.node_main import run_node
 from omni_relay_controller.ros_params import NodeParameters
 from omni_relay_controller.trajectory import TrajectoryReference
 
 
 @dataclass(frozen=True)
-class ReferenceSettings(_Section):
+class ReferenceSettings(ParameterSection):
     """Parameters of the reference node itself (top-level names)."""
 
     SECTION = ''
@@ -86,7 +86,8 @@ class ReferenceNode(Node):
 
 def main(args=None) -> int:
     """Entry point ``reference``."""
-    return run_node(ReferenceNode, args if args is not None else sys.argv, 'reference')
+    return run_node(ReferenceNode, args if args is not None else sys.argv, 'reference',
+                    ('reference',), ReferenceSettings, __doc__)
 
 
 if __name__ == '__main__':

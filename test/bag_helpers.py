@@ -121,3 +121,143 @@ def send_signal_later(proc, sig, delay):
     timer = threading.Timer(delay, lambda: proc.send_signal(sig))
     timer.start()
     return timer
+
+
+#: What a lockstep recording records: every topic the three nodes publish in lockstep
+#: except /diagnostics (wall-clock timed, so its count is not reproducible).
+LOCKSTEP_TOPICS = ('/odom', '/reference', '/wheel_torques', '/controller_state', '/clock')
+
+
+class LockstepRecording:
+    """What :func:`record_lockstep` recorded and what the nodes said they published."""
+
+    def __init__(self):
+        self.published = {}  # topic -> messages the nodes published (their own counts)
+        self.commands = []  # tracking.Command, as the controller published them
+        self.steps = []  # (stamp_ns, state before, torques applied), as the plant stepped
+        self.counters = {}
+        self.recorder_log = ''
+        self.recorder_code = None
+
+
+def record_lockstep(out, config, duration: float, *, config_path=None,
+                    topics=LOCKSTEP_TOPICS, record_args=(), wall_timeout_s: float = 120.0,
+                    controller_parameters=None, plant_parameters=None,
+                    reference_parameters=None) -> LockstepRecording:
+    """Record a lockstep run of the real controller, plant and reference nodes over DDS.
+
+    The three nodes run in this process in their own rclpy Context and executor, built
+    as ``harness.run_lockstep`` builds them (its parameter helpers, trigger odometry,
+    use_sim_time, plant lockstep and paused); ``record`` runs as a subprocess, a separate
+    DDS participant. The plant is unpaused only when every publisher of a recorded topic
+    has matched every subscription the graph shows (the recorder's included) and the
+    controller holds the reference, so the recording starts with the run. After the last
+    period every reliable publisher waits for all acknowledgements (so the recorder holds
+    every message) before the recorder gets SIGINT.
+
+    Returns the nodes' own counts (plant: odometry = /clock = steps + retries;
+    controller: one wheel_torques and one controller_state per published command;
+    reference: chunks published), the commands and plant steps, for comparison with the
+    bag.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
+    from omni_relay_controller.harness import _overrides, _section_values
+    from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode
+    from omni_sim_plant.reference_node import ReferenceNode
+
+    result = LockstepRecording()
+    rate = config.simulation.control_rate
+    steps = int(round(duration * rate))
+    args = [*topics, '-o', out, '--discovery-timeout', '30', *map(str, record_args)]
+    if config_path is not None:
+        args += ['--config', config_path]
+    recorder = RecorderProcess(*args)
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes, executor = [], None
+    started = time.monotonic()
+    try:
+        common = {'context': context}
+        sim_time = {'use_sim_time': True}
+        reference = ReferenceNode(parameter_overrides=_overrides({
+            **_section_values(config, ('reference',)), **sim_time,
+            **(reference_parameters or {})}), **common)
+        nodes.append(reference)
+        controller = ControllerNode(parameter_overrides=_overrides({
+            **_section_values(config, CONTROLLER_SECTIONS), **sim_time,
+            'trigger': 'odometry', **(controller_parameters or {})}), **common)
+        nodes.append(controller)
+        plant = PlantNode(parameter_overrides=_overrides({
+            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'lockstep',
+            'paused': True, 'stop_after': steps / rate, **(plant_parameters or {})}),
+            **common)
+        nodes.append(plant)
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        controller.command_listeners.append(result.commands.append)
+        plant.step_listeners.append(lambda t_ns, s, tau: result.steps.append((t_ns, s, tau)))
+        publishers = {'/odom': plant.odom_pub, '/clock': plant.clock_pub,
+                      '/wheel_torques': controller.torque_pub,
+                      '/controller_state': controller.state_pub, '/reference': reference.pub}
+        publishers = {t: p for t, p in publishers.items() if t in topics}
+
+        def spin_until(done, what):
+            while not done():
+                if time.monotonic() - started > wall_timeout_s:
+                    raise AssertionError(f'timed out waiting for {what}; recorder log:\n'
+                                         + recorder.log)
+                if recorder.proc.poll() is not None:
+                    raise AssertionError('recorder exited:\n' + recorder.log)
+                executor.spin_once(timeout_sec=0.02)
+
+        def all_matched():
+            if not recorder._ready.is_set():
+                return False
+            for topic, pub in publishers.items():
+                subs = plant.get_subscriptions_info_by_topic(topic)
+                if not any(s.node_name == 'omni_bag_recorder' for s in subs):
+                    return False
+                if pub.get_subscription_count() < len(subs):
+                    return False
+            return controller.tracker.reference is not None
+
+        spin_until(all_matched, 'the recorder and the controller to match every publisher')
+        plant.set_parameters([Parameter('paused', value=False)])
+        spin_until(lambda: plant.finished, f'{steps} lockstep periods')
+        for topic, pub in publishers.items():
+            assert pub.wait_for_all_acked(Duration(seconds=10.0)), f'{topic} not acked'
+        odometry_published = plant.counters['steps'] + plant.counters['odometry_retries']
+        result.published = {'/odom': odometry_published, '/clock': odometry_published,
+                            '/wheel_torques': len(result.commands),
+                            '/controller_state': len(result.commands),
+                            '/reference': reference.published}
+        result.published = {t: n for t, n in result.published.items() if t in topics}
+        result.counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
+                           'controller_commands': controller.tracker.commands,
+                           'controller_duplicates': controller.tracker.duplicates,
+                           'controller_rejected_odometry':
+                               dict(controller.tracker.rejected_odometry),
+                           'wall_time_s': time.monotonic() - started}
+    finally:
+        try:
+            if recorder.proc.poll() is None:
+                result.recorder_code = recorder.stop(signal.SIGINT, timeout=60)
+            else:
+                result.recorder_code = recorder.wait(5)
+            result.recorder_log = recorder.log
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            for node in nodes:
+                node.destroy_node()
+            if context.ok():
+                rclpy.shutdown(context=context)
+    return result

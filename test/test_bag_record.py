@@ -198,3 +198,59 @@ def test_contract_topics_are_the_default():
     from omni_relay_controller.bags.record import contract_topics
     topics = contract_topics()
     assert contract.ODOM_TOPIC in topics and '/clock' in topics
+
+
+def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
+    """Record the real controller/plant/reference nodes over DDS and read every message back.
+
+    The expected counts are the nodes' own counters (bag_helpers.record_lockstep); the
+    expected contents are what the nodes handed to their publishers (the controller's
+    command listeners, the plant's step listeners) and the contract (plant stamps k / rate,
+    /clock equal to the odometry stamp it precedes). A 1 ms retry period makes the plant
+    re-send odometry that is not answered within 1 ms of wall time, so duplicates (answered
+    again by the controller) are in the bag too.
+    """
+    import struct
+
+    from bag_helpers import LOCKSTEP_TOPICS, record_lockstep
+    from omni_msgs_config import conversions
+    from omni_msgs_config.params import load_config
+    from omni_relay_controller.bags.replay import config_of, deterministic_replay
+    config = load_config('config/default.yaml')
+    out = tmp_path / 'lockstep'
+    run = record_lockstep(out, config, 0.3, config_path='config/default.yaml',
+                          plant_parameters={'retry_period': 0.001})
+    assert run.recorder_code == 0, run.recorder_log
+    bag = bagio.open_bag(out)
+    assert bag.status == 'complete'
+    assert {t: bag.topics[t].count for t in LOCKSTEP_TOPICS} == run.published
+    decoded = {t: [bagio.deserialize(d, bag.topics[t].msgtype)
+                   for _, _, d in bag.messages([t])] for t in LOCKSTEP_TOPICS}
+    steps = run.counters['plant']['steps']
+    retries = run.counters['plant'].get('odometry_retries', 0)
+    assert steps == 300
+    odom_stamps = [conversions.stamp_to_ns(m.header.stamp) for m in decoded['/odom']]
+    # Plant stamps: k * 1e9 / rate = k ms at 1 kHz; a re-send repeats the current one.
+    assert odom_stamps == sorted(odom_stamps)
+    assert sorted(set(odom_stamps)) == [k * 1_000_000 for k in range(steps)]
+    assert len(odom_stamps) - steps == retries
+    assert [conversions.stamp_to_ns(m.clock) for m in decoded['/clock']] == odom_stamps
+    # Positions go into the message as they are (conversions.sample_to_odometry): exact.
+    first_of = {}
+    for m in decoded['/odom']:
+        first_of.setdefault(conversions.stamp_to_ns(m.header.stamp), m)
+    for t_ns, state, _tau in run.steps:
+        pose = first_of[t_ns].pose.pose.position
+        assert (pose.x, pose.y) == (state[0], state[1])
+
+    def bits(values):
+        return struct.pack(f'<{len(values)}d', *values)
+    recorded = sorted((conversions.stamp_to_ns(m.header.stamp), bits(m.effort))
+                      for m in decoded['/wheel_torques'])
+    published = sorted((c.stamp_ns, bits(c.torques)) for c in run.commands)
+    assert recorded == published
+    assert len(decoded['/controller_state']) == len(run.commands)
+    assert conversions.stamp_to_ns(decoded['/reference'][0].header.stamp) == 0  # "on receipt"
+    check = deterministic_replay(bag, config_of(bag))
+    assert check.ok and check.compared == len(run.commands), check.summary()
+    assert check.duplicate_odometry == retries == run.counters['controller_duplicates']

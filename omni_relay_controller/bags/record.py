@@ -100,21 +100,47 @@ class Recorder:
             self.log(f'recording {name} [{msgtype}] ({reliability}, {durability})')
 
     def _callback_for(self, topic: str):
-        writer = self.writer
-        clock = time.time_ns
-
         def callback(data, info):
-            if self.done:
-                return
-            # rmw's receive time (system clock, ns); the callback time if it is absent.
-            stamp = info.get('received_timestamp') or clock()
-            if self.cutoff_ns is not None and stamp > self.cutoff_ns:
-                return
-            writer.write(topic, stamp, data)
-            self.received += 1
-            if self.max_messages is not None and self.received >= self.max_messages:
-                self.done = True
+            self._store(topic, data, info)
+            self.drain_queues()
         return callback
+
+    def _store(self, topic: str, data, info) -> bool:
+        """Write one message; False once the recorder is done or past the cutoff."""
+        if self.done:
+            return False
+        # rmw's receive time (system clock, ns); the callback time if it is absent.
+        stamp = info.get('received_timestamp') or time.time_ns()
+        if self.cutoff_ns is not None and stamp > self.cutoff_ns:
+            return False
+        self.writer.write(topic, stamp, data)
+        self.received += 1
+        if self.max_messages is not None and self.received >= self.max_messages:
+            self.done = True
+        return True
+
+    def drain_queues(self, limit: int = 4096) -> int:
+        """Take every message already queued on any subscription, without the executor.
+
+        One executor wake-up per message costs more than a message at 4 x 1 kHz on this
+        machine (measured: bench/bench_bags.py lost 84% over 60 s with one callback per
+        wake-up), so a callback empties the rmw queues of all subscriptions with
+        ``take_message`` (what the executor itself calls). Receive stamps come from the
+        message info as before, so the order in the bag does not change. ``limit`` bounds
+        one pass so that signals and the duration are still checked.
+        """
+        taken, busy = 0, True
+        while busy and taken < limit and not self.done:
+            busy = False
+            for topic, sub in self.subscriptions.items():
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    continue
+                busy = True
+                if self._store(topic, got[0], got[1]):
+                    taken += 1
+        return taken
 
     @property
     def missing(self) -> list[str]:
@@ -140,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--overwrite', action='store_true',
                         help='replace an existing bag at the output path')
     parser.add_argument('--config', help='config YAML of the run, stored in the bag metadata')
+    parser.add_argument('--metadata', action='append', default=[], metavar='KEY=VALUE',
+                        help='extra run metadata for custom_data (repeatable), stored as '
+                        'omni_relay_controller.KEY')
     parser.add_argument('--qos-depth', type=int, default=1000,
                         help='history depth of the subscriptions (default 1000)')
     parser.add_argument('--discovery-timeout', type=float, default=5.0,
@@ -166,6 +195,11 @@ def _check_args(parser, args) -> None:
             re.compile(args.regex)
         except re.error as error:
             parser.error(f'--regex: invalid regular expression: {error}')
+    for item in args.metadata:
+        key, sep, _value = item.partition('=')
+        if not sep or not re.fullmatch(r'[A-Za-z0-9_.]+', key):
+            parser.error(f'--metadata {item!r}: expected KEY=VALUE with KEY of letters, '
+                         'digits, _ and .')
     if args.compression_mode and not args.compression:
         parser.error('--compression-mode needs --compression zstd')
 
@@ -199,6 +233,9 @@ def _log(text: str) -> None:
 
 def _record(args, topics, output, stop) -> int:
     custom = bagio.run_metadata(args.config, ['record', *sys.argv[1:]])
+    for item in args.metadata:
+        key, _, value = item.partition('=')
+        custom[bagio.CUSTOM_PREFIX + key] = value
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions

@@ -9,7 +9,8 @@ QoS (reliable / transient local only when every recorded publisher was, as rosba
 reference drive a fresh :class:`omni_relay_controller.tracking.TrackingController` in
 bag order, one command per odometry sample (the controller node's lockstep rule), and
 each command's float64 efforts are compared bit for bit with the recorded wheel
-torques of the same stamp (:func:`deterministic_replay`).
+torques of the same stamp (:func:`deterministic_replay`, which follows the controller
+node's rules: duplicates answered again, /clock as the node clock, the stale watch).
 """
 
 from __future__ import annotations
@@ -33,7 +34,12 @@ DEFAULT_ODOM_TIMEOUT_S = 0.01
 
 @dataclass
 class ReplayCheck:
-    """Outcome of a deterministic replay: which recorded commands were reproduced."""
+    """Outcome of a deterministic replay: which recorded commands were reproduced.
+
+    Recorded and replayed commands are paired per stamp in order (the k-th recorded
+    torques of a stamp with the k-th replayed command of that stamp), so a duplicate
+    odometry sample answered twice is compared twice.
+    """
 
     compared: int = 0
     identical: int = 0
@@ -41,8 +47,12 @@ class ReplayCheck:
     unmatched_recorded: int = 0  # recorded torques with no replayed command of that stamp
     unmatched_replayed: int = 0  # replayed commands with no recorded torques of that stamp
     odometry: int = 0
+    duplicate_odometry: int = 0
     rejected_odometry: int = 0
     references: int = 0
+    clock: int = 0
+    stale_commands: int = 0  # zero torques of the stale-odometry watch (/clock driven)
+    shutdown_zero: int = 0  # the controller's final zero torques (SIGINT/SIGTERM)
     replayed: list = field(default_factory=list)  # Commands, in order
 
     @property
@@ -55,8 +65,10 @@ class ReplayCheck:
                 'mismatched': len(self.mismatches),
                 'unmatched_recorded': self.unmatched_recorded,
                 'unmatched_replayed': self.unmatched_replayed, 'odometry': self.odometry,
+                'duplicate_odometry': self.duplicate_odometry,
                 'rejected_odometry': self.rejected_odometry, 'references': self.references,
-                'bit_identical': self.ok}
+                'clock': self.clock, 'stale_commands': self.stale_commands,
+                'shutdown_zero': self.shutdown_zero, 'bit_identical': self.ok}
 
 
 def _bits(values) -> bytes:
@@ -91,16 +103,29 @@ def config_of(bag: bagio.Bag, config_path=None):
 
 def deterministic_replay(bag: bagio.Bag, config, *, odom_topic='odom',
                          reference_topic='reference', torques_topic='wheel_torques',
-                         wheel_names=None, odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S,
-                         law=None) -> ReplayCheck:
+                         clock_topic='/clock', wheel_names=None,
+                         odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S, law=None) -> ReplayCheck:
     """Drive a fresh TrackingController with the bag's odometry and reference.
 
-    Messages are taken in bag (receive) order; each accepted or duplicate odometry sample
-    is answered by ``command(now_ns=sample stamp)``, as the lockstep controller node does
-    with its sim-time clock at the sample's stamp. A reference with a zero start stamp
-    starts at the latest odometry stamp (``received_ns=None``). Recorded torques
-    (sensor_msgs/JointState, stamped with the odometry sample they answer) are compared
-    bit for bit with the replayed command of the same stamp.
+    What the controller node does with trigger ``odometry`` (controller_node.py), step by
+    step in bag (receive) order:
+
+    - odometry: ``on_odometry``; an accepted sample, or a duplicate (equal stamp, e.g. the
+      lockstep plant's retry: the first sample is kept), is answered by
+      ``command(sample stamp)``; a rejected one by nothing.
+    - reference: ``on_reference(traj, received_ns=node clock)``; the node clock under
+      use_sim_time is the newest /clock, so the newest recorded /clock stands for it (a
+      zero "start on receipt" stamp starts the trajectory there); without /clock in the
+      bag, ``None`` (the newest odometry stamp, 0 before any).
+    - /clock: the node's odometry-mode timer: when the held sample is older than
+      ``odom_timeout_s`` on that clock, zero torques once per stale episode (the node
+      checks on its control timer; here on every /clock, the same unless the timer period
+      spans a timeout).
+
+    Recorded torques (sensor_msgs/JointState, stamped with the odometry sample they
+    answer) are paired per stamp with the replayed commands and compared bit for bit. A
+    trailing zero command at the newest odometry stamp beyond what was replayed is the
+    node's shutdown zero (``publish_zero``) and is counted, not compared.
     """
     from omni_msgs_config import conversions
     from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
@@ -114,42 +139,75 @@ def deterministic_replay(bag: bagio.Bag, config, *, odom_topic='odom',
             raise BagError(f'{bag.path}: no {name} topic in the bag (topics: '
                            f'{", ".join(bag.topics) or "none"})')
         topics[found] = role
+    clock = resolve_topic(bag, clock_topic) if clock_topic else None
+    if clock is not None:
+        topics[clock] = 'clock'
     controller = TrackingController(config, law, odom_timeout_s=odom_timeout_s)
     check = ReplayCheck()
-    recorded = {}
-    replayed = {}
+    recorded: dict[int, list] = {}
+    replayed: dict[int, list] = {}
+    clock_ns = None
+    stale_published = False
+    last_recorded = None  # (stamp, torques) of the last recorded message, bag order
+
+    def answer(command):
+        replayed.setdefault(command.stamp_ns, []).append(command)
+        check.replayed.append(command)
+
     for topic, _t, data in bag.messages(list(topics)):
         role = topics[topic]
         msg = bagio.deserialize(data, bag.topics[topic].msgtype)
         if role == 'odom':
             check.odometry += 1
-            verdict = controller.on_odometry(conversions.odometry_to_sample(msg))
+            sample = conversions.odometry_to_sample(msg)
+            verdict = controller.on_odometry(sample)
             if verdict.reason in (ACCEPTED, DUPLICATE):
-                command = controller.command(controller.odometry.stamp_ns)
-                replayed[command.stamp_ns] = command
-                check.replayed.append(command)
+                check.duplicate_odometry += verdict.reason == DUPLICATE
+                stale_published = False
+                answer(controller.command(sample.stamp_ns))
             else:
                 check.rejected_odometry += 1
         elif role == 'reference':
             check.references += 1
-            controller.on_reference(conversions.trajectory_to_reference(msg))
+            controller.on_reference(conversions.trajectory_to_reference(msg),
+                                    received_ns=clock_ns)
+        elif role == 'clock':
+            check.clock += 1
+            clock_ns = conversions.stamp_to_ns(msg.clock)
+            age = controller.odometry_age_ns(clock_ns)
+            if age is not None and age > controller.odom_timeout_ns and not stale_published:
+                stale_published = True
+                check.stale_commands += 1
+                answer(controller.command(clock_ns))
         else:
-            recorded[conversions.stamp_to_ns(msg.header.stamp)] = \
-                conversions.joint_state_to_torques(msg, wheel_names)
-    for stamp, torques in recorded.items():
-        command = replayed.get(stamp)
-        if command is None:
-            check.unmatched_recorded += 1
-            continue
-        check.compared += 1
-        if _bits(torques) == _bits(command.torques):
-            check.identical += 1
-        else:
-            check.mismatches.append((stamp, torques, command.torques))
+            stamp = conversions.stamp_to_ns(msg.header.stamp)
+            try:
+                torques = conversions.joint_state_to_torques(msg, wheel_names)
+            except conversions.CommandError as error:
+                raise BagError(f'{bag.path}: recorded {topic} at {stamp} ns is not a '
+                               f'command of {", ".join(wheel_names)}: {error}') from None
+            recorded.setdefault(stamp, []).append(torques)
+            last_recorded = (stamp, torques)
+    newest = controller.odometry.stamp_ns if controller.odometry is not None else None
+    if last_recorded is not None and last_recorded[0] == newest and \
+            len(recorded[newest]) > len(replayed.get(newest, ())) and \
+            not any(last_recorded[1]):
+        recorded[newest].pop()  # publish_zero of a controller stopped by a signal
+        check.shutdown_zero = 1
+    for stamp, values in recorded.items():
+        commands = replayed.get(stamp, [])
+        for torques, command in zip(values, commands):
+            check.compared += 1
+            if _bits(torques) == _bits(command.torques):
+                check.identical += 1
+            else:
+                check.mismatches.append((stamp, torques, command.torques))
+        check.unmatched_recorded += max(0, len(values) - len(commands))
     # Commands after the last recorded torques are not missing: the recording ended (or,
     # in a salvaged bag, the chunk holding their torques was lost).
     last = max(recorded, default=-1)
-    check.unmatched_replayed = sum(1 for s in replayed if s not in recorded and s <= last)
+    check.unmatched_replayed = sum(max(0, len(commands) - len(recorded.get(stamp, ())))
+                                   for stamp, commands in replayed.items() if stamp <= last)
     return check
 
 
@@ -273,6 +331,8 @@ def build_parser() -> argparse.ArgumentParser:
     det.add_argument('--odom-topic', default='odom')
     det.add_argument('--reference-topic', default='reference')
     det.add_argument('--torques-topic', default='wheel_torques')
+    det.add_argument('--clock-topic', default='/clock',
+                     help="the controller's sim clock (zero-stamp references, stale watch)")
     det.add_argument('--odom-timeout', type=float, default=DEFAULT_ODOM_TIMEOUT_S)
     return parser
 
@@ -308,6 +368,7 @@ def _deterministic(bag, args) -> int:
     check = deterministic_replay(bag, config, odom_topic=args.odom_topic,
                                  reference_topic=args.reference_topic,
                                  torques_topic=args.torques_topic,
+                                 clock_topic=args.clock_topic,
                                  odom_timeout_s=args.odom_timeout)
     print(json.dumps(check.summary(), indent=2))
     for stamp, recorded, replayed in check.mismatches[:5]:

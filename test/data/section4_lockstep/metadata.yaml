@@ -2,13 +2,19 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    omni_relay_controller.config_path: /work/main/config/paper_volt.yaml
-    omni_relay_controller.config_yaml: "# The paper's Section 4 gains with sigma read
-      as motor volts and v = 1 as printed:\n# (8)-(10) hold with a thin margin, but
-      Theorem 1 needs v > 1, so check_gains fails.\nname: paper_volt\ndescription:
-      Section 4 exactly (v = 1), sigma read in volts; satisfies (8)-(10) but v = 1
-      breaks v > 1\nrobot:\n  base_mass: 20.0            # m0, kg (the paper's \"\
-      m = 20 kg\")\n  yaw_inertia: 0.301         # Iz, kg*m^2\n  wheel_radius: 0.08\
+    omni_relay_controller.command: record /odom /reference /wheel_torques 
+      /controller_state /clock -o /tmp/tmppsoo1jig/section4_lockstep 
+      --discovery-timeout 30 --compression zstd --metadata 
+      generator=test/data/make_section4_bag.py (real nodes, lockstep, record 
+      over DDS) --config config/default.yaml
+    omni_relay_controller.config_path: /work/main/config/default.yaml
+    omni_relay_controller.config_yaml: "# Default configuration: Section 4 of the
+      paper with the relay amplitudes read as motor\n# volts and v = 1.05 (> 1, as
+      Theorem 1 requires). check_gains passes it; every tool\n# uses it when --config
+      is omitted (it equals the dataclass defaults; a test checks).\nname: default\n\
+      description: Section 4 robot and circle (26); sigma read in volts; v = 1.05
+      so Theorem 1 holds\nrobot:\n  base_mass: 20.0            # m0, kg (the paper's
+      \"m = 20 kg\")\n  yaw_inertia: 0.301         # Iz, kg*m^2\n  wheel_radius: 0.08\
       \         # R, m\n  wheel_distance: 0.2125     # L, m\n  gear_ratio: 14.0  \
       \         # n\n  mu_traction: 0.38          # mu_T\n  mu_lateral: 0.21     \
       \      # mu_F\n  armature_resistance: 1.11  # Ra, ohm\n  torque_constant: 0.0364\
@@ -18,7 +24,7 @@ rosbag2_bagfile_information:
       \   # theta0, rad\n  torque_limit: 20.0         # N*m per wheel shaft (not reached
       on circle (26))\nuncertainty:\n  delta_mass_bound: 5.0      # dm0, kg\n  delta_inertia_bound:
       0.1   # dI0, kg*m^2\nplant:\n  delta_mass: 0.0            # true dm of the simulated
-      robot, kg\n  delta_inertia: 0.0         # true dI, kg*m^2\ngains:\n  v: 1.0\n\
+      robot, kg\n  delta_inertia: 0.0         # true dI, kg*m^2\ngains:\n  v: 1.05\n\
       \  mu_translation: 3.5        # mu1, s\n  mu_rotation: 2.0           # mu2,
       s\n  sigma: [30.0, 30.0, 5.0]\n  sigma_unit: volt           # times kappa =
       n*k2/(R*Ra) = 5.739 N/V\ntheorem:\n  delta_translation: 1.0     # delta1 of
@@ -29,50 +35,141 @@ rosbag2_bagfile_information:
       \       # Hz\n  integration_substep: 0.001 # s\n  duration: 60.0           \
       \  # s\n  initial_error: [0.3, -0.2, 0.3]\n  initial_velocity_error: [0.0, 0.0,
       0.0]\n  seed: 0\n  metrics_window: 10.0       # s\n"
-    omni_relay_controller.generator: test/data/make_section4_bag.py (in-process 
-      lockstep)
+    omni_relay_controller.generator: test/data/make_section4_bag.py (real nodes,
+      lockstep, record over DDS)
     omni_relay_controller.git_commit: 
-      1b1816575141db9e412a1c0fc9b94aa79f862fc3+dirty
+      2d0653543e5453e9da649f4a467e00cbd03de34d+dirty
     omni_relay_controller.package_version: 0.1.0
-    omni_relay_controller.recorded_at_unix_ns: '1797159039300666086'
+    omni_relay_controller.recorded_at_unix_ns: '1797160047469007100'
     omni_relay_controller.rosbags_version: 0.11.9
   duration:
-    nanoseconds: 1998002000
+    nanoseconds: 6602859327
   files:
   - duration:
-      nanoseconds: 1998002000
-    message_count: 2001
+      nanoseconds: 6602859327
+    message_count: 8002
     path: section4_lockstep.mcap
     starting_time:
-      nanoseconds_since_epoch: 999999000
-  message_count: 2001
+      nanoseconds_since_epoch: 1797160048099836748
+  message_count: 8002
   relative_file_paths:
   - section4_lockstep.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 999999000
+    nanoseconds_since_epoch: 1797160048099836748
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1000
+  - message_count: 2000
+    topic_metadata:
+      name: /clock
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: rosgraph_msgs/msg/Clock
+      type_description_hash: 
+        RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
+  - message_count: 2000
+    topic_metadata:
+      name: /controller_state
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64MultiArray
+      type_description_hash: 
+        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
+  - message_count: 2000
     topic_metadata:
       name: /odom
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 1
+  - message_count: 2
     topic_metadata:
       name: /reference
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: trajectory_msgs/msg/MultiDOFJointTrajectory
       type_description_hash: 
         RIHS01_3a18fd095292a65cfde8833c72985a30af981f3ec44494655c6267262b443a4a
-  - message_count: 1000
+  - message_count: 2000
     topic_metadata:
       name: /wheel_torques
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
       type_description_hash: 

@@ -1,0 +1,110 @@
+"""The ``main`` of every node: ``--help``, one-line start-up errors, clean signal exit.
+
+Shared by the controller, plant and reference executables so that they behave alike:
+``--help`` (before any ``--ros-args``) prints the node's description and every parameter
+it declares, with unit, range and default, and exits 0 without touching DDS; a bad
+parameter or config refuses the start with one line and exit status 2; SIGINT and SIGTERM
+end the spin loop, the node's ``on_shutdown()`` runs (the controller publishes zero
+torques once) and the process exits 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from omni_msgs_config.params import Config, ConfigError, SECTIONS
+
+
+class StartupRefused(RuntimeError):
+    """The node must not start (e.g. strict_theorem and Theorem 1 fails)."""
+
+
+def _describe(name: str, fld: dataclasses.Field, default) -> str:
+    meta = fld.metadata
+    unit = f' [{meta["unit"]}]' if meta.get('unit') else ''
+    low, high = meta.get('minimum'), meta.get('maximum')
+    limits = []
+    if low is not None:
+        limits.append(f'{">" if meta.get("exclusive_minimum") else ">="} {low:g}')
+    if high is not None:
+        limits.append(f'<= {high:g}')
+    if meta.get('choices'):
+        limits.append('one of ' + '|'.join(meta['choices']))
+    if meta.get('read_only'):
+        limits.append('read only')
+    value = list(default) if isinstance(default, tuple) else default
+    extra = f' ({", ".join(limits)})' if limits else ''
+    return f'  {name} = {value!r}{unit}{extra}\n      {meta.get("description", "")}'
+
+
+def parameter_help(prog: str, description: str, sections, settings_cls) -> str:
+    """Return the ``--help`` text: usage, description and every declared parameter."""
+    defaults = Config()
+    lines = [f'usage: {prog} [--help] [--ros-args -p NAME:=VALUE ... '
+             f'-p config_file:=FILE.yaml -r __ns:=/robot1 ...]', '',
+             (description or '').strip().split('\n\n')[0], '',
+             'parameters (config_file first, then single overrides on top):',
+             '  config_file = \'\'\n      YAML config of the offline tools (config/*.yaml)']
+    for fld in dataclasses.fields(settings_cls):
+        lines.append(_describe(fld.name, fld, fld.default))
+    for section in sections:
+        for fld in dataclasses.fields(SECTIONS[section]):
+            lines.append(_describe(f'{section}.{fld.name}', fld,
+                                   getattr(getattr(defaults, section), fld.name)))
+    return '\n'.join(lines)
+
+
+def run_node(node_factory, args=None, name='node', sections=(), settings_cls=None,
+             description='') -> int:
+    """Spin a node until SIGINT/SIGTERM; one-line errors for bad parameters.
+
+    rclpy's own signal handlers would shut the context down before a last message
+    could go out, so they are off and a flag set by ours ends the spin loop; the node's
+    ``on_shutdown()`` (if any) then still publishes.
+    """
+    args = list(sys.argv if args is None else args)
+    if settings_cls is not None and {'-h', '--help'} & set(remove_ros_args(args)[1:]):
+        print(parameter_help(name, description, sections, settings_cls))
+        return 0
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+
+    def request_stop(signum, _frame):
+        stop.append(signum)
+
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        try:
+            node = node_factory()
+        except (ConfigError, StartupRefused) as error:
+            print(f'{name}: error: {error}', file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+        if hasattr(node, 'on_shutdown'):
+            node.on_shutdown()
+            # Give DDS a moment to hand the last message to the transport.
+            deadline = time.monotonic() + 0.2
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

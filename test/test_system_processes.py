@@ -1,0 +1,213 @@
+"""The three nodes as separate processes, observed only through DDS (issue 3).
+
+`controller`, `plant` and `reference` run as `python -m <module>` from the source tree
+(the code the console scripts call), in this pytest run's private domain. The test
+listens with a private rclpy Context, like any other node on the network, and every
+wait is bounded. Expected values come from a second implementation: the offline
+`omni_sim_plant.simulator.simulate` (no ROS, no messages) for lockstep, and the exact
+shape of the relay loop (errors shrink, the shutdown message is all zeros) for real time.
+"""
+
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
+import common  # noqa: E402  (bench/common.py: node launcher and monitor)
+
+from omni_msgs_config import contract, conversions  # noqa: E402
+from omni_msgs_config.params import Config  # noqa: E402
+
+CONTROLLER_STATUS = 'controller: relay controller'
+# The listener keeps a deep history: a reader that falls more than CONTROL_QOS's 10
+# samples behind the loop (it competes for the same two cores) would lose samples.
+LISTENER_QOS = contract.CONTROL_QOS
+LISTENER_QOS = type(LISTENER_QOS)(depth=10000, history=LISTENER_QOS.history,
+                                  reliability=LISTENER_QOS.reliability,
+                                  durability=LISTENER_QOS.durability)
+PLANT_STATUS = 'plant: simulated plant'
+
+
+class Observer:
+    """Typed subscriptions on a bench Monitor: odometry, torques, the reference chunks."""
+
+    def __init__(self, monitor: common.Monitor):
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+        self.monitor = monitor
+        self.odometry, self.torques, self.references = [], [], []
+        node = monitor.node
+
+        def on_odometry(msg):
+            self.odometry.append(conversions.odometry_to_sample(msg))
+
+        def on_torques(msg):
+            self.torques.append((time.monotonic(), conversions.stamp_to_ns(msg.header.stamp),
+                                 tuple(msg.effort)))
+
+        def on_reference(msg):
+            self.references.append(conversions.trajectory_to_reference(msg))
+
+        self.subscriptions = [
+            node.create_subscription(Odometry, contract.ODOM_TOPIC, on_odometry,
+                                     LISTENER_QOS),
+            node.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, on_torques,
+                                     LISTENER_QOS),
+            node.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
+                                     on_reference, contract.REFERENCE_QOS)]
+        monitor.watch_diagnostics()
+
+    def wait_for_publishers(self):
+        """Wait until odometry, torques and reference publishers are matched to us."""
+        self.monitor.wait_for(lambda: all(s.get_publisher_count() >= 1
+                                          for s in self.subscriptions), 60.0,
+                              'the nodes\' publishers to match the listener')
+
+    def controller_holds_reference(self) -> bool:
+        status = self.monitor.diagnostics.get(CONTROLLER_STATUS, {})
+        return status.get('reference_held') == 'True'
+
+
+def _interrupt_controller(monitor, observer, controller):
+    """SIGINT the controller; return (exit code, torques received after the signal)."""
+    monitor.spin_for(0.3)  # drain what is in flight before the signal
+    signalled = time.monotonic()
+    os.killpg(controller.pid, signal.SIGINT)
+    deadline = time.monotonic() + 15.0
+    while controller.poll() is None and time.monotonic() < deadline:
+        monitor.spin(0.05)
+    code = common.stop_process(controller)  # SIGKILL if it ignored SIGINT
+    monitor.spin_for(0.5)  # the zero message may still be on its way
+    return code, [t for t in observer.torques if t[0] >= signalled]
+
+
+@pytest.fixture(scope='module')
+def lockstep_run():
+    """1500 periods (3 s at 500 Hz) of the three processes in lockstep, then SIGINT."""
+    rate, duration = 500.0, 3.0
+    procs = []
+    with common.Monitor('test_lockstep_monitor') as monitor:
+        observer = Observer(monitor)
+        try:
+            procs.append(common.start_node(common.REFERENCE, {
+                'use_sim_time': True, 'horizon': duration + 1.0,
+                'republish_period': duration + 0.5}))
+            controller = common.start_node(common.CONTROLLER, {'use_sim_time': True})
+            procs.append(controller)
+            procs.append(common.start_node(common.PLANT, {
+                'time_mode': 'lockstep', 'paused': True, 'stop_after': duration,
+                'simulation.control_rate': rate, 'diagnostics_period': 0.2}))
+            monitor.wait_for(observer.controller_holds_reference, 60.0,
+                             'the controller to hold the reference')
+            observer.wait_for_publishers()
+            monitor.set_parameters('plant', {'paused': False})
+            monitor.wait_for(lambda: monitor.diagnostics.get(PLANT_STATUS, {}).get(
+                'finished') == 'True', 120.0, 'the plant to finish')
+            exit_code, after = _interrupt_controller(monitor, observer, controller)
+            logs = {p.module: common.node_log(p) for p in procs}
+        finally:
+            common.stop_nodes(procs)
+            common.remove_logs(procs)
+    return {'rate': rate, 'duration': duration, 'observer': observer,
+            'exit_code': exit_code, 'after_sigint': after, 'logs': logs}
+
+
+def test_lockstep_through_dds_matches_offline_simulate(lockstep_run):
+    rate, duration = lockstep_run['rate'], lockstep_run['duration']
+    offline = simulate_reference(rate, duration)
+    samples = {s.stamp_ns: s for s in lockstep_run['observer'].odometry}
+    periods = int(round(duration * rate))
+    # Every period's odometry reached the listener (a re-sent duplicate has an equal stamp).
+    expected_stamps = [int(round(k * 1e9 / rate)) for k in range(periods)]
+    assert sorted(samples) == expected_stamps
+    states = np.array([samples[s].state for s in expected_stamps])
+    # Second implementation: the same closed loop without ROS. Lockstep reproduces it.
+    np.testing.assert_allclose(states[:, :2], offline.state[:periods, :2], rtol=0, atol=1e-6)
+    heading = np.angle(np.exp(1j * (states[:, 2] - offline.state[:periods, 2])))
+    assert np.max(np.abs(heading)) < 1e-6
+    # ... and it converges: position error (4) shrinks from |(0.3, -0.2)| = 0.361 m.
+    error = np.hypot(offline.errors[:, 0], offline.errors[:, 1])
+    assert error[0] == pytest.approx(math.hypot(0.3, -0.2), abs=1e-9)
+    assert error[-1] < 0.6 * error[0]
+
+
+def simulate_reference(rate, duration):
+    """Run offline what the lockstep processes must reproduce (default config)."""
+    from omni_sim_plant.simulator import simulate
+    return simulate(Config().replace(simulation={'control_rate': rate}), duration=duration)
+
+
+def test_lockstep_commands_answer_each_odometry_stamp(lockstep_run):
+    observer = lockstep_run['observer']
+    before = [t for t in observer.torques if t not in lockstep_run['after_sigint']]
+    odom_stamps = {s.stamp_ns for s in observer.odometry}
+    # Lockstep: one command per period, stamped with the sample it answers.
+    assert {t[1] for t in before} == odom_stamps
+    assert all(any(e != 0.0 for e in t[2]) for t in before), 'relay law: +-sigma, never 0'
+
+
+def test_sigint_publishes_zero_torques_once_and_exits_0(lockstep_run):
+    assert lockstep_run['exit_code'] == 0, lockstep_run['logs'][common.CONTROLLER]
+    after = lockstep_run['after_sigint']
+    assert len(after) == 1, after
+    assert all(e == 0.0 for e in after[0][2]) and len(after[0][2]) == 3
+    # Stamped with the newest odometry sample the controller held.
+    newest = max(s.stamp_ns for s in lockstep_run['observer'].odometry)
+    assert after[0][1] == newest
+
+
+def test_realtime_processes_converge_and_stop_cleanly():
+    rate, run_s = 500.0, 4.0
+    procs = []
+    with common.Monitor('test_realtime_monitor') as monitor:
+        observer = Observer(monitor)
+        try:
+            procs.append(common.start_node(common.REFERENCE))
+            controller = common.start_node(common.CONTROLLER, {
+                'trigger': 'timer', 'control_rate': rate})
+            procs.append(controller)
+            procs.append(common.start_node(common.PLANT, {
+                'time_mode': 'realtime', 'simulation.control_rate': rate}))
+            monitor.wait_for(observer.controller_holds_reference, 60.0,
+                             'the controller to hold the reference')
+            monitor.wait_for(lambda: any(any(e != 0.0 for e in t[2])
+                                         for t in observer.torques), 30.0,
+                             'the first engaged command')
+            engaged_at = next(t[1] for t in observer.torques if any(e != 0.0 for e in t[2]))
+            monitor.spin_for(run_s)
+            exit_code, after = _interrupt_controller(monitor, observer, controller)
+            log = common.node_log(controller)
+        finally:
+            common.stop_nodes(procs)
+            common.remove_logs(procs)
+    import json; json.dump({'after': after, 'all': observer.torques, 'log': log}, open('/tmp/rt_debug.json', 'w'))  # DEBUG
+    assert exit_code == 0, log
+    zeros = [t for t in after if all(e == 0.0 for e in t[2])]
+    assert len(zeros) == 1 and after[-1] is zeros[0], after[-3:]
+    # Position error (4) against the reference the controller received, at each
+    # odometry stamp from the first engaged command on.
+    error = []
+    for sample in observer.odometry:
+        if sample.stamp_ns < engaged_at:
+            continue
+        chunk = next((r for r in reversed(observer.references)
+                      if r.start_ns <= sample.stamp_ns < r.end_ns), None)
+        if chunk is not None:
+            ref = chunk.sample(sample.stamp_ns)
+            error.append((sample.stamp_ns, math.hypot(sample.state[0] - ref.position[0],
+                                                      sample.state[1] - ref.position[1])))
+    error = np.array(error)
+    assert len(error) > 0.5 * rate * run_s, 'odometry at no less than half the rate'
+    first = error[error[:, 0] < error[0, 0] + 0.2e9, 1].mean()
+    last = error[error[:, 0] > error[-1, 0] - 0.5e9, 1].mean()
+    # Offline, the same loop takes the error from 0.36 m to 0.13 m in 4 s (x 0.35);
+    # real time with scheduling jitter must still clearly converge.
+    assert last < 0.6 * first, (first, last)
