@@ -71,6 +71,42 @@ def echo_main(executor_kind='single') -> int:
     return 0
 
 
+def timer_main(rate: float) -> int:
+    """Child process: a bare rclpy timer publishing JointState at ``rate`` (the jitter floor)."""
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        common.claim_ros_domain()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from omni_msgs_config import contract
+
+    rclpy.init()
+    node = Node('bench_timer')
+    pub = node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC, contract.CONTROL_QOS)
+    msg = JointState()
+    msg.name = list(contract.DEFAULT_WHEEL_NAMES)
+    msg.effort = [0.0, 0.0, 0.0]
+
+    def tick():
+        msg.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(msg)
+
+    node.create_timer(1.0 / rate, tick)
+    executor = common.make_executor('single')
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0,
                  executor_kind='single') -> dict:
     """Measure ``round_trips`` Odometry -> JointState round trips; return latency stats.
@@ -154,8 +190,10 @@ def summarize(runs) -> dict:
 def main(argv=None) -> int:
     """Run the ping-pong floor and print medians over repeats."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--role', choices=['ping', 'echo'], default='ping',
-                        help='echo: the child side (started by the ping side)')
+    parser.add_argument('--role', choices=['ping', 'echo', 'timer'], default='ping',
+                        help='echo: the child side (started by the ping side); timer: a '
+                        'bare timer publishing JointState at --rate (bench_realtime floor)')
+    parser.add_argument('--rate', type=float, default=500.0, help='timer role: Hz')
     parser.add_argument('--mode', choices=['processes', 'inprocess'], default='processes')
     parser.add_argument('--executor', choices=['single', 'events'], default='single',
                         help='single: SingleThreadedExecutor (as the nodes); events: '
@@ -167,6 +205,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.role == 'echo':
         return echo_main(args.executor)
+    if args.role == 'timer':
+        return timer_main(args.rate)
     if args.executor == 'events' and args.mode == 'processes':
         # Measured here: the EventsExecutor child never answered (busy loop, deaf to
         # SIGTERM), so only the in-process comparison is offered.

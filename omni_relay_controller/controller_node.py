@@ -29,6 +29,7 @@ from omni_msgs_config import contract, conversions
 from omni_msgs_config.params import ParameterSection, ConfigError, spec
 from omni_relay_controller.node_main import run_node, StartupRefused
 from omni_relay_controller.ros_params import NodeParameters
+from omni_relay_controller.theorem1 import evaluate
 from omni_relay_controller.tracking import ENGAGED, TrackingController
 
 #: Config sections the controller uses: the robot's geometry, its gains and what
@@ -61,11 +62,7 @@ class ControllerSettings(ParameterSection):
 
 
 def theorem_verdict(config):
-    """(satisfied, failures) of Theorem 1, or (None, reason) when the checker is missing."""
-    try:
-        from omni_relay_controller.theorem1 import evaluate
-    except ImportError as error:  # pragma: no cover - only while theorem1 is being written
-        return None, (f'Theorem 1 checker unavailable: {error}',)
+    """Return (satisfied, failures) of Theorem 1 for the controller's parameters."""
     report = evaluate(config)
     return bool(report.satisfied), tuple(report.failures)
 
@@ -100,6 +97,7 @@ class ControllerNode(Node):
         self.command_listeners = []
         self._logged = set()
         self._stale_published = False
+        self.shut_down = False
         self.last_command = None
         self.torque_pub = self.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC,
                                                 contract.CONTROL_QOS)
@@ -115,17 +113,24 @@ class ControllerNode(Node):
                                  contract.CONTROL_QOS)
         self.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
                                  self._on_reference, contract.REFERENCE_QOS)
-        # Timer mode: the law on the node clock. Odometry mode: the same timer only
-        # watches for stale odometry (zero torques once per stale episode).
-        self.control_timer = self.create_timer(1.0 / settings.control_rate, self._on_timer)
+        # Timer mode: the law on the node clock. Odometry mode: the timer only watches
+        # for stale odometry (zero torques once per stale episode), so it need not wake
+        # every period: twice per odom_timeout bounds the detection delay.
+        self.control_timer = self.create_timer(self._timer_period(settings), self._on_timer)
         self.diag_timer = self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'controller up: trigger {self.trigger}, '
                                f'{settings.control_rate:g} Hz, odom_timeout '
                                f'{settings.odom_timeout:g} s')
 
+    def _timer_period(self, settings) -> float:
+        if self.trigger == 'timer':
+            return 1.0 / settings.control_rate
+        return settings.odom_timeout / 2.0
+
     def _on_parameters(self, config, settings, names):
         self.tracker.odom_timeout_ns = int(round(settings.odom_timeout * 1e9))
+        self.control_timer.timer_period_ns = int(round(self._timer_period(settings) * 1e9))
         if any('.' in n for n in names):
             # Gains or geometry changed: a new core with the new config, same inputs.
             old = self.tracker
@@ -178,7 +183,12 @@ class ControllerNode(Node):
             self.publish_command(self.tracker.command(self.now_ns()))
 
     def publish_command(self, command):
-        """Publish torques (and wheel_commands, controller_state) of one command."""
+        """Publish torques (and wheel_commands, controller_state) of one command.
+
+        Nothing is published after :meth:`shutdown_zero`: the zero stays the last word.
+        """
+        if self.shut_down:
+            return
         self.last_command = command
         if not command.engaged:
             self._log_once(f'zero.{command.reason}', f'zero torques: {command.reason}')
@@ -189,6 +199,12 @@ class ControllerNode(Node):
         self.state_pub.publish(conversions.command_to_controller_state(command))
         for listener in self.command_listeners:
             listener(command)
+
+    def shutdown_zero(self):
+        """Stop the law for good and publish zero torques once (SIGINT/SIGTERM)."""
+        self.control_timer.cancel()
+        self.shut_down = True
+        self.publish_zero('shutdown')
 
     def publish_zero(self, reason: str = 'shutdown'):
         """Zero torques once (shutdown), stamped with the newest odometry sample's stamp."""
@@ -221,13 +237,14 @@ class ControllerNode(Node):
                   'theorem1_failures': ' | '.join(self.theorem_failures)}
         message = 'tracking' if state == ENGAGED else f'zero torques: {state}'
         self.diag_pub.publish(conversions.diagnostic_array(self.now_ns(), [
-            conversions.diagnostic_status(f'{self.get_name()}: relay controller', level,
-                                          message, values)]))
+            conversions.diagnostic_status(
+                f'{self.get_fully_qualified_name()}: relay controller', level, message,
+                values)]))
 
 
 class _ControllerMain(ControllerNode):
     def on_shutdown(self):
-        self.publish_zero('shutdown')
+        self.shutdown_zero()
 
 
 def main(args=None) -> int:

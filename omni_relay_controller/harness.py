@@ -1,7 +1,7 @@
 """Launch-free harness: controller, plant and reference nodes in one process (issue 3).
 
 :func:`run_lockstep` creates a private rclpy Context, builds the three nodes with
-parameter overrides in one SingleThreadedExecutor, holds the plant paused until the
+parameter overrides in one executor, holds the plant paused until the
 controller has the reference, runs the lockstep loop for ``duration`` s of simulated
 time and returns the sampled run as numpy arrays; everything is shut down on return,
 also on error. No sleeping: simulated time advances only when the loop does, and every
@@ -14,6 +14,7 @@ module on a robot (controller side only) does not need the simulator.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -21,6 +22,7 @@ import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
@@ -53,6 +55,21 @@ class HarnessResult:
         return tracking_metrics(self.t, self.errors, self.u_command, window)
 
 
+#: Executors the harness can run the nodes in. ``events`` is rclpy's C++ EventsExecutor
+#: (``rclpy.experimental``): it does not rebuild a wait set on every ``spin_once`` and runs
+#: the lockstep loop about 3x faster here (bench/bench_lockstep.py); ``single`` is the
+#: standard SingleThreadedExecutor the node executables use. Both give identical runs.
+EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
+
+
+def _make_executor(name: str, context):
+    try:
+        return EXECUTORS[name](context=context)
+    except KeyError:
+        raise ValueError(f'executor must be one of {", ".join(EXECUTORS)}, got {name!r}') \
+            from None
+
+
 def _overrides(values: Mapping[str, object]) -> list:
     return [Parameter(name, value=list(v) if isinstance(v, tuple) else v)
             for name, v in values.items()]
@@ -62,52 +79,70 @@ def _section_values(config: Config, sections) -> dict:
     return {k: v for k, v in flatten(config).items() if k.split('.')[0] in sections}
 
 
-def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
-                 controller_parameters: Mapping | None = None,
-                 plant_parameters: Mapping | None = None,
-                 reference_parameters: Mapping | None = None,
-                 namespace: str = '', wall_timeout_s: float | None = None) -> HarnessResult:
-    """Run ``duration`` s of lockstep simulated time; see the module docstring.
+@contextmanager
+def _running_nodes(config: Config, executor: str, namespace: str, reference_overrides,
+                   controller_overrides, plant_overrides):
+    """Yield (executor, reference, controller, plant) in a private Context; clean up after.
 
-    ``config`` (default: the defaults) goes to every node as parameters; the
-    ``*_parameters`` mappings override single parameters of one node. The wall-time
-    bound defaults to 30 s plus 20 ms per simulated period.
+    Each ``*_overrides`` mapping goes on top of the config's sections for that node.
     """
     from omni_sim_plant.plant_node import PlantNode, PLANT_SECTIONS
     from omni_sim_plant.reference_node import ReferenceNode
 
     from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
 
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes, spinner = [], None
+    try:
+        common = {'context': context, 'namespace': namespace}
+        for cls, sections, overrides in (
+                (ReferenceNode, ('reference',), reference_overrides),
+                (ControllerNode, CONTROLLER_SECTIONS, controller_overrides),
+                (PlantNode, PLANT_SECTIONS, plant_overrides)):
+            nodes.append(cls(parameter_overrides=_overrides({
+                **_section_values(config, sections), **overrides}), **common))
+        spinner = _make_executor(executor, context)
+        for node in nodes:
+            spinner.add_node(node)
+        yield (spinner, *nodes)
+    finally:
+        if spinner is not None:
+            spinner.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)
+
+
+def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
+                 controller_parameters: Mapping | None = None,
+                 plant_parameters: Mapping | None = None,
+                 reference_parameters: Mapping | None = None,
+                 namespace: str = '', wall_timeout_s: float | None = None,
+                 executor: str = 'events') -> HarnessResult:
+    """Run ``duration`` s of lockstep simulated time; see the module docstring.
+
+    ``config`` (default: the defaults) goes to every node as parameters; the
+    ``*_parameters`` mappings override single parameters of one node. The wall-time
+    bound defaults to 30 s plus 20 ms per simulated period. ``executor``: a key of
+    :data:`EXECUTORS`.
+    """
     config = config or Config()
     rate = config.simulation.control_rate
     steps = int(round(duration * rate))
     if wall_timeout_s is None:
         wall_timeout_s = 30.0 + 0.02 * steps
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes = []
-    executor = None
-    try:
-        common = {'context': context, 'namespace': namespace}
-        sim_time = {'use_sim_time': True}
-        reference_node = ReferenceNode(parameter_overrides=_overrides({
-            **_section_values(config, ('reference',)), **sim_time,
+    sim_time = {'use_sim_time': True}
+    with _running_nodes(
+            config, executor, namespace,
             # One chunk covers the run: no republishing race with the loop.
-            'horizon': duration + 1.0, 'republish_period': duration + 0.5,
-            **(reference_parameters or {})}), **common)
-        nodes.append(reference_node)
-        controller = ControllerNode(parameter_overrides=_overrides({
-            **_section_values(config, CONTROLLER_SECTIONS), **sim_time, 'trigger': 'odometry',
-            'control_rate': rate,
-            **(controller_parameters or {})}), **common)
-        nodes.append(controller)
-        plant = PlantNode(parameter_overrides=_overrides({
-            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'lockstep',
-            'paused': True, 'stop_after': steps / rate, **(plant_parameters or {})}), **common)
-        nodes.append(plant)
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
+            {**sim_time, 'horizon': duration + 1.0, 'republish_period': duration + 0.5,
+             **(reference_parameters or {})},
+            {**sim_time, 'trigger': 'odometry', 'control_rate': rate,
+             **(controller_parameters or {})},
+            {'time_mode': 'lockstep', 'paused': True, 'stop_after': steps / rate,
+             **(plant_parameters or {})}) as (spinner, _, controller, plant):
         commands = {}
         controller.command_listeners.append(lambda c: commands.__setitem__(c.stamp_ns, c))
         applied = []
@@ -119,7 +154,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
                 if time.monotonic() - started > wall_timeout_s:
                     raise HarnessError(f'timed out after {wall_timeout_s:g} s waiting for '
                                        f'{what}')
-                executor.spin_once(timeout_sec=0.05)
+                spinner.spin_once(timeout_sec=0.05)
 
         spin_until(lambda: controller.tracker.reference is not None,
                    'the controller to receive the reference')
@@ -130,13 +165,6 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
         counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
                     'controller_rejected_odometry': dict(controller.tracker.rejected_odometry),
                     'controller_duplicates': controller.tracker.duplicates}
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        if context.ok():
-            rclpy.shutdown(context=context)
     t = np.array([a[0] for a in applied]) * 1e-9
     nan3 = (np.nan,) * 3
     rows = [commands.get(a[0]) for a in applied]
@@ -157,43 +185,22 @@ def run_realtime(config: Config | None = None, wall_duration_s: float = 4.0, *,
                  controller_parameters: Mapping | None = None,
                  plant_parameters: Mapping | None = None,
                  reference_parameters: Mapping | None = None,
-                 namespace: str = '') -> dict:
+                 namespace: str = '', executor: str = 'single') -> dict:
     """Run the three nodes in real time (wall clock) in one executor; return counts.
 
     The controller runs on its timer, the plant on its own; nothing is paced by the
     other. Returns the number of commands, engaged commands, zero-torque reasons,
     plant steps and the final position and heading errors of the last engaged command.
     """
-    from omni_sim_plant.plant_node import PlantNode, PLANT_SECTIONS
-    from omni_sim_plant.reference_node import ReferenceNode
-
-    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
-
-    config = config or Config()
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes, executor = [], None
-    try:
-        common = {'context': context, 'namespace': namespace}
-        nodes.append(ReferenceNode(parameter_overrides=_overrides({
-            **_section_values(config, ('reference',)), **(reference_parameters or {})}),
-            **common))
-        controller = ControllerNode(parameter_overrides=_overrides({
-            **_section_values(config, CONTROLLER_SECTIONS), **(controller_parameters or {})}),
-            **common)
-        nodes.append(controller)
-        plant = PlantNode(parameter_overrides=_overrides({
-            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'realtime',
-            **(plant_parameters or {})}), **common)
-        nodes.append(plant)
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
+    with _running_nodes(config or Config(), executor, namespace,
+                        dict(reference_parameters or {}), dict(controller_parameters or {}),
+                        {'time_mode': 'realtime', **(plant_parameters or {})}
+                        ) as (spinner, _, controller, plant):
         commands = []
         controller.command_listeners.append(commands.append)
         started = time.monotonic()
         while time.monotonic() - started < wall_duration_s:
-            executor.spin_once(timeout_sec=0.01)
+            spinner.spin_once(timeout_sec=0.01)
         wall = time.monotonic() - started
         engaged = [c for c in commands if c.engaged]
         last = engaged[-1].output.errors if engaged else (np.nan,) * 3
@@ -204,10 +211,3 @@ def run_realtime(config: Config | None = None, wall_duration_s: float = 4.0, *,
                 'plant_steps_per_s': plant.counters['steps'] / wall,
                 'final_position_error': float(np.hypot(last[0], last[1])),
                 'final_heading_error': float(last[2])}
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        if context.ok():
-            rclpy.shutdown(context=context)

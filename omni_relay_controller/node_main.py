@@ -16,6 +16,7 @@ import sys
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -71,7 +72,15 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
     ``on_shutdown()`` (if any) then still publishes.
     """
     args = list(sys.argv if args is None else args)
-    if settings_cls is not None and {'-h', '--help'} & set(remove_ros_args(args)[1:]):
+    try:
+        own_args = remove_ros_args(args)[1:]
+    except RCLError as error:
+        # e.g. --params-file with a file that is not a ROS parameter file.
+        text = str(error).split(', at /')[0]
+        print(f'{name}: error: {text} (a config of the offline tools goes in '
+              f'-p config_file:=FILE)', file=sys.stderr)
+        return 2
+    if settings_cls is not None and {'-h', '--help'} & set(own_args):
         print(parameter_help(name, description, sections, settings_cls))
         return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

@@ -78,6 +78,10 @@ class PlantSettings(ParameterSection):
     retry_period: float = spec(0.05, 'Lockstep: re-send unanswered odometry after this '
                                'wall time', 's', minimum=0.0, exclusive_minimum=True,
                                read_only=True)
+    clock_period: float = spec(0.01, 'Lockstep: simulated time between /clock messages (0: '
+                               'every period). The odometry stamp carries the exact time; '
+                               '/clock only drives the other nodes\' timers', 's',
+                               minimum=0.0, read_only=True)
     stop_after: float = spec(0.0, 'Lockstep: stop advancing at this simulated time (0: '
                              'never)', 's', minimum=0.0)
     diagnostics_period: float = spec(1.0, 'Period of /diagnostics (wall clock)', 's',
@@ -122,6 +126,7 @@ class PlantNode(Node):
         self._logged = set()
         self._published = False  # odometry of the current period sent (lockstep)
         self._published_wall = 0.0
+        self._next_clock_ns = None  # lockstep: stamp at which the next /clock is due
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._command = None  # realtime: (torques, steady receive time ns)
         self.finished = False
@@ -188,9 +193,13 @@ class PlantNode(Node):
             self.finished = True
             return
         stamp = self.stamp_ns()
-        clock = ClockMsg()
-        clock.clock = conversions.ns_to_stamp(stamp)
-        self.clock_pub.publish(clock)
+        if self._next_clock_ns is None or stamp >= self._next_clock_ns:
+            # Every /clock message wakes every sim-time node: at the default 100 Hz of
+            # simulated time they see time advance in 10 ms steps, not every period.
+            clock = ClockMsg()
+            clock.clock = conversions.ns_to_stamp(stamp)
+            self.clock_pub.publish(clock)
+            self._next_clock_ns = stamp + int(round(self.settings.clock_period * 1e9))
         self.odom_pub.publish(conversions.sample_to_odometry(stamp, self.state))
         self._published = True
         self._published_wall = self._steady.now().nanoseconds
@@ -281,9 +290,9 @@ class PlantNode(Node):
             else conversions.OK
         stamp = self.stamp_ns() if self.lockstep else self.get_clock().now().nanoseconds
         self.diag_pub.publish(conversions.diagnostic_array(stamp, [
-            conversions.diagnostic_status(f'{self.get_name()}: simulated plant', level,
-                                          'paused' if self.settings.paused else 'running',
-                                          values)]))
+            conversions.diagnostic_status(
+                f'{self.get_fully_qualified_name()}: simulated plant', level,
+                'paused' if self.settings.paused else 'running', values)]))
 
 
 def main(args=None) -> int:

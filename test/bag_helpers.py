@@ -155,10 +155,9 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
     period every reliable publisher waits for all acknowledgements (so the recorder holds
     every message) before the recorder gets SIGINT.
 
-    Returns the nodes' own counts (plant: odometry = /clock = steps + retries;
-    controller: one wheel_torques and one controller_state per published command;
-    reference: chunks published), the commands and plant steps, for comparison with the
-    bag.
+    Returns the number of messages each node published per topic (its publishers'
+    calls), the nodes' counters (plant steps and retries, controller commands and
+    duplicates), the commands and the plant steps, for comparison with the bag.
     """
     import rclpy
     from rclpy.context import Context
@@ -208,6 +207,20 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
                       '/wheel_torques': controller.torque_pub,
                       '/controller_state': controller.state_pub, '/reference': reference.pub}
         publishers = {t: p for t, p in publishers.items() if t in topics}
+        # What the nodes published: count the calls of each publisher (an instance
+        # attribute in front of rclpy's method), whatever the nodes' own schedule is
+        # (e.g. the plant's /clock every clock_period, not every period).
+        calls = {t: 0 for t in publishers}
+        if '/reference' in calls:
+            calls['/reference'] = reference.published  # its first chunk: at construction
+
+        def counting(topic, publish):
+            def wrapper(msg):
+                calls[topic] += 1
+                return publish(msg)
+            return wrapper
+        for topic, pub in publishers.items():
+            pub.publish = counting(topic, pub.publish)
 
         def spin_until(done, what):
             while not done():
@@ -234,15 +247,11 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
         spin_until(lambda: plant.finished, f'{steps} lockstep periods')
         for topic, pub in publishers.items():
             assert pub.wait_for_all_acked(Duration(seconds=10.0)), f'{topic} not acked'
-        odometry_published = plant.counters['steps'] + plant.counters['odometry_retries']
-        result.published = {'/odom': odometry_published, '/clock': odometry_published,
-                            '/wheel_torques': len(result.commands),
-                            '/controller_state': len(result.commands),
-                            '/reference': reference.published}
-        result.published = {t: n for t, n in result.published.items() if t in topics}
+        result.published = dict(calls)
         result.counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
                            'controller_commands': controller.tracker.commands,
                            'controller_duplicates': controller.tracker.duplicates,
+                           'reference_published': reference.published,
                            'controller_rejected_odometry':
                                dict(controller.tracker.rejected_odometry),
                            'wall_time_s': time.monotonic() - started}

@@ -19,10 +19,10 @@ def test_errors_start_at_the_configured_initial_error():
     bag = bagio.open_bag(DATA)
     config = config_of(bag)
     run = extract_run(bag, config)
-    assert len(run.t) == 1000 and run.control_rate == 500.0
-    # make_section4_bag starts the robot at the reference plus simulation.initial_error
-    # (0.3 m, -0.2 m, 0.3 rad in paper_volt.yaml); the odometry quaternion round trip
-    # costs ~1e-16.
+    assert len(run.t) == 2000 and run.control_rate == 1000.0
+    # The plant (initial_state_mode reference) starts the robot at the reference pose at
+    # t = 0 plus simulation.initial_error (0.3 m, -0.2 m, 0.3 rad in default.yaml); the
+    # odometry quaternion round trip costs ~1e-16.
     assert np.allclose(run.errors[0], config.simulation.initial_error, atol=1e-12)
     v, mu1, mu2 = config.gains.v, config.gains.mu_translation, config.gains.mu_rotation
     # z = v x + mu x' (13), with x' = 0 at t = 0 (initial_velocity_error is zero).
@@ -33,13 +33,13 @@ def test_errors_start_at_the_configured_initial_error():
 def test_metrics_match_a_hand_computed_effort():
     bag = bagio.open_bag(DATA)
     result, run = analyze(bag, config_of(bag), window=1.0)
-    # Control effort: sum over samples of |u_k|^2 * 2 ms (zero-order hold, 500 Hz).
+    # Control effort: sum over samples of |u_k|^2 * 1 ms (zero-order hold, 1 kHz).
     assert math.isclose(result['control_effort'],
-                        float(np.sum(run.u_applied ** 2) * 0.002), rel_tol=1e-9)
+                        float(np.sum(run.u_applied ** 2) * 0.001), rel_tol=1e-9)
     assert math.isclose(result['max_position_error'],
-                        float(np.max(np.hypot(run.errors[-501:, 0], run.errors[-501:, 1]))),
+                        float(np.max(np.hypot(run.errors[-1001:, 0], run.errors[-1001:, 1]))),
                         rel_tol=1e-12)
-    assert result['status'] == 'complete' and result['samples'] == 1000
+    assert result['status'] == 'complete' and result['samples'] == 2000
 
 
 def test_cli_writes_json_and_plots(tmp_path):
@@ -47,7 +47,7 @@ def test_cli_writes_json_and_plots(tmp_path):
                      tmp_path / 'run.png')
     assert result.returncode == 0, result.stderr
     metrics = json.loads((tmp_path / 'm.json').read_text())
-    assert metrics['samples'] == 1000 and 'rms_position_error' in metrics
+    assert metrics['samples'] == 2000 and 'rms_position_error' in metrics
     assert (tmp_path / 'run.png').stat().st_size > 10_000
     assert (tmp_path / 'run_sliding.png').stat().st_size > 10_000
 
@@ -75,7 +75,7 @@ def test_killed_recording_is_reported_and_salvaged(tmp_path):
     assert result.returncode == 0, result.stderr
     assert 'no metadata.yaml' in result.stderr
     metrics = json.loads(result.stdout)
-    assert metrics['status'] == 'salvaged' and 0 < metrics['samples'] < 1000
+    assert metrics['status'] == 'salvaged' and 0 < metrics['samples'] < 2000
     recovered = bagio.open_bag(tmp_path / 'recovered')
     assert recovered.status == 'complete'
     assert recovered.topics['/odom'].count == bagio.open_bag(bag).topics['/odom'].count

@@ -203,10 +203,10 @@ def test_contract_topics_are_the_default():
 def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     """Record the real controller/plant/reference nodes over DDS and read every message back.
 
-    The expected counts are the nodes' own counters (bag_helpers.record_lockstep); the
+    The expected counts are the nodes' publish calls and counters (record_lockstep); the
     expected contents are what the nodes handed to their publishers (the controller's
-    command listeners, the plant's step listeners) and the contract (plant stamps k / rate,
-    /clock equal to the odometry stamp it precedes). A 1 ms retry period makes the plant
+    command listeners, the plant's step listeners) and the contract (plant stamps
+    k / rate). A 1 ms retry period makes the plant
     re-send odometry that is not answered within 1 ms of wall time, so duplicates (answered
     again by the controller) are in the bag too.
     """
@@ -223,7 +223,8 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     assert run.recorder_code == 0, run.recorder_log
     bag = bagio.open_bag(out)
     assert bag.status == 'complete'
-    assert {t: bag.topics[t].count for t in LOCKSTEP_TOPICS} == run.published
+    assert {t: bag.topics[t].count for t in LOCKSTEP_TOPICS} == run.published, \
+        (run.counters, run.recorder_log)
     decoded = {t: [bagio.deserialize(d, bag.topics[t].msgtype)
                    for _, _, d in bag.messages([t])] for t in LOCKSTEP_TOPICS}
     steps = run.counters['plant']['steps']
@@ -234,7 +235,15 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     assert odom_stamps == sorted(odom_stamps)
     assert sorted(set(odom_stamps)) == [k * 1_000_000 for k in range(steps)]
     assert len(odom_stamps) - steps == retries
-    assert [conversions.stamp_to_ns(m.clock) for m in decoded['/clock']] == odom_stamps
+    # The nodes' own counters agree with their publishers' calls.
+    assert run.published['/odom'] == steps + retries
+    assert run.published['/wheel_torques'] == run.published['/controller_state'] == \
+        run.counters['controller_commands']
+    assert run.published['/reference'] == run.counters['reference_published']
+    # /clock (published before the odometry of its stamp, every clock_period): increasing
+    # sample stamps from 0.
+    clocks = [conversions.stamp_to_ns(m.clock) for m in decoded['/clock']]
+    assert clocks[0] == 0 and clocks == sorted(set(clocks)) and set(clocks) <= set(odom_stamps)
     # Positions go into the message as they are (conversions.sample_to_odometry): exact.
     first_of = {}
     for m in decoded['/odom']:
@@ -253,4 +262,9 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     assert conversions.stamp_to_ns(decoded['/reference'][0].header.stamp) == 0  # "on receipt"
     check = deterministic_replay(bag, config_of(bag))
     assert check.ok and check.compared == len(run.commands), check.summary()
-    assert check.duplicate_odometry == retries == run.counters['controller_duplicates']
+    # Every re-send is in the bag (KEEP_ALL); the controller's KEEP_LAST 10 queue may have
+    # dropped some, and it answered each sample it took once (controller_node._on_odometry).
+    duplicates = run.counters['controller_duplicates']
+    assert check.duplicate_odometry == retries and duplicates <= retries
+    assert len(run.commands) == steps + duplicates
+    assert check.unanswered_duplicates == retries - duplicates

@@ -1,8 +1,9 @@
 """Tests of ``replay`` (omni_relay_controller/bags/replay.py).
 
 The regression bag test/data/section4_lockstep (made by test/data/make_section4_bag.py)
-holds the torques the controller computed in an in-process lockstep run; the
-deterministic replay must reproduce every one of them bit for bit.
+is a recording, over DDS with ``record``, of the real controller, plant and reference
+nodes in lockstep (2 s of the Section 4 circle at 1 kHz, config/default.yaml); the
+deterministic replay must reproduce every recorded command bit for bit.
 """
 
 import math
@@ -39,8 +40,10 @@ def test_deterministic_replay_reproduces_the_regression_bag_bit_for_bit():
     bag = bagio.open_bag(DATA)
     from omni_relay_controller.bags.replay import config_of
     check = deterministic_replay(bag, config_of(bag))
-    # 2 s at 500 Hz: 1000 odometry samples, each answered by one recorded command.
-    assert check.compared == 1000 and check.identical == 1000, check.summary()
+    # 2 s at 1 kHz: 2000 odometry samples, each answered by one recorded command (the
+    # generator checked the bag's counts against the nodes' counters).
+    assert check.compared == 2000 and check.identical == 2000, check.summary()
+    assert check.references == 2  # the reference node's chunk at t = 0 and at 1 s
     assert check.ok
     result = run_cli('replay', DATA, '--deterministic')
     assert result.returncode == 0, result.stderr
@@ -60,7 +63,69 @@ def test_deterministic_replay_detects_a_one_ulp_change(tmp_path):
     result = run_cli('replay', out, '--deterministic')
     assert result.returncode == 3
     assert '"mismatched": 1' in result.stdout
-    assert 'mismatch at 2000000000 ns' in result.stderr  # sample 500: 1 s + 500 * 2 ms
+    # Torques message 500 answers plant sample 500, stamped 500 * 1 ms (k / rate).
+    assert 'mismatch at 500000000 ns' in result.stderr
+
+
+def _zero_joint_state(stamp_ns):
+    from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
+    store = bagio.typestore()
+    JointState = store.types['sensor_msgs/msg/JointState']
+    Header = store.types['std_msgs/msg/Header']
+    Time = store.types['builtin_interfaces/msg/Time']
+    import numpy as np
+    msg = JointState(header=Header(stamp=Time(sec=stamp_ns // 10**9,
+                                              nanosec=stamp_ns % 10**9), frame_id=''),
+                     name=list(DEFAULT_WHEEL_NAMES), position=np.zeros(0),
+                     velocity=np.zeros(0), effort=np.zeros(3))
+    return bagio.serialize(msg, 'sensor_msgs/msg/JointState')
+
+
+_MSGTYPES = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
+             '/wheel_torques': 'sensor_msgs/msg/JointState'}
+
+
+def _stamp_of(topic, data):
+    from omni_msgs_config.conversions import stamp_to_ns
+    msg = bagio.deserialize(data, _MSGTYPES[topic])
+    return stamp_to_ns(msg.clock if topic == '/clock' else msg.header.stamp)
+
+
+def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path):
+    """An odometry gap while /clock runs on, and the controller's final zero torques.
+
+    Expected from controller_node.py: in odometry mode its timer publishes zero torques
+    once when the held sample is older than odom_timeout (10 ms) on the sim clock,
+    stamped with that sample (tracking.command: reason odometry_timeout), and
+    publish_zero at shutdown sends zeros stamped with the newest sample. Here the samples
+    of 100..119 ms (and their answers) are cut out: at /clock 110 ms the 99 ms sample is
+    11 ms old, so one zero command stamped 99 ms follows that /clock.
+    """
+    gap = range(100_000_000, 120_000_000)
+    source = bagio.open_bag(DATA)
+    out = tmp_path / 'gap'
+    writer = bagio.BagWriter(out, custom_data=source.custom_data)
+    for topic in source.topics.values():
+        writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
+    last = None
+    for topic, stamp, data in source.messages():
+        if topic in ('/odom', '/wheel_torques') and _stamp_of(topic, data) in gap:
+            continue
+        writer.write(topic, stamp, data)
+        if topic == '/clock' and _stamp_of(topic, data) == 110_000_000:
+            writer.write('/wheel_torques', stamp + 1, _zero_joint_state(99_000_000))
+        last = stamp
+    writer.write('/wheel_torques', last + 1, _zero_joint_state(1_999_000_000))
+    writer.close()
+    bag = bagio.open_bag(out)
+    from omni_relay_controller.bags.replay import config_of
+    check = deterministic_replay(bag, config_of(bag))
+    assert check.stale_commands == 1 and check.shutdown_zero == 1, check.summary()
+    # 2000 samples minus the 20 cut out, plus the stale zero.
+    assert check.compared == 1981 and check.ok, check.summary()
+    # Without /clock the stale watch cannot run: the recorded zero is then unmatched.
+    no_clock = deterministic_replay(bag, config_of(bag), clock_topic=None)
+    assert no_clock.unmatched_recorded == 1 and not no_clock.ok
 
 
 def test_timed_replay_publishes_every_message_remapped(tmp_path):
@@ -132,7 +197,7 @@ def test_truncated_bag_is_reported_and_salvaged(tmp_path):
     assert 'bag is damaged' in result.stderr and 'Traceback' not in result.stderr
     salvaged = bagio.open_bag(bag)
     assert salvaged.status == 'salvaged'
-    assert 0 < salvaged.topics['/odom'].count < 1000
+    assert 0 < salvaged.topics['/odom'].count < 2000
     # What survives still replays bit for bit.
     assert result.returncode == 0, result.stderr
 
@@ -148,3 +213,71 @@ def test_unknown_message_type_is_one_line(tmp_path):
     assert result.returncode == 1
     assert 'odd_msgs/msg/Thing, which is not installed' in result.stderr
     assert 'Traceback' not in result.stderr
+
+
+def test_loop_start_offset_and_clock(tmp_path):
+    """--loop --start-offset --clock: order and counts per loop, /clock monotonic per loop.
+
+    Bag: 20 Float64 values k at 1 s + k * 5 ms. --start-offset 0.05 skips k < 10;
+    --clock 200 publishes bag time every 5 ms from the offset up to each message's stamp
+    (replay.Player.play_once), i.e. 1.05 s, 1.055 s, ..., 1.095 s: 10 per loop, and each
+    loop starts again at 1.05 s (rosbag2's --loop: time jumps back). Stopped by SIGINT
+    after at least 3 loops; the last loop may be partial. No wall times are checked.
+    """
+    import signal
+    import subprocess
+    import sys
+
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from bag_helpers import _env, ROOT
+    out = tmp_path / 'bag'
+    writer = bagio.BagWriter(out)
+    writer.add_topic('/loop_src', 'std_msgs/msg/Float64')
+    Float = bagio.typestore().types['std_msgs/msg/Float64']
+    for k in range(20):
+        writer.write('/loop_src', 1_000_000_000 + k * 5_000_000,
+                     bagio.serialize(Float(data=float(k)), 'std_msgs/msg/Float64'))
+    writer.close()
+    node = Publishers('loop_listener')
+    values, clocks = [], []
+    node.node.create_subscription(Float64, '/loop_src', lambda m: values.append(m.data),
+                                  QoSProfile(depth=1000))
+    node.node.create_subscription(Clock, '/clock', lambda m: clocks.append(
+        m.clock.sec * 10**9 + m.clock.nanosec), QoSProfile(depth=1000))
+    proc = subprocess.Popen([sys.executable, '-m', 'omni_relay_controller.bags.replay',
+                             str(out), '--loop', '--start-offset', '0.05', '--clock', '200',
+                             '--wait-subscribers', '20'], cwd=ROOT, env=_env(),
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 60
+        while len(values) < 30 and proc.poll() is None and time.monotonic() < end:
+            node.executor.spin_once(timeout_sec=0.01)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(20)
+        for _ in range(100):
+            node.executor.spin_once(timeout_sec=0.01)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        stderr = proc.stderr.read()
+        node.close()
+    assert proc.returncode == 0, stderr
+    loop = [float(k) for k in range(10, 20)]
+    full, rest = divmod(len(values), 10)
+    assert full >= 3, values
+    assert values == loop * full + loop[:rest]
+    # /clock: split where time jumps back; every complete loop is the 10-tick grid.
+    runs, current = [], []
+    for c in clocks:
+        if current and c < current[-1]:
+            runs.append(current)
+            current = []
+        current.append(c)
+    runs.append(current)
+    grid = [1_050_000_000 + j * 5_000_000 for j in range(10)]
+    assert all(r == grid for r in runs[:-1]) and runs[-1] == grid[:len(runs[-1])], runs
+    assert len(runs) >= full
+    assert f'published {len(values)} messages' in stderr  # nothing published was lost

@@ -8,9 +8,11 @@ the build writes nothing into the source tree.
 
 import os
 import shutil
+import signal
 import stat
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -93,10 +95,36 @@ def test_ament_index_finds_the_installed_package(workspace):
         assert module_file.startswith(str(prefix / 'lib')), module_file
 
 
-def test_installed_controller_runs(workspace):
+def test_installed_controller_help(workspace):
     env = _sourced_env(workspace / 'install')
     exe = workspace / 'install' / PACKAGE / 'lib' / PACKAGE / 'controller'
     result = subprocess.run([str(exe), '--help'], env=env, cwd=workspace,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     assert 'usage' in result.stdout.lower()
+
+
+def test_installed_controller_starts_and_stops_on_sigint(workspace):
+    # What `ros2 run omni_relay_controller controller` runs: the installed script, with
+    # the installed share/ config (config_file parameter). Up, then exit 0 on SIGINT.
+    env = _sourced_env(workspace / 'install')
+    prefix = workspace / 'install' / PACKAGE
+    log = workspace / 'controller.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen(
+            [str(prefix / 'lib' / PACKAGE / 'controller'), '--ros-args', '-p',
+             f'config_file:={prefix / "share" / PACKAGE / "config" / "default.yaml"}'],
+            env=env, cwd=workspace, stdout=out, stderr=subprocess.STDOUT,
+            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while 'controller up' not in log.read_text() and proc.poll() is None and \
+                time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert 'controller up' in log.read_text(), log.read_text()[-3000:]
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)

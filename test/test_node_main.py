@@ -34,3 +34,12 @@ def test_help_lists_every_declared_parameter(module, node_cls, capsys):
     assert listed == declared
     assert text.startswith('usage: ')
 
+
+def test_a_config_given_as_ros_params_file_is_one_line_error(repo_root, capsys):
+    # config/default.yaml is not a ROS parameter file (no ros__parameters): rcl refuses it.
+    status = controller_node.main(['controller', '--ros-args', '--params-file',
+                                   str(repo_root / 'config' / 'default.yaml')])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.startswith('controller: error: ') and err.count('\n') == 1
+    assert 'config_file' in err

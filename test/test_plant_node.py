@@ -101,7 +101,7 @@ def test_paused_lockstep_waits_then_publishes_initial_state(rig):
 
 
 def test_lockstep_advances_only_on_the_matching_command(rig):
-    r = rig(time_mode='lockstep')
+    r = rig(time_mode='lockstep', clock_period=0.0)  # /clock every period
     r.spin_until(lambda: r.odom)
     torques = (1.5, -0.5, 30.0)  # the last is above the 20 N*m limit: saturated
     r.command(999, torques)  # not the sample's stamp: ignored
@@ -130,6 +130,21 @@ def test_bad_commands_rejected_and_counted(rig, torques, names, cause):
     r.cmd_pub.publish(msg)
     r.spin_until(lambda: r.plant.rejected[cause] == 1)
     assert r.plant.step_index == 0
+
+
+def test_clock_is_published_every_clock_period(rig):
+    # clock_period 0.003 s at 1 kHz: /clock at periods 0, 3, 6, ... (stamps 0, 3, 6 ms),
+    # odometry at every period. Answer 7 periods with zero torque.
+    r = rig(time_mode='lockstep', clock_period=0.003)
+    for k in range(7):
+        r.spin_until(lambda: len(r.odom) > k)
+        r.command(k * 1_000_000, (0.0, 0.0, 0.0))
+    r.spin_until(lambda: len(r.odom) >= 8)
+    clock_stamps = [conversions.stamp_to_ns(m.clock) for m in r.clock]
+    # The first /clock (t = 0) may precede the probe's discovery (volatile QoS).
+    assert [t for t in clock_stamps if t > 0] == [3_000_000, 6_000_000]
+    odom_stamps = sorted({conversions.stamp_to_ns(m.header.stamp) for m in r.odom})
+    assert odom_stamps == [k * 1_000_000 for k in range(8)]
 
 
 def test_unanswered_odometry_is_resent(rig):

@@ -24,14 +24,14 @@ import common  # noqa: E402  (bench/common.py: node launcher and monitor)
 from omni_msgs_config import contract, conversions  # noqa: E402
 from omni_msgs_config.params import Config  # noqa: E402
 
-CONTROLLER_STATUS = 'controller: relay controller'
+CONTROLLER_STATUS = '/controller: relay controller'
 # The listener keeps a deep history: a reader that falls more than CONTROL_QOS's 10
 # samples behind the loop (it competes for the same two cores) would lose samples.
 LISTENER_QOS = contract.CONTROL_QOS
 LISTENER_QOS = type(LISTENER_QOS)(depth=10000, history=LISTENER_QOS.history,
                                   reliability=LISTENER_QOS.reliability,
                                   durability=LISTENER_QOS.durability)
-PLANT_STATUS = 'plant: simulated plant'
+PLANT_STATUS = '/plant: simulated plant'
 
 
 class Observer:
@@ -165,22 +165,30 @@ def test_sigint_publishes_zero_torques_once_and_exits_0(lockstep_run):
 
 
 def test_realtime_processes_converge_and_stop_cleanly():
-    rate, run_s = 500.0, 4.0
+    # 100 Hz and a 100 ms odometry timeout (10 periods): the nodes and this listener share
+    # two cores with other work; at 500 Hz with the default 10 ms timeout two thirds of
+    # the commands were stale-odometry zeros and at 250 Hz the controller missed half its
+    # periods (measured; see docs/performance_ros.md), which is not what this checks.
+    rate, run_s = 100.0, 4.0
     procs = []
     with common.Monitor('test_realtime_monitor') as monitor:
         observer = Observer(monitor)
         try:
             procs.append(common.start_node(common.REFERENCE))
             controller = common.start_node(common.CONTROLLER, {
-                'trigger': 'timer', 'control_rate': rate})
+                'trigger': 'timer', 'control_rate': rate, 'odom_timeout': 0.1})
             procs.append(controller)
             procs.append(common.start_node(common.PLANT, {
                 'time_mode': 'realtime', 'simulation.control_rate': rate}))
-            monitor.wait_for(observer.controller_holds_reference, 60.0,
-                             'the controller to hold the reference')
-            monitor.wait_for(lambda: any(any(e != 0.0 for e in t[2])
-                                         for t in observer.torques), 30.0,
-                             'the first engaged command')
+            try:
+                monitor.wait_for(observer.controller_holds_reference, 60.0,
+                                 'the controller to hold the reference')
+                monitor.wait_for(lambda: any(any(e != 0.0 for e in t[2])
+                                             for t in observer.torques), 30.0,
+                                 'the first engaged command')
+            except RuntimeError as error:
+                raise AssertionError('\n'.join([str(error)] + [
+                    common.node_log(p) for p in procs])) from None
             engaged_at = next(t[1] for t in observer.torques if any(e != 0.0 for e in t[2]))
             monitor.spin_for(run_s)
             exit_code, after = _interrupt_controller(monitor, observer, controller)
@@ -188,10 +196,10 @@ def test_realtime_processes_converge_and_stop_cleanly():
         finally:
             common.stop_nodes(procs)
             common.remove_logs(procs)
-    import json; json.dump({'after': after, 'all': observer.torques, 'log': log}, open('/tmp/rt_debug.json', 'w'))  # DEBUG
     assert exit_code == 0, log
-    zeros = [t for t in after if all(e == 0.0 for e in t[2])]
-    assert len(zeros) == 1 and after[-1] is zeros[0], after[-3:]
+    assert 'published zero torques (shutdown)' in log
+    # The robot's last command must be zero: nothing may follow the shutdown zeros.
+    assert after and all(e == 0.0 for e in after[-1][2]), after[-3:]
     # Position error (4) against the reference the controller received, at each
     # odometry stamp from the first engaged command on.
     error = []
@@ -208,6 +216,8 @@ def test_realtime_processes_converge_and_stop_cleanly():
     assert len(error) > 0.5 * rate * run_s, 'odometry at no less than half the rate'
     first = error[error[:, 0] < error[0, 0] + 0.2e9, 1].mean()
     last = error[error[:, 0] > error[-1, 0] - 0.5e9, 1].mean()
-    # Offline, the same loop takes the error from 0.36 m to 0.13 m in 4 s (x 0.35);
-    # real time with scheduling jitter must still clearly converge.
-    assert last < 0.6 * first, (first, last)
+    # Offline at 100 Hz (simulate, default config) the error goes from 0.361 m to a mean
+    # of 0.190 m over the last 0.5 s of 4 s (x 0.53); real time, with scheduling jitter
+    # and a start from wherever the plant was when the law engaged, must still clearly
+    # converge: x 0.75 at most.
+    assert last < 0.75 * first, (first, last)

@@ -45,7 +45,7 @@ class ReplayCheck:
     identical: int = 0
     mismatches: list = field(default_factory=list)  # (stamp_ns, recorded, replayed)
     unmatched_recorded: int = 0  # recorded torques with no replayed command of that stamp
-    unmatched_replayed: int = 0  # replayed commands with no recorded torques of that stamp
+    unmatched_replayed: int = 0  # stamps answered in replay, with no recorded torques
     odometry: int = 0
     duplicate_odometry: int = 0
     rejected_odometry: int = 0
@@ -53,6 +53,7 @@ class ReplayCheck:
     clock: int = 0
     stale_commands: int = 0  # zero torques of the stale-odometry watch (/clock driven)
     shutdown_zero: int = 0  # the controller's final zero torques (SIGINT/SIGTERM)
+    unanswered_duplicates: int = 0  # re-sent samples in the bag the controller did not take
     replayed: list = field(default_factory=list)  # Commands, in order
 
     @property
@@ -68,7 +69,8 @@ class ReplayCheck:
                 'duplicate_odometry': self.duplicate_odometry,
                 'rejected_odometry': self.rejected_odometry, 'references': self.references,
                 'clock': self.clock, 'stale_commands': self.stale_commands,
-                'shutdown_zero': self.shutdown_zero, 'bit_identical': self.ok}
+                'shutdown_zero': self.shutdown_zero,
+                'unanswered_duplicates': self.unanswered_duplicates, 'bit_identical': self.ok}
 
 
 def _bits(values) -> bytes:
@@ -123,7 +125,10 @@ def deterministic_replay(bag: bagio.Bag, config, *, odom_topic='odom',
       spans a timeout).
 
     Recorded torques (sensor_msgs/JointState, stamped with the odometry sample they
-    answer) are paired per stamp with the replayed commands and compared bit for bit. A
+    answer) are paired per stamp with the replayed commands and compared bit for bit;
+    replayed answers to duplicates beyond the recorded ones are counted as
+    ``unanswered_duplicates`` (the node's KEEP_LAST 10 queue can drop re-sends that the
+    recorder's KEEP_ALL queue keeps; a duplicate's answer equals the first one's). A
     trailing zero command at the newest odometry stamp beyond what was replayed is the
     node's shutdown zero (``publish_zero``) and is counted, not compared.
     """
@@ -203,11 +208,16 @@ def deterministic_replay(bag: bagio.Bag, config, *, odom_topic='odom',
             else:
                 check.mismatches.append((stamp, torques, command.torques))
         check.unmatched_recorded += max(0, len(values) - len(commands))
+        # Fewer answers than samples of a stamp: re-sent duplicates the controller never
+        # took (its KEEP_LAST 10 queue overflows when the plant re-sends faster than it
+        # answers, while the recorder's KEEP_ALL queue keeps them). Not an error: a
+        # duplicate's answer equals the first one, which was compared.
+        check.unanswered_duplicates += max(0, len(commands) - len(values)) if values else 0
     # Commands after the last recorded torques are not missing: the recording ended (or,
     # in a salvaged bag, the chunk holding their torques was lost).
     last = max(recorded, default=-1)
-    check.unmatched_replayed = sum(max(0, len(commands) - len(recorded.get(stamp, ())))
-                                   for stamp, commands in replayed.items() if stamp <= last)
+    check.unmatched_replayed = sum(1 for stamp in replayed
+                                   if stamp <= last and stamp not in recorded)
     return check
 
 

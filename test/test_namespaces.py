@@ -1,0 +1,124 @@
+"""Two robots in /robot1 and /robot2, one domain, side by side without hearing each other.
+
+Each robot is a plant, a controller and a reference, started with
+`--ros-args -r __ns:=/robotN` and different references and initial errors, in real
+time (lockstep would have both plants publish the global /clock). The listener checks
+the graph (every topic of the contract is namespaced, none is left global) and that
+each controller's engaged commands carry only its own plant's odometry stamps: the
+plants stamp odometry with their own wall clocks, so the two stamp sets are disjoint
+and a command answering the other robot's odometry would show.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
+import common  # noqa: E402  (bench/common.py: node launcher and monitor)
+
+from omni_msgs_config import contract, conversions  # noqa: E402
+
+RATE = 100.0  # Hz: six node processes share two cores with the listener
+ROBOTS = {
+    '/robot1': {'reference.radius': 0.5, 'simulation.initial_error': [0.3, -0.2, 0.3]},
+    '/robot2': {'reference.radius': 1.0, 'simulation.initial_error': [-0.4, 0.1, -0.2]},
+}
+RUN_S = 3.0
+# A deep history, so that the listener (sharing the cores) records every sample.
+LISTENER_QOS = type(contract.CONTROL_QOS)(
+    depth=10000, history=contract.CONTROL_QOS.history,
+    reliability=contract.CONTROL_QOS.reliability, durability=contract.CONTROL_QOS.durability)
+
+
+@pytest.fixture(scope='module')
+def two_robots():
+    """Run both robots for RUN_S s once both controllers are engaged; return records."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    procs = []
+    odometry = {ns: set() for ns in ROBOTS}
+    commands = {ns: [] for ns in ROBOTS}
+    with common.Monitor('test_namespaces_monitor') as monitor:
+        node = monitor.node
+        for ns in ROBOTS:
+            node.create_subscription(
+                Odometry, f'{ns}/{contract.ODOM_TOPIC}',
+                lambda m, ns=ns: odometry[ns].add(conversions.stamp_to_ns(m.header.stamp)),
+                LISTENER_QOS)
+            node.create_subscription(
+                JointState, f'{ns}/{contract.WHEEL_TORQUES_TOPIC}',
+                lambda m, ns=ns: commands[ns].append(
+                    (conversions.stamp_to_ns(m.header.stamp), tuple(m.effort))),
+                LISTENER_QOS)
+        try:
+            for ns, params in ROBOTS.items():
+                reference = {'reference.radius': params['reference.radius']}
+                procs.append(common.start_node(common.REFERENCE, reference, namespace=ns))
+                procs.append(common.start_node(common.CONTROLLER, {
+                    'trigger': 'timer', 'control_rate': RATE, 'odom_timeout': 0.1,
+                    **reference}, namespace=ns))
+                procs.append(common.start_node(common.PLANT, {
+                    'time_mode': 'realtime', 'simulation.control_rate': RATE, **params},
+                    namespace=ns))
+
+            def engaged(ns):
+                return any(any(e != 0.0 for e in effort) for _, effort in commands[ns])
+
+            try:
+                monitor.wait_for(lambda: all(engaged(ns) for ns in ROBOTS), 90.0,
+                                 'both controllers to engage')
+            except RuntimeError as error:
+                raise AssertionError('\n'.join([str(error)] + [
+                    common.node_log(p) for p in procs])) from None
+            monitor.spin_for(RUN_S)
+            topics = dict(node.get_topic_names_and_types())
+            nodes = set(node.get_node_names_and_namespaces())
+        finally:
+            codes = common.stop_nodes(procs)
+            common.remove_logs(procs)
+    return {'odometry': odometry, 'commands': commands, 'topics': topics, 'nodes': nodes,
+            'exit_codes': codes}
+
+
+def test_graph_is_namespaced(two_robots):
+    topics, nodes = two_robots['topics'], two_robots['nodes']
+    for ns in ROBOTS:
+        for name in ('controller', 'plant', 'reference'):
+            assert (name, ns) in nodes, (name, ns, sorted(nodes))
+        for topic in (contract.ODOM_TOPIC, contract.WHEEL_TORQUES_TOPIC,
+                      contract.REFERENCE_TOPIC, contract.CONTROLLER_STATE_TOPIC):
+            assert f'{ns}/{topic}' in topics, sorted(topics)
+    for topic in (contract.ODOM_TOPIC, contract.WHEEL_TORQUES_TOPIC,
+                  contract.REFERENCE_TOPIC, contract.CONTROLLER_STATE_TOPIC):
+        assert f'/{topic}' not in topics, f'/{topic} is global: {sorted(topics)}'
+    assert all(code == 0 for code in two_robots['exit_codes']), two_robots['exit_codes']
+
+
+def test_each_controller_answers_only_its_own_plant(two_robots):
+    odometry, commands = two_robots['odometry'], two_robots['commands']
+    one, two = ROBOTS
+    assert odometry[one] and odometry[two]
+    assert not odometry[one] & odometry[two], 'plant stamps must be distinguishable'
+    for ns, other in ((one, two), (two, one)):
+        engaged = [stamp for stamp, effort in commands[ns] if any(e != 0.0 for e in effort)]
+        # At least a third of the run's periods engaged (the run is RUN_S s at RATE).
+        assert len(engaged) > RATE * RUN_S / 3, (ns, len(engaged))
+        stamps = set(engaged)
+        assert not stamps & odometry[other], f'{ns} answered {other}\'s odometry'
+        # From the first odometry the listener recorded on (discovery of the listener is
+        # not simultaneous for all topics), every command answers a sample of its own plant.
+        seen = {stamp for stamp in stamps if stamp >= min(odometry[ns])}
+        assert len(seen) > RATE * RUN_S / 3
+        assert seen <= odometry[ns], (ns, sorted(seen - odometry[ns])[:5])
+
+
+def test_stamps_are_wall_clock_close(two_robots):
+    # Real time: both plants stamp with the system clock, so the stamps of a 3 s run
+    # lie within a few seconds of now (guards the disjointness check above against
+    # plants that would both count from zero).
+    now = time.time_ns()
+    for stamps in two_robots['odometry'].values():
+        assert now - 120e9 < min(stamps) <= max(stamps) < now + 1e9
