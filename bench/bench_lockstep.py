@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_pingpong  # noqa: E402  (bench/ is not a package)
 import common  # noqa: E402
 
-PLANT_STATUS = 'plant: simulated plant'
-CONTROLLER_STATUS = 'controller: relay controller'
+PLANT_STATUS = '/plant: simulated plant'
+CONTROLLER_STATUS = '/controller: relay controller'
 
 
 def run_processes(duration=10.0, control_rate=1000.0, timeout=None) -> dict:

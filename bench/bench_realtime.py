@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402  (bench/ is not a package)
 
-CONTROLLER_STATUS = 'controller: relay controller'
+CONTROLLER_STATUS = '/controller: relay controller'
 TORQUES = 'wheel_torques'
 ODOM = 'odom'
 

@@ -46,7 +46,7 @@ class HarnessResult:
     u_command: np.ndarray  # (K, 3) law output, body N, N, N*m
     torques: np.ndarray  # (K, N) wheel-shaft torques the plant applied, N*m
     engaged: np.ndarray  # (K,) bool: the relay law ran for this period
-    wall_time_s: float
+    wall_time_s: float  # of the lockstep loop, from unpausing the plant to the last period
     control_rate: float
     counters: dict = field(default_factory=dict)
 
@@ -158,9 +158,10 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
 
         spin_until(lambda: controller.tracker.reference is not None,
                    'the controller to receive the reference')
+        loop_started = time.monotonic()  # discovery and start-up are not the loop's time
         plant.set_parameters([Parameter('paused', value=False)])
         spin_until(lambda: plant.finished, f'{steps} lockstep periods')
-        wall = time.monotonic() - started
+        wall = time.monotonic() - loop_started
         final_state = plant.state
         counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
                     'controller_rejected_odometry': dict(controller.tracker.rejected_odometry),

@@ -3,7 +3,7 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     omni_relay_controller.command: record /odom /reference /wheel_torques 
-      /controller_state /clock -o /tmp/tmppsoo1jig/section4_lockstep 
+      /controller_state /clock -o /tmp/tmpax0qyw8t/section4_lockstep 
       --discovery-timeout 30 --compression zstd --metadata 
       generator=test/data/make_section4_bag.py (real nodes, lockstep, record 
       over DDS) --config config/default.yaml
@@ -38,28 +38,28 @@ rosbag2_bagfile_information:
     omni_relay_controller.generator: test/data/make_section4_bag.py (real nodes,
       lockstep, record over DDS)
     omni_relay_controller.git_commit: 
-      2d0653543e5453e9da649f4a467e00cbd03de34d+dirty
+      46d4e08ba8b0dbc33e226ac0c67fea70bcb4a016+dirty
     omni_relay_controller.package_version: 0.1.0
-    omni_relay_controller.recorded_at_unix_ns: '1797160047469007100'
+    omni_relay_controller.recorded_at_unix_ns: '1797161572755988030'
     omni_relay_controller.rosbags_version: 0.11.9
   duration:
-    nanoseconds: 6602859327
+    nanoseconds: 6575482630
   files:
   - duration:
-      nanoseconds: 6602859327
-    message_count: 8002
+      nanoseconds: 6575482630
+    message_count: 6202
     path: section4_lockstep.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797160048099836748
-  message_count: 8002
+      nanoseconds_since_epoch: 1797161573349221999
+  message_count: 6202
   relative_file_paths:
   - section4_lockstep.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797160048099836748
+    nanoseconds_since_epoch: 1797161573349221999
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 2000
+  - message_count: 200
     topic_metadata:
       name: /clock
       offered_qos_profiles:
