@@ -33,14 +33,22 @@ class DerivativeBounds(NamedTuple):
     psi2: float
 
 
+_new_sample = tuple.__new__
+
+
 class Reference:
     """A reference pose trajectory; heading psi0(t) = yaw_rate * t + initial_yaw."""
 
     def __init__(self, spec: ReferenceSpec):
         self.spec = spec
+        # Unpacked once: sample() runs every control period of a simulation.
+        self._centre = tuple(spec.centre)
+        self._rate = self._heading_rate()
+        self._yaw0 = spec.initial_yaw
+        self._r, self._w = spec.radius, spec.omega
 
     def _path(self, t: float):
-        """Return (x, y), (x', y'), (x'', y'') of the path at time t."""
+        """Return x, y, x', y', x'', y'' of the path at time t (relative to the centre)."""
         raise NotImplementedError
 
     def _path_bounds(self):
@@ -51,12 +59,13 @@ class Reference:
         return self.spec.yaw_rate
 
     def sample(self, t: float) -> ReferenceSample:
-        """Position, velocity and acceleration of the reference at time ``t`` (s)."""
-        (x, y), (dx, dy), (ddx, ddy) = self._path(t)
-        cx, cy = self.spec.centre
-        rate = self._heading_rate()
-        return ReferenceSample((cx + x, cy + y, rate * t + self.spec.initial_yaw),
-                               (dx, dy, rate), (ddx, ddy, 0.0))
+        """Return the position, velocity and acceleration of the reference at ``t`` (s)."""
+        x, y, dx, dy, ddx, ddy = self._path(t)
+        cx, cy = self._centre
+        rate = self._rate
+        # tuple.__new__ skips the NamedTuple's Python-level constructor (hot path).
+        return _new_sample(ReferenceSample, ((cx + x, cy + y, rate * t + self._yaw0),
+                                             (dx, dy, rate), (ddx, ddy, 0.0)))
 
     def bounds(self) -> DerivativeBounds:
         """Return derivative bounds for Theorem 1 (tight: each is reached on the trajectory)."""
@@ -68,9 +77,10 @@ class Circle(Reference):
     """Circle (26): xi0 = r sin(wt), eta0 = -r cos(wt), psi0 = varpi t + psi_init."""
 
     def _path(self, t):
-        r, w = self.spec.radius, self.spec.omega
+        r, w = self._r, self._w
         s, c = math.sin(w * t), math.cos(w * t)
-        return (r * s, -r * c), (r * w * c, r * w * s), (-r * w * w * s, r * w * w * c)
+        rw, rww = r * w, r * w * w
+        return r * s, -r * c, rw * c, rw * s, -rww * s, rww * c
 
     def _path_bounds(self):
         r, w = self.spec.radius, abs(self.spec.omega)
@@ -81,11 +91,11 @@ class FigureEight(Reference):
     """Lemniscate of Gerono: xi0 = a sin(wt), eta0 = (a/2) sin(2wt)."""
 
     def _path(self, t):
-        a, w = self.spec.radius, self.spec.omega
+        a, w = self._r, self._w
         s1, c1 = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        return (a * s1, 0.5 * a * s2), (a * w * c1, a * w * c2), \
-            (-a * w * w * s1, -2.0 * a * w * w * s2)
+        return (a * s1, 0.5 * a * s2, a * w * c1, a * w * c2, -a * w * w * s1,
+                -2.0 * a * w * w * s2)
 
     def _path_bounds(self):
         a, w = self.spec.radius, abs(self.spec.omega)
@@ -96,7 +106,7 @@ class ConstantPose(Reference):
     """Hold the pose (centre, initial_yaw): set-point regulation."""
 
     def _path(self, t):
-        return (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
     def _path_bounds(self):
         return 0.0, 0.0, 0.0, 0.0

@@ -31,6 +31,9 @@ class ControlOutput(NamedTuple):
     sliding: tuple
 
 
+_new_output = tuple.__new__
+
+
 class ControlLaw(Protocol):
     """A tracking law: state and reference sample in, generalized forces u out.
 
@@ -85,8 +88,11 @@ class RelayLaw:
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
         s1, s2, s3 = self.sigma
+        sign = ops.sign
         # World-frame force (-s1 sign z1, -s2 sign z2), rotated into the body frame.
-        fx, fy = -s1 * ops.sign(z[0]), -s2 * ops.sign(z[1])
-        c, s = ops.cos(state[2]), ops.sin(state[2])
-        u = (c * fx + s * fy, -s * fx + c * fy, -s3 * ops.sign(z[2]))
-        return ControlOutput(u, errors, rates, z)
+        fx, fy = -s1 * sign(z[0]), -s2 * sign(z[1])
+        psi = state[2]
+        c, s = ops.cos(psi), ops.sin(psi)
+        # tuple.__new__ skips the NamedTuple's Python-level constructor (hot path).
+        return _new_output(ControlOutput, ((c * fx + s * fy, -s * fx + c * fy,
+                                            -s3 * sign(z[2])), errors, rates, z))

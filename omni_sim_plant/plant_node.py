@@ -88,6 +88,16 @@ class PlantSettings(ParameterSection):
                                      minimum=0.0, exclusive_minimum=True, read_only=True)
 
 
+def watchdog_segments(start_ns: int, end_ns: int, deadline_ns: int | None) -> tuple:
+    """Split [start, end] at the command's watchdog deadline: (held s, zero-torque s).
+
+    ``deadline_ns`` None means no command yet: all of it at zero torque.
+    """
+    total = max(0, end_ns - start_ns)
+    held = 0 if deadline_ns is None else min(total, max(0, deadline_ns - start_ns))
+    return held * 1e-9, (total - held) * 1e-9
+
+
 class PlantNode(Node):
     """The simulated plant; see the module docstring. Python hook: ``step_listeners``."""
 
@@ -144,7 +154,7 @@ class PlantNode(Node):
             self.create_timer(min(0.01, settings.retry_period), self._on_retry,
                               clock=self._steady)
         else:
-            self._last_tick_ns = None
+            self._last_tick_ns = None  # steady clock of the previous tick
             self.create_timer(self.period, self._on_tick)
         self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                           clock=self._steady)
@@ -250,23 +260,27 @@ class PlantNode(Node):
 
     def _on_tick(self):
         now = self.get_clock().now().nanoseconds
+        steady = self._steady.now().nanoseconds
         if self._last_tick_ns is not None and not self.settings.paused:
-            dt = min((now - self._last_tick_ns) * 1e-9, 10.0 * self.period)
-            torques = self.zero
-            if self._command is not None and self._steady.now().nanoseconds - \
-                    self._command[1] <= self.settings.command_timeout * 1e9:
-                torques = self._command[0]
-            elif self._command is not None:
+            # The world does not pause when this process is late: integrate all the
+            # elapsed time, the last command held until its watchdog deadline, zero
+            # torque after it (what a motor driver with a watchdog does).
+            deadline = None if self._command is None else \
+                self._command[1] + int(round(self.settings.command_timeout * 1e9))
+            held_s, zero_s = watchdog_segments(self._last_tick_ns, steady, deadline)
+            if zero_s > 0.0 and self._command is not None:
                 self.counters['watchdog_zero_periods'] += 1
                 self._log_once('watchdog', 'no valid command for command_timeout: zero '
                                'torque')
-            if dt > 0.0:
-                tau = self.wheels.saturate(torques, SCALAR)
-                self.state = integrate_zoh(self.model, self.state,
-                                           self.wheels.generalized_forces(tau), dt,
-                                           substeps_for(dt, self.substep))
-                self.counters['steps'] += 1
-        self._last_tick_ns = now
+            for duration, torques in ((held_s, self._command and self._command[0]),
+                                      (zero_s, self.zero)):
+                if duration > 0.0:
+                    tau = self.wheels.saturate(torques, SCALAR)
+                    self.state = integrate_zoh(self.model, self.state,
+                                               self.wheels.generalized_forces(tau), duration,
+                                               substeps_for(duration, self.substep))
+            self.counters['steps'] += 1
+        self._last_tick_ns = steady
         self.odom_pub.publish(conversions.sample_to_odometry(now, self.state))
 
     # --- services, diagnostics ------------------------------------------------------

@@ -25,7 +25,7 @@ from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel
-from omni_sim_plant.plant_node import PlantNode
+from omni_sim_plant.plant_node import PlantNode, watchdog_segments
 from omni_sim_plant.simulator import initial_state
 
 CONFIG = Config()
@@ -202,3 +202,14 @@ def test_wheel_names_must_match_the_wheel_count():
                 Parameter('wheel_names', value=['a', 'b'])])
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('start, end, deadline, expected', [
+    (0, 10_000_000, 30_000_000, (0.01, 0.0)),   # command valid for the whole tick
+    (0, 10_000_000, 4_000_000, (0.004, 0.006)),  # the watchdog fires 4 ms into the tick
+    (0, 10_000_000, -5, (0.0, 0.01)),           # expired before the tick
+    (0, 10_000_000, None, (0.0, 0.01)),         # no command yet
+    (5, 5, 100, (0.0, 0.0)),                    # no time elapsed
+])
+def test_watchdog_segments_split_the_elapsed_time(start, end, deadline, expected):
+    assert watchdog_segments(start, end, deadline) == pytest.approx(expected)

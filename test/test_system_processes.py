@@ -169,7 +169,7 @@ def test_realtime_processes_converge_and_stop_cleanly():
     # two cores with other work; at 500 Hz with the default 10 ms timeout two thirds of
     # the commands were stale-odometry zeros and at 250 Hz the controller missed half its
     # periods (measured; see docs/performance_ros.md), which is not what this checks.
-    rate, run_s = 100.0, 4.0
+    rate, run_s = 100.0, 8.0
     procs = []
     with common.Monitor('test_realtime_monitor') as monitor:
         observer = Observer(monitor)
@@ -203,8 +203,11 @@ def test_realtime_processes_converge_and_stop_cleanly():
     # Position error (4) against the reference the controller received, at each
     # odometry stamp from the first engaged command on.
     error = []
+    # Up to the last engaged command: after SIGINT the robot stops while the reference
+    # goes on, which is the shutdown's business, not the law's.
+    engaged_until = max(t[1] for t in observer.torques if any(e != 0.0 for e in t[2]))
     for sample in observer.odometry:
-        if sample.stamp_ns < engaged_at:
+        if not engaged_at <= sample.stamp_ns <= engaged_until:
             continue
         chunk = next((r for r in reversed(observer.references)
                       if r.start_ns <= sample.stamp_ns < r.end_ns), None)
@@ -214,10 +217,12 @@ def test_realtime_processes_converge_and_stop_cleanly():
                                                       sample.state[1] - ref.position[1])))
     error = np.array(error)
     assert len(error) > 0.5 * rate * run_s, 'odometry at no less than half the rate'
-    first = error[error[:, 0] < error[0, 0] + 0.2e9, 1].mean()
-    last = error[error[:, 0] > error[-1, 0] - 0.5e9, 1].mean()
-    # Offline at 100 Hz (simulate, default config) the error goes from 0.361 m to a mean
-    # of 0.190 m over the last 0.5 s of 4 s (x 0.53); real time, with scheduling jitter
-    # and a start from wherever the plant was when the law engaged, must still clearly
-    # converge: x 0.75 at most.
-    assert last < 0.75 * first, (first, last)
+    # The plant holds its start pose until the first command while the reference moves
+    # on, so at engagement the robot is outside region (12) and the error first grows
+    # (reaching phase). Offline at 100 Hz, even with the command two periods late, the
+    # error falls from 0.361 m to 0.044 m in 8 s (measured with simulator's pieces and a
+    # delay line). Real time must clearly converge: the mean over the last second at
+    # most half the largest error of the first second after engagement.
+    first = error[error[:, 0] < error[0, 0] + 1.0e9, 1].max()
+    last = error[error[:, 0] > error[-1, 0] - 1.0e9, 1].mean()
+    assert last < 0.5 * first, (first, last)
