@@ -6,7 +6,6 @@ directory as test/conftest.py, searching from the top so that it rarely meets a 
 Call `claim_ros_domain()` before importing rclpy.
 """
 
-import fcntl
 import os
 import signal
 import statistics
@@ -20,28 +19,16 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-_LOCK_DIR = Path(tempfile.gettempdir()) / 'omni_relay_controller_domains'
-_DOMAIN_LOCK = None
 
 
 def claim_ros_domain() -> int:
-    """Lock a free ROS_DOMAIN_ID for this process and export it with a LOCALHOST range."""
-    global _DOMAIN_LOCK
-    if _DOMAIN_LOCK is not None:
-        return int(os.environ['ROS_DOMAIN_ID'])
-    _LOCK_DIR.mkdir(exist_ok=True)
-    for domain in range(100, 0, -1):
-        handle = open(_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _DOMAIN_LOCK = handle
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        return domain
-    raise SystemExit('error: no free ROS_DOMAIN_ID in 1..100 on this machine')
+    """Lock a free ROS_DOMAIN_ID (from 100 down) and export it with a LOCALHOST range."""
+    from omni_msgs_config.ros_env import claim_ros_domain as claim
+
+    try:
+        return claim(highest_first=True)
+    except RuntimeError as error:
+        raise SystemExit(f'error: {error}') from None
 
 
 def percentiles(samples, scale=1.0) -> dict:

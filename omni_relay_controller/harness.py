@@ -6,6 +6,8 @@ controller has the reference, runs the lockstep loop for ``duration`` s of simul
 time and returns the sampled run as numpy arrays; everything is shut down on return,
 also on error. No sleeping: simulated time advances only when the loop does, and every
 wait is bounded in wall time (:class:`HarnessError` on a timeout).
+:func:`running_nodes` is the building block: the three nodes in one executor of a
+private Context, for tests that drive the loop themselves (e.g. while recording it).
 
 The plant side (``omni_sim_plant``) is imported inside the function, so importing this
 module on a robot (controller side only) does not need the simulator.
@@ -80,8 +82,8 @@ def _section_values(config: Config, sections) -> dict:
 
 
 @contextmanager
-def _running_nodes(config: Config, executor: str, namespace: str, reference_overrides,
-                   controller_overrides, plant_overrides):
+def running_nodes(config: Config, executor: str, namespace: str, reference_overrides,
+                  controller_overrides, plant_overrides):
     """Yield (executor, reference, controller, plant) in a private Context; clean up after.
 
     Each ``*_overrides`` mapping goes on top of the config's sections for that node.
@@ -134,7 +136,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
     if wall_timeout_s is None:
         wall_timeout_s = 30.0 + 0.02 * steps
     sim_time = {'use_sim_time': True}
-    with _running_nodes(
+    with running_nodes(
             config, executor, namespace,
             # One chunk covers the run: no republishing race with the loop.
             {**sim_time, 'horizon': duration + 1.0, 'republish_period': duration + 0.5,
@@ -193,10 +195,10 @@ def run_realtime(config: Config | None = None, wall_duration_s: float = 4.0, *,
     other. Returns the number of commands, engaged commands, zero-torque reasons,
     plant steps and the final position and heading errors of the last engaged command.
     """
-    with _running_nodes(config or Config(), executor, namespace,
-                        dict(reference_parameters or {}), dict(controller_parameters or {}),
-                        {'time_mode': 'realtime', **(plant_parameters or {})}
-                        ) as (spinner, _, controller, plant):
+    with running_nodes(config or Config(), executor, namespace,
+                       dict(reference_parameters or {}), dict(controller_parameters or {}),
+                       {'time_mode': 'realtime', **(plant_parameters or {})}
+                       ) as (spinner, _, controller, plant):
         commands = []
         controller.command_listeners.append(commands.append)
         started = time.monotonic()

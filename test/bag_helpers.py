@@ -159,17 +159,10 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
     calls), the nodes' counters (plant steps and retries, controller commands and
     duplicates), the commands and the plant steps, for comparison with the bag.
     """
-    import rclpy
-    from rclpy.context import Context
     from rclpy.duration import Duration
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
 
-    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
-    from omni_relay_controller.harness import _overrides, _section_values
-    from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode
-    from omni_sim_plant.reference_node import ReferenceNode
+    from omni_relay_controller.harness import running_nodes
 
     result = LockstepRecording()
     rate = config.simulation.control_rate
@@ -178,95 +171,73 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
     if config_path is not None:
         args += ['--config', config_path]
     recorder = RecorderProcess(*args)
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes, executor = [], None
     started = time.monotonic()
+    sim_time = {'use_sim_time': True}
     try:
-        common = {'context': context}
-        sim_time = {'use_sim_time': True}
-        reference = ReferenceNode(parameter_overrides=_overrides({
-            **_section_values(config, ('reference',)), **sim_time,
-            **(reference_parameters or {})}), **common)
-        nodes.append(reference)
-        controller = ControllerNode(parameter_overrides=_overrides({
-            **_section_values(config, CONTROLLER_SECTIONS), **sim_time,
-            'trigger': 'odometry', **(controller_parameters or {})}), **common)
-        nodes.append(controller)
-        plant = PlantNode(parameter_overrides=_overrides({
-            **_section_values(config, PLANT_SECTIONS), 'time_mode': 'lockstep',
-            'paused': True, 'stop_after': steps / rate, **(plant_parameters or {})}),
-            **common)
-        nodes.append(plant)
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
-        controller.command_listeners.append(result.commands.append)
-        plant.step_listeners.append(lambda t_ns, s, tau: result.steps.append((t_ns, s, tau)))
-        publishers = {'/odom': plant.odom_pub, '/clock': plant.clock_pub,
-                      '/wheel_torques': controller.torque_pub,
-                      '/controller_state': controller.state_pub, '/reference': reference.pub}
-        publishers = {t: p for t, p in publishers.items() if t in topics}
-        # What the nodes published: count the calls of each publisher (an instance
-        # attribute in front of rclpy's method), whatever the nodes' own schedule is
-        # (e.g. the plant's /clock every clock_period, not every period).
-        calls = {t: 0 for t in publishers}
-        if '/reference' in calls:
-            calls['/reference'] = reference.published  # its first chunk: at construction
+        with running_nodes(
+                config, 'single', '', {**sim_time, **(reference_parameters or {})},
+                {**sim_time, 'trigger': 'odometry', **(controller_parameters or {})},
+                {'time_mode': 'lockstep', 'paused': True, 'stop_after': steps / rate,
+                 **(plant_parameters or {})}) as (executor, reference, controller, plant):
+            controller.command_listeners.append(result.commands.append)
+            plant.step_listeners.append(lambda t_ns, s, tau: result.steps.append((t_ns, s, tau)))
+            publishers = {'/odom': plant.odom_pub, '/clock': plant.clock_pub,
+                          '/wheel_torques': controller.torque_pub,
+                          '/controller_state': controller.state_pub, '/reference': reference.pub}
+            publishers = {t: p for t, p in publishers.items() if t in topics}
+            # What the nodes published: count the calls of each publisher (an instance
+            # attribute in front of rclpy's method), whatever the nodes' own schedule is
+            # (e.g. the plant's /clock every clock_period, not every period).
+            calls = {t: 0 for t in publishers}
+            if '/reference' in calls:
+                calls['/reference'] = reference.published  # its first chunk: at construction
 
-        def counting(topic, publish):
-            def wrapper(msg):
-                calls[topic] += 1
-                return publish(msg)
-            return wrapper
-        for topic, pub in publishers.items():
-            pub.publish = counting(topic, pub.publish)
-
-        def spin_until(done, what):
-            while not done():
-                if time.monotonic() - started > wall_timeout_s:
-                    raise AssertionError(f'timed out waiting for {what}; recorder log:\n'
-                                         + recorder.log)
-                if recorder.proc.poll() is not None:
-                    raise AssertionError('recorder exited:\n' + recorder.log)
-                executor.spin_once(timeout_sec=0.02)
-
-        def all_matched():
-            if not recorder._ready.is_set():
-                return False
+            def counting(topic, publish):
+                def wrapper(msg):
+                    calls[topic] += 1
+                    return publish(msg)
+                return wrapper
             for topic, pub in publishers.items():
-                subs = plant.get_subscriptions_info_by_topic(topic)
-                if not any(s.node_name == 'omni_bag_recorder' for s in subs):
-                    return False
-                if pub.get_subscription_count() < len(subs):
-                    return False
-            return controller.tracker.reference is not None
+                pub.publish = counting(topic, pub.publish)
 
-        spin_until(all_matched, 'the recorder and the controller to match every publisher')
-        plant.set_parameters([Parameter('paused', value=False)])
-        spin_until(lambda: plant.finished, f'{steps} lockstep periods')
-        for topic, pub in publishers.items():
-            assert pub.wait_for_all_acked(Duration(seconds=10.0)), f'{topic} not acked'
-        result.published = dict(calls)
-        result.counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
-                           'controller_commands': controller.tracker.commands,
-                           'controller_duplicates': controller.tracker.duplicates,
-                           'reference_published': reference.published,
-                           'controller_rejected_odometry':
-                               dict(controller.tracker.rejected_odometry),
-                           'wall_time_s': time.monotonic() - started}
+            def spin_until(done, what):
+                while not done():
+                    if time.monotonic() - started > wall_timeout_s:
+                        raise AssertionError(f'timed out waiting for {what}; recorder log:\n'
+                                             + recorder.log)
+                    if recorder.proc.poll() is not None:
+                        raise AssertionError('recorder exited:\n' + recorder.log)
+                    executor.spin_once(timeout_sec=0.02)
+
+            def all_matched():
+                if not recorder._ready.is_set():
+                    return False
+                for topic, pub in publishers.items():
+                    subs = plant.get_subscriptions_info_by_topic(topic)
+                    if not any(s.node_name == 'omni_bag_recorder' for s in subs):
+                        return False
+                    if pub.get_subscription_count() < len(subs):
+                        return False
+                return controller.tracker.reference is not None
+
+            spin_until(all_matched, 'the recorder and the controller to match every publisher')
+            plant.set_parameters([Parameter('paused', value=False)])
+            spin_until(lambda: plant.finished, f'{steps} lockstep periods')
+            for topic, pub in publishers.items():
+                assert pub.wait_for_all_acked(Duration(seconds=10.0)), f'{topic} not acked'
+            result.published = dict(calls)
+            result.counters = {'plant': dict(plant.counters),
+                               'plant_rejected': dict(plant.rejected),
+                               'controller_commands': controller.tracker.commands,
+                               'controller_duplicates': controller.tracker.duplicates,
+                               'reference_published': reference.published,
+                               'controller_rejected_odometry':
+                                   dict(controller.tracker.rejected_odometry),
+                               'wall_time_s': time.monotonic() - started}
     finally:
-        try:
-            if recorder.proc.poll() is None:
-                result.recorder_code = recorder.stop(signal.SIGINT, timeout=60)
-            else:
-                result.recorder_code = recorder.wait(5)
-            result.recorder_log = recorder.log
-        finally:
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            for node in nodes:
-                node.destroy_node()
-            if context.ok():
-                rclpy.shutdown(context=context)
+        if recorder.proc.poll() is None:
+            result.recorder_code = recorder.stop(signal.SIGINT, timeout=60)
+        else:
+            result.recorder_code = recorder.wait(5)
+        result.recorder_log = recorder.log
     return result
