@@ -34,8 +34,11 @@ PLANT_STATUS = '/plant: simulated plant'
 CONTROLLER_STATUS = '/controller: relay controller'
 
 
-def run_processes(duration=10.0, control_rate=1000.0, timeout=None) -> dict:
-    """Lockstep of plant + controller + reference processes for ``duration`` simulated s."""
+def run_processes(duration=10.0, control_rate=1000.0, timeout=None, executor='single') -> dict:
+    """Lockstep of plant + controller + reference processes for ``duration`` simulated s.
+
+    ``executor``: the nodes' ``executor`` parameter (single or events).
+    """
     common.claim_ros_domain()
     steps = int(round(duration * control_rate))
     timeout = timeout or 60.0 + 0.02 * steps
@@ -45,12 +48,13 @@ def run_processes(duration=10.0, control_rate=1000.0, timeout=None) -> dict:
         try:
             procs.append(common.start_node(common.REFERENCE, {
                 'use_sim_time': True, 'horizon': duration + 1.0,
-                'republish_period': duration + 0.5}))
+                'republish_period': duration + 0.5, 'executor': executor}))
             procs.append(common.start_node(common.CONTROLLER, {
-                'use_sim_time': True, 'trigger': 'odometry'}))
+                'use_sim_time': True, 'trigger': 'odometry', 'executor': executor}))
             procs.append(common.start_node(common.PLANT, {
                 'time_mode': 'lockstep', 'paused': True, 'stop_after': steps / control_rate,
-                'simulation.control_rate': float(control_rate), 'diagnostics_period': 0.2}))
+                'simulation.control_rate': float(control_rate), 'diagnostics_period': 0.2,
+                'executor': executor}))
             monitor.wait_for(lambda: monitor.diagnostics.get(CONTROLLER_STATUS, {}).get(
                 'reference_held') == 'True', 60.0, 'the controller to hold the reference')
             monitor.wait_for(lambda: PLANT_STATUS in monitor.diagnostics, 60.0, 'the plant')
@@ -74,7 +78,7 @@ def run_processes(duration=10.0, control_rate=1000.0, timeout=None) -> dict:
     if int(final['steps']) != steps:
         raise RuntimeError(f'plant made {final["steps"]} of {steps} periods:\n' +
                            '\n'.join(logs))
-    return {'mode': 'processes', 'periods': steps, 'steps_per_s': rate,
+    return {'mode': f'processes ({executor} executor)', 'periods': steps, 'steps_per_s': rate,
             'odometry_retries': int(final.get('odometry_retries', 0)),
             'exit_codes': codes}
 
@@ -92,7 +96,12 @@ def run_inprocess(duration=10.0, control_rate=1000.0) -> dict:
             'odometry_retries': int(result.counters['plant'].get('odometry_retries', 0))}
 
 
-RUNNERS = {'processes': run_processes, 'inprocess': run_inprocess}
+RUNNERS = {'processes': run_processes, 'inprocess': run_inprocess,
+           'processes-events': lambda d, r: run_processes(d, r, executor='events')}
+#: The floor each mode is compared with: the two-process ping-pong (standard
+#: executor) for the processes, the in-process ping-pong for the harness.
+FLOOR_MODE = {'processes': 'processes', 'processes-events': 'processes',
+              'inprocess': 'inprocess'}
 
 
 def main(argv=None) -> int:
@@ -103,7 +112,7 @@ def main(argv=None) -> int:
     parser.add_argument('--round-trips', type=int, default=2000, help='ping-pong floor')
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--modes', nargs='+', choices=sorted(RUNNERS),
-                        default=['processes', 'inprocess'])
+                        default=['processes', 'processes-events', 'inprocess'])
     parser.add_argument('--json', type=Path, help='also write all runs to this file')
     args = parser.parse_args(argv)
     if args.duration <= 0 or args.control_rate <= 0 or args.repeats < 1 or \
@@ -114,7 +123,7 @@ def main(argv=None) -> int:
     for mode in args.modes:
         floors, runs = [], []
         for _ in range(args.repeats):
-            floors.append(bench_pingpong.run_pingpong(args.round_trips, 200, mode))
+            floors.append(bench_pingpong.run_pingpong(args.round_trips, 200, FLOOR_MODE[mode]))
             runs.append(RUNNERS[mode](args.duration, args.control_rate))
         floor = bench_pingpong.summarize(floors)
         steps = common.median_of(runs, 'steps_per_s')

@@ -57,6 +57,10 @@ class ControllerSettings(ParameterSection):
                                         'controller)', read_only=True)
     strict_theorem: bool = spec(False, 'Refuse to start when Theorem 1\'s conditions fail',
                                 read_only=True)
+    executor: str = spec('single', 'rclpy executor of the executable: single '
+                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
+                         'several times faster per callback)', choices=('single', 'events'),
+                         read_only=True)
     diagnostics_period: float = spec(1.0, 'Period of /diagnostics (wall clock)', 's',
                                      minimum=0.0, exclusive_minimum=True, read_only=True)
 

@@ -18,6 +18,7 @@ import time
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
@@ -97,7 +98,9 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         except (ConfigError, StartupRefused) as error:
             print(f'{name}: error: {error}', file=sys.stderr)
             return 2
-        executor = SingleThreadedExecutor()
+        kind = node.get_parameter('executor').value if node.has_parameter('executor') \
+            else 'single'
+        executor = EventsExecutor() if kind == 'events' else SingleThreadedExecutor()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)

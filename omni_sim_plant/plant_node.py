@@ -84,6 +84,10 @@ class PlantSettings(ParameterSection):
                                minimum=0.0, read_only=True)
     stop_after: float = spec(0.0, 'Lockstep: stop advancing at this simulated time (0: '
                              'never)', 's', minimum=0.0)
+    executor: str = spec('single', 'rclpy executor of the executable: single '
+                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
+                         'several times faster per callback)', choices=('single', 'events'),
+                         read_only=True)
     diagnostics_period: float = spec(1.0, 'Period of /diagnostics (wall clock)', 's',
                                      minimum=0.0, exclusive_minimum=True, read_only=True)
 

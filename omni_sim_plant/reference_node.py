@@ -40,6 +40,10 @@ class ReferenceSettings(ParameterSection):
     republish_period: float = spec(1.0, 'Publish a new chunk this often (node clock); must '
                                    'be shorter than horizon', 's', minimum=0.0,
                                    exclusive_minimum=True, read_only=True)
+    executor: str = spec('single', 'rclpy executor of the executable: single '
+                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
+                         'several times faster per callback)', choices=('single', 'events'),
+                         read_only=True)
 
 
 class ReferenceNode(Node):

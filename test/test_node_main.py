@@ -1,6 +1,11 @@
 """Tests of the nodes' shared ``main``: --help lists exactly what a node declares."""
 
+import os
 import re
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 import rclpy
@@ -43,3 +48,30 @@ def test_a_config_given_as_ros_params_file_is_one_line_error(repo_root, capsys):
     assert status == 2
     assert err.startswith('controller: error: ') and err.count('\n') == 1
     assert 'config_file' in err
+
+
+@pytest.mark.parametrize('executor', ['single', 'events'])
+def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, executor):
+    # The spin loop must stay responsive to SIGINT with both executors (the EventsExecutor
+    # is C++: a blocking spin() would not see our signal flag; spin_once with a timeout does).
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'omni_relay_controller.controller_node', '--ros-args',
+         '-p', f'executor:={executor}'], cwd=repo_root, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True,
+        env={**os.environ, 'PYTHONPATH': str(repo_root)})
+    try:
+        deadline = time.monotonic() + 60.0
+        lines = []
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if 'controller up' in line or not line:
+                break
+        assert any('controller up' in line for line in lines), ''.join(lines)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+        assert 'published zero torques (shutdown)' in proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
