@@ -53,11 +53,17 @@ def echo_main(executor_kind='single') -> int:
     if 'ROS_DOMAIN_ID' not in os.environ:  # started by hand rather than by run_pingpong
         common.claim_ros_domain()
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     rclpy.init()
-    node = _make_echo_node(Node, None)
+    return _spin_until_interrupted(_make_echo_node(Node, None), executor_kind)
+
+
+def _spin_until_interrupted(node, executor_kind: str) -> int:
+    """Child process: spin ``node`` until SIGINT/SIGTERM, then shut down; exit status 0."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
     executor = common.make_executor(executor_kind)
     executor.add_node(node)
     try:
@@ -76,7 +82,6 @@ def timer_main(rate: float) -> int:
     if 'ROS_DOMAIN_ID' not in os.environ:
         common.claim_ros_domain()
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -94,17 +99,7 @@ def timer_main(rate: float) -> int:
         pub.publish(msg)
 
     node.create_timer(1.0 / rate, tick)
-    executor = common.make_executor('single')
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return _spin_until_interrupted(node, 'single')
 
 
 def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0,

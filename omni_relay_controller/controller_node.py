@@ -27,7 +27,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from omni_msgs_config import contract, conversions
 from omni_msgs_config.params import ParameterSection, ConfigError, spec
-from omni_relay_controller.node_main import run_node, StartupRefused
+from omni_relay_controller.node_main import (diagnostics_period_spec, executor_spec,
+                                             run_node, StartupRefused)
 from omni_relay_controller.ros_params import NodeParameters
 from omni_relay_controller.theorem1 import evaluate
 from omni_relay_controller.tracking import ENGAGED, TrackingController
@@ -57,12 +58,8 @@ class ControllerSettings(ParameterSection):
                                         'controller)', read_only=True)
     strict_theorem: bool = spec(False, 'Refuse to start when Theorem 1\'s conditions fail',
                                 read_only=True)
-    executor: str = spec('single', 'rclpy executor of the executable: single '
-                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
-                         'several times faster per callback)', choices=('single', 'events'),
-                         read_only=True)
-    diagnostics_period: float = spec(1.0, 'Period of /diagnostics (wall clock)', 's',
-                                     minimum=0.0, exclusive_minimum=True, read_only=True)
+    executor: str = executor_spec()
+    diagnostics_period: float = diagnostics_period_spec()
 
 
 def theorem_verdict(config):

@@ -22,7 +22,20 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from omni_msgs_config.params import Config, ConfigError, SECTIONS
+from omni_msgs_config.params import Config, ConfigError, SECTIONS, spec
+
+
+def executor_spec():
+    """Field of every node's settings: the rclpy executor its executable spins."""
+    return spec('single', 'rclpy executor of the executable: single (SingleThreadedExecutor) '
+                'or events (rclpy.experimental.EventsExecutor, several times faster per '
+                'callback)', choices=('single', 'events'), read_only=True)
+
+
+def diagnostics_period_spec():
+    """Field of the node settings that publish /diagnostics."""
+    return spec(1.0, 'Period of /diagnostics (wall clock)', 's', minimum=0.0,
+                exclusive_minimum=True, read_only=True)
 
 
 class StartupRefused(RuntimeError):

@@ -40,7 +40,7 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import ParameterSection, ConfigError, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
-from omni_relay_controller.node_main import run_node
+from omni_relay_controller.node_main import diagnostics_period_spec, executor_spec, run_node
 from omni_relay_controller.ros_params import NodeParameters
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
 from omni_sim_plant.simulator import initial_state
@@ -84,12 +84,8 @@ class PlantSettings(ParameterSection):
                                minimum=0.0, read_only=True)
     stop_after: float = spec(0.0, 'Lockstep: stop advancing at this simulated time (0: '
                              'never)', 's', minimum=0.0)
-    executor: str = spec('single', 'rclpy executor of the executable: single '
-                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
-                         'several times faster per callback)', choices=('single', 'events'),
-                         read_only=True)
-    diagnostics_period: float = spec(1.0, 'Period of /diagnostics (wall clock)', 's',
-                                     minimum=0.0, exclusive_minimum=True, read_only=True)
+    executor: str = executor_spec()
+    diagnostics_period: float = diagnostics_period_spec()
 
 
 def watchdog_segments(start_ns: int, end_ns: int, deadline_ns: int | None) -> tuple:

@@ -23,7 +23,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from omni_msgs_config import contract, conversions
 from omni_msgs_config.params import ParameterSection, ConfigError, spec
 from omni_msgs_config.references import make_reference
-from omni_relay_controller.node_main import run_node
+from omni_relay_controller.node_main import executor_spec, run_node
 from omni_relay_controller.ros_params import NodeParameters
 from omni_relay_controller.trajectory import TrajectoryReference
 
@@ -40,10 +40,7 @@ class ReferenceSettings(ParameterSection):
     republish_period: float = spec(1.0, 'Publish a new chunk this often (node clock); must '
                                    'be shorter than horizon', 's', minimum=0.0,
                                    exclusive_minimum=True, read_only=True)
-    executor: str = spec('single', 'rclpy executor of the executable: single '
-                         '(SingleThreadedExecutor) or events (rclpy.experimental.EventsExecutor, '
-                         'several times faster per callback)', choices=('single', 'events'),
-                         read_only=True)
+    executor: str = executor_spec()
 
 
 class ReferenceNode(Node):
