@@ -1,0 +1,22 @@
+"""Tests of the ``demo`` main job (``make demo``) on a short run."""
+
+import json
+
+from omni_sim_plant import demo
+
+
+def test_demo_writes_plot_and_metrics_and_agrees_with_simulate(tmp_path, capfd):
+    assert demo.main(['--duration', '0.5', '--out', str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / 'demo_metrics.json').read_text())
+    assert (tmp_path / 'demo_section4.png').stat().st_size > 10_000
+    # The lockstep ROS loop and the offline simulator run the same steps (issue 3: 1e-6 m).
+    assert summary['max_position_gap_ros_vs_offline_m'] < 1e-6
+    assert summary['theorem1_satisfied'] is True and summary['engaged_share'] == 1.0
+    assert 'Theorem 1 holds' in capfd.readouterr().out
+
+
+def test_demo_refuses_bad_input_in_one_line(tmp_path, capfd):
+    assert demo.main(['--duration', '-1', '--out', str(tmp_path)]) == 2
+    assert demo.main(['--config', str(tmp_path / 'none.yaml')]) == 2
+    err = capfd.readouterr().err.strip().split('\n')
+    assert len(err) == 2 and all(line.startswith('demo: error: ') for line in err)
