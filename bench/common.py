@@ -59,13 +59,18 @@ def start_process(args, env=None, stdout=subprocess.DEVNULL) -> subprocess.Popen
                             start_new_session=True)
 
 
-def stop_process(proc: subprocess.Popen, timeout=10.0) -> int:
-    """SIGINT the child's group, then SIGKILL it if it has not exited within ``timeout``."""
+def stop_process(proc: subprocess.Popen, timeout=10.0, interrupt=True) -> int:
+    """SIGINT the child's group, then SIGKILL it if it has not exited within ``timeout``.
+
+    ``interrupt=False`` only waits (the SIGINT was sent already): a node that is
+    shutting down must not get a second one.
+    """
     if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-        except ProcessLookupError:
-            pass
+        if interrupt:
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
         try:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -160,7 +165,7 @@ def stop_nodes(procs, timeout=10.0) -> dict:
                 os.killpg(proc.pid, signal.SIGINT)
             except ProcessLookupError:
                 pass
-    return [stop_process(proc, timeout) for proc in procs]
+    return [stop_process(proc, timeout, interrupt=False) for proc in procs]
 
 
 def remove_logs(procs):

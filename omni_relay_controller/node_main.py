@@ -83,7 +83,8 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
 
     rclpy's own signal handlers would shut the context down before a last message
     could go out, so they are off and a flag set by ours ends the spin loop; the node's
-    ``on_shutdown()`` (if any) then still publishes.
+    ``on_shutdown()`` (if any) then still publishes. Meant to end the process: once the
+    node is down, SIGINT and SIGTERM stay ignored until exit.
     """
     args = list(sys.argv if args is None else args)
     try:
@@ -103,7 +104,9 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
     def request_stop(signum, _frame):
         stop.append(signum)
 
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    handled = (signal.SIGINT, signal.SIGTERM)
+    for s in handled:
+        signal.signal(s, request_stop)
     node = None
     try:
         try:
@@ -127,9 +130,15 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
-            rclpy.shutdown()
+            # Keep the handlers: rclpy would put back those it found at init.
+            rclpy.shutdown(uninstall_handlers=False)
+        # The node is down. An executable's main then ignores further SIGINT/SIGTERM: a
+        # repeated signal during the exit (an impatient Ctrl-C, a supervisor repeating
+        # its signal) would otherwise hit the default disposition that Python's
+        # finalisation puts back while DDS tears down, and the process would die by the
+        # signal instead of exiting 0 (measured: exit status -2).
+        for s in handled:
+            signal.signal(s, signal.SIG_IGN)

@@ -50,10 +50,12 @@ def test_a_config_given_as_ros_params_file_is_one_line_error(repo_root, capsys):
     assert 'config_file' in err
 
 
-@pytest.mark.parametrize('executor', ['single', 'events'])
-def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, executor):
+@pytest.mark.parametrize('executor, signals', [('single', 1), ('events', 1), ('single', 3)])
+def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, executor, signals):
     # The spin loop must stay responsive to SIGINT with both executors (the EventsExecutor
     # is C++: a blocking spin() would not see our signal flag; spin_once with a timeout does).
+    # Repeated SIGINTs during the shut-down (a supervisor repeating its signal) must not
+    # turn into a KeyboardInterrupt: exit 0, not death by signal (-2).
     proc = subprocess.Popen(
         [sys.executable, '-m', 'omni_relay_controller.controller_node', '--ros-args',
          '-p', f'executor:={executor}'], cwd=repo_root, stdout=subprocess.PIPE,
@@ -68,7 +70,9 @@ def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, exec
             if 'controller up' in line or not line:
                 break
         assert any('controller up' in line for line in lines), ''.join(lines)
-        proc.send_signal(signal.SIGINT)
+        for _ in range(signals):
+            proc.send_signal(signal.SIGINT)
+            time.sleep(0.12)
         assert proc.wait(timeout=30) == 0
         assert 'published zero torques (shutdown)' in proc.stdout.read()
     finally:
