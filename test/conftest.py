@@ -23,6 +23,19 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
 @pytest.fixture
+def context():
+    """Yield a private, initialised rclpy Context; shut it down after the test."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
 def repo_root() -> Path:
     """Return the repository root (configs, bench scripts)."""
     return ROOT

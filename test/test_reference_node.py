@@ -9,10 +9,8 @@ import time
 
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -20,14 +18,6 @@ from omni_msgs_config import contract, conversions
 from omni_msgs_config.params import ConfigError, ReferenceSpec
 from omni_msgs_config.references import make_reference
 from omni_sim_plant.reference_node import ReferenceNode
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def spin_until(executor, done, timeout=10.0):

@@ -5,22 +5,11 @@ simulation.control_rate is in Hz, > 0 and <= 100000; wheels.count is read only).
 """
 
 import pytest
-import rclpy
 from rcl_interfaces.msg import ParameterType
-from rclpy.context import Context
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 
 from omni_msgs_config.params import ConfigError
 from omni_sim_plant.plant_node import PlantNode
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def plant(context, **params):
