@@ -23,13 +23,12 @@ from typing import Mapping
 import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from omni_msgs_config.params import Config, flatten
 from omni_relay_controller.metrics import tracking_metrics, TrackingMetrics
+from omni_relay_controller.node_main import EXECUTORS
 
 
 class HarnessError(RuntimeError):
@@ -57,14 +56,12 @@ class HarnessResult:
         return tracking_metrics(self.t, self.errors, self.u_command, window)
 
 
-#: Executors the harness can run the nodes in. ``events`` is rclpy's C++ EventsExecutor
-#: (``rclpy.experimental``): it does not rebuild a wait set on every ``spin_once`` and runs
-#: the lockstep loop about 3x faster here (bench/bench_lockstep.py); ``single`` is the
-#: standard SingleThreadedExecutor the node executables use. Both give identical runs.
-EXECUTORS = {'events': EventsExecutor, 'single': SingleThreadedExecutor}
-
-
 def _make_executor(name: str, context):
+    """Build an executor of ``node_main.EXECUTORS`` in ``context``.
+
+    ``events`` runs the lockstep loop about 3x faster here (bench/bench_lockstep.py) than
+    ``single``, the executables' default; both give identical runs.
+    """
     try:
         return EXECUTORS[name](context=context)
     except KeyError:

@@ -25,11 +25,17 @@ from rclpy.utilities import remove_ros_args
 from omni_msgs_config.params import Config, ConfigError, SECTIONS, spec
 
 
+#: The rclpy executors a node can spin in, by the name of the ``executor`` setting.
+#: ``events`` is rclpy's experimental C++ EventsExecutor: it does not rebuild a wait set
+#: on every ``spin_once``; ``single`` is the standard SingleThreadedExecutor.
+EXECUTORS = {'single': SingleThreadedExecutor, 'events': EventsExecutor}
+
+
 def executor_spec():
     """Field of every node's settings: the rclpy executor its executable spins."""
     return spec('single', 'rclpy executor of the executable: single (SingleThreadedExecutor) '
                 'or events (rclpy.experimental.EventsExecutor, several times faster per '
-                'callback)', choices=('single', 'events'), read_only=True)
+                'callback)', choices=tuple(EXECUTORS), read_only=True)
 
 
 def diagnostics_period_spec():
@@ -116,7 +122,7 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
             return 2
         kind = node.get_parameter('executor').value if node.has_parameter('executor') \
             else 'single'
-        executor = EventsExecutor() if kind == 'events' else SingleThreadedExecutor()
+        executor = EXECUTORS[kind]()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
