@@ -20,15 +20,25 @@ d_i = (-sin theta_i, cos theta_i), so its traction force f_i contributes
 torque. With f_i = tau_i / R this gives u = B tau / R. For N = 3 B is square and
 invertible; for N > 3 the minimum-norm torques (pseudo-inverse) are used.
 
+The inverse is written in closed form, not computed by ``numpy.linalg.pinv``: for N >= 3
+equally spaced wheels the sums of sin^2 and cos^2 over the wheel angles are N/2 and the
+cross sums vanish, so B B^T = diag(N/2, N/2, N L^2) and B^+ = B^T diag(2/N, 2/N, 1/(N L^2)):
+
+    f_i = (2/N) (-sin theta_i u1 + cos theta_i u2) + u3 / (N L).
+
+Every entry is one libm sin or cos and a few correctly rounded operations, so the rows
+are the same on every CPU whose libm gives the same sin and cos (docs/reproducibility.md).
+An SVD through LAPACK, and numpy's SIMD sin and cos, give last bits that depend on the
+kernels the CPU selects: they moved every replayed torque by 1-3 ulp between machines.
+
 The methods take and return tuples of components, floats for one sample or numpy
 arrays for many, like model (2) in ``omni_sim_plant.dynamics``.
 """
 
 from __future__ import annotations
 
+import math
 from operator import mul
-
-import numpy as np
 
 from .numerics import SCALAR
 from .params import WheelGeometry
@@ -39,20 +49,21 @@ class WheelMapping:
 
     def __init__(self, geometry: WheelGeometry, wheel_radius: float, wheel_distance: float):
         self.geometry = geometry
-        self.wheel_radius = float(wheel_radius)
-        self.wheel_distance = float(wheel_distance)
+        self.wheel_radius = R = float(wheel_radius)
+        self.wheel_distance = L = float(wheel_distance)
         self.torque_limit = geometry.torque_limit
-        angles = geometry.first_wheel_angle \
-            + 2.0 * np.pi * np.arange(geometry.count) / geometry.count
-        self.wheel_angles = angles
-        # Columns (-sin theta_i, cos theta_i, L): force direction and lever arm of wheel i.
-        self.B = np.vstack([-np.sin(angles), np.cos(angles),
-                            np.full(geometry.count, self.wheel_distance)])
-        # Rows of R B^+ (torque_rows) and B / R (force_rows) as float tuples: cheaper than
-        # a numpy product for one 3-vector, and public for the simulator's fused step.
-        to_torque = self.wheel_radius * np.linalg.pinv(self.B)
-        self.torque_rows = tuple(map(tuple, to_torque.tolist()))
-        self.force_rows = tuple(map(tuple, (self.B / self.wheel_radius).tolist()))
+        n = geometry.count
+        self.wheel_angles = tuple(geometry.first_wheel_angle + 2.0 * math.pi * i / n
+                                  for i in range(n))
+        directions = tuple((-math.sin(a), math.cos(a)) for a in self.wheel_angles)
+        # Rows i of R B^+ (torque_rows) and rows j of B / R (force_rows), as float tuples:
+        # cheaper than a numpy product for one 3-vector, and public for the simulator's
+        # fused step. B^+ in closed form (module docstring).
+        self.torque_rows = tuple((R * (2.0 / n) * dx, R * (2.0 / n) * dy, R / (n * L))
+                                 for dx, dy in directions)
+        self.force_rows = (tuple(dx / R for dx, _ in directions),
+                           tuple(dy / R for _, dy in directions),
+                           (L / R,) * n)
 
     @classmethod
     def from_config(cls, config) -> 'WheelMapping':

@@ -81,3 +81,30 @@ def test_round_trip_for_random_forces():
     rng = np.random.default_rng(1)
     for u in rng.normal(size=(20, 3)):
         assert wm.generalized_forces(wm.torques(tuple(u))) == pytest.approx(tuple(u))
+
+
+@pytest.mark.parametrize('count', [3, 4, 5, 6, 8])
+@pytest.mark.parametrize('theta0', [0.0, 0.3, -math.pi / 2, math.pi])
+def test_closed_form_inverse_equals_an_svd_pseudo_inverse(count, theta0):
+    # Second implementation: numpy's SVD pseudo-inverse of B (columns (-sin, cos, L)).
+    # The closed form is exact algebra; the SVD's own rounding is a few 1e-16 here.
+    wm = mapping(count=count, theta0=theta0)
+    angles = theta0 + 2.0 * np.pi * np.arange(count) / count
+    b = np.vstack([-np.sin(angles), np.cos(angles), np.full(count, L)])
+    np.testing.assert_allclose(wm.torque_rows, R * np.linalg.pinv(b), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(wm.force_rows, b / R, rtol=0, atol=1e-14)
+
+
+def test_torque_rows_are_built_without_numpy(monkeypatch):
+    # The rows must not come from numpy kernels, whose last bits depend on the CPU's SIMD
+    # level (docs/reproducibility.md): with numpy's linalg and trigonometry broken the
+    # mapping still builds, to the same bits.
+    before = mapping(theta0=0.3).torque_rows
+
+    def broken(*args, **kwargs):
+        raise AssertionError('numpy used by the wheel mapping')
+
+    for name in ('sin', 'cos', 'vstack', 'arange'):
+        monkeypatch.setattr(np, name, broken)
+    monkeypatch.setattr(np.linalg, 'pinv', broken)
+    assert mapping(theta0=0.3).torque_rows == before
