@@ -33,8 +33,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+import numpy as np
+
 from omni_msgs_config.numerics import SCALAR
-from omni_msgs_config.params import Config
+from omni_msgs_config.params import Config, ConfigError
+
+#: Largest |R(z)| of an RK4 step that counts as stable (rounding of R itself).
+_RK4_GAIN_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -154,3 +159,87 @@ def integrate_zoh(model: PlantModel, state, u, period: float, substeps: int, ops
     stepper once.
     """
     return zoh_stepper(model, period, substeps, ops, friction)(state, u)
+
+
+def rk4_gain(z: complex) -> float:
+    """Return |R(z)|, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: RK4's step on y' = lambda y.
+
+    z = lambda dt. A step of size dt multiplies a linear mode by R(lambda dt): the
+    integration of that mode is stable when |R| <= 1 (on the negative real axis, for
+    -2.785 <= z <= 0).
+    """
+    return abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0))))
+
+
+def linear_modes(model: PlantModel) -> tuple:
+    """Return the eigenvalues (1/s) of model (2) linearized at psi' = 0, by name.
+
+    Translation: M v' = -h v + c_F J v (J the 90 degree rotation), eigenvalues
+    (-h +- i c_F) / M; rotation: -2 L^2 h / J. The gyroscopic m_d psi' term depends on the
+    state and is left out. With a batch the smallest mass and inertia (the stiffest run).
+    """
+    mass, inertia = float(np.min(model.mass)), float(np.min(model.inertia))
+    return (('translation (h / M)', complex(-model.h, model.c_F) / mass),
+            ('rotation (2 L^2 h / J)', complex(-model.h_rotation / inertia, 0.0)))
+
+
+def largest_stable_step(eigenvalue: complex) -> float:
+    """Return the largest dt with |R(eigenvalue dt)| <= 1 (bisection), s.
+
+    RK4's stability region meets every ray of the left half-plane in one segment from
+    the origin, so the boundary is the one crossing in (0, 3 / |eigenvalue|].
+    """
+    if eigenvalue == 0:
+        return math.inf
+    low, high = 0.0, 3.0 / abs(eigenvalue)
+    if rk4_gain(eigenvalue * high) <= 1.0:
+        return high
+    for _ in range(80):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if rk4_gain(eigenvalue * mid) <= 1.0 else (low, mid)
+    return low
+
+
+def integration_instability(model: PlantModel, step_s: float) -> str | None:
+    """Return why RK4 steps of ``step_s`` diverge on ``model`` (a stiff model), or None.
+
+    Pure: the one check ``simulate``, the plant node and ``sim`` make before a run. A
+    model with a mode outside RK4's stability region (``robot.mu_traction: 1.0e+4``
+    makes the yaw damping 2 L^2 h / J about 9e5 1/s, so lambda dt is about -930 at
+    1 ms) grows by |R| per step: NaN odometry within milliseconds of simulated time.
+    """
+    modes = linear_modes(model)
+    for name, eigenvalue in modes:
+        if not (math.isfinite(eigenvalue.real) and math.isfinite(eigenvalue.imag)):
+            return f'model (2) is not finite: the {name} rate is {eigenvalue}'
+    gain, name, eigenvalue = max((rk4_gain(e * step_s), n, e) for n, e in modes)
+    if gain <= 1.0 + _RK4_GAIN_TOLERANCE:
+        return None
+    stable = min(largest_stable_step(e) for _, e in modes)
+    return (f'model (2) is too stiff for its RK4 step of {step_s:g} s: the {name} rate '
+            f'{abs(eigenvalue):.4g} 1/s makes every step grow by {gain:.3g}x; at most '
+            f'{stable:.3g} s is stable (lower simulation.integration_substep, or the '
+            f'damping: robot.mu_traction, the back-EMF constants)')
+
+
+def check_integration_stable(config: Config, monte_carlo: bool = False) -> None:
+    """Raise ConfigError when ``config``'s model (2) diverges under its RK4 step.
+
+    The step is the control period over ``substeps_for`` (what every integrator here
+    uses). ``monte_carlo``: at the smallest mass and inertia the draws may take
+    (m - dm0, I - dI0) instead of the config's dm, dI.
+    """
+    sim = config.simulation
+    period = 1.0 / sim.control_rate
+    step = period / substeps_for(period, sim.integration_substep)
+    if monte_carlo:
+        bounds = config.uncertainty
+        model = PlantModel.from_config(config, -bounds.delta_mass_bound,
+                                       -bounds.delta_inertia_bound)
+    else:
+        model = PlantModel.from_config(config)
+    if not (float(np.min(model.mass)) > 0.0 and float(np.min(model.inertia)) > 0.0):
+        return  # no mass or inertia: refused elsewhere, not a question of the step
+    reason = integration_instability(model, step)
+    if reason is not None:
+        raise ConfigError(reason)

@@ -36,18 +36,50 @@ each capture, and with a delay of d periods the sample of period k - d with its 
 stamp; nothing is published for the first d periods (lockstep integrates them at zero
 torque, as the simulator does; real time publishes nothing and the watchdog holds zero).
 
+Divergence: a state that is not finite or is absurd for a robot (:func:`state_problem`),
+or an integration that raises (``math.cos(inf)``), sets ``diverged`` to the reason and
+stops the plant where it was: lockstep publishes nothing more, real time integrates and
+returns nothing more (None), until ``reset``. The node reports it (diagnostics ERROR).
+
 Clocks are integer nanoseconds passed in by the caller; nothing here reads a clock.
 """
 
 from __future__ import annotations
 
 from collections import Counter
+import math
 from typing import NamedTuple
 
 from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.defects import ActuatorLag, DefectSettings, friction_function, Sensor
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
+
+
+#: A state beyond these is no robot's (a diverged integration): position (m), speed (m/s)
+#: and yaw rate (rad/s) in the odom frame.
+MAX_POSITION_M = 1.0e6
+MAX_SPEED_M_S = 1.0e3
+MAX_YAW_RATE_RAD_S = 1.0e4
+
+
+def state_problem(state) -> str | None:
+    """Return why ``state`` (xi, eta, psi, xi', eta', psi') cannot be trusted, or None.
+
+    Not finite, or beyond :data:`MAX_POSITION_M`, :data:`MAX_SPEED_M_S`,
+    :data:`MAX_YAW_RATE_RAD_S`.
+    """
+    if not all(math.isfinite(v) for v in state):
+        return f'the state is not finite: {tuple(state)}'
+    xi, eta, _, xi_dot, eta_dot, psi_dot = state
+    if math.hypot(xi, eta) > MAX_POSITION_M:
+        return (f'the position {math.hypot(xi, eta):.3g} m from the origin is beyond '
+                f'{MAX_POSITION_M:g} m')
+    if math.hypot(xi_dot, eta_dot) > MAX_SPEED_M_S:
+        return f'the speed {math.hypot(xi_dot, eta_dot):.3g} m/s is beyond {MAX_SPEED_M_S:g} m/s'
+    if abs(psi_dot) > MAX_YAW_RATE_RAD_S:
+        return f'the yaw rate {psi_dot:.3g} rad/s is beyond {MAX_YAW_RATE_RAD_S:g} rad/s'
+    return None
 
 
 class Publication(NamedTuple):
@@ -99,6 +131,11 @@ class _Plant:
             if defects.actuator_lag_s > 0.0 else None
         self.friction = None
         self._set_friction()
+        #: Why the state stopped being trustworthy (None: it is); see the module docstring.
+        self.diverged: str | None = None
+        problem = state_problem(self.initial_state)
+        if problem is not None:
+            raise ValueError(f'initial state: {problem}')
 
     def _set_friction(self):
         d = self.defects
@@ -128,15 +165,26 @@ class _Plant:
     def reset(self):
         """Back to the initial state; time keeps running forward."""
         self.state = self.initial_state
+        self.diverged = None
         if self.lag is not None:
             self.lag.reset()
         self.counters['resets'] += 1
 
     def _integrate(self, torques, duration_s: float, substeps: int):
+        """Integrate one segment; on divergence keep the last trusted state, set ``diverged``."""
         tau = self.wheels.saturate(torques, SCALAR)
         pushed = tau if self.lag is None else self.lag.apply(tau, duration_s)
-        self.state = integrate_zoh(self.model, self.state, self.wheels.generalized_forces(pushed),
-                                   duration_s, substeps, friction=self.friction)
+        try:
+            state = integrate_zoh(self.model, self.state, self.wheels.generalized_forces(pushed),
+                                  duration_s, substeps, friction=self.friction)
+            problem = state_problem(state)
+        except (ArithmeticError, ValueError) as error:  # math.cos(inf): a domain error
+            problem = f'the integration failed ({type(error).__name__}: {error})'
+        if problem is not None:
+            self.diverged = f'model (2) diverged: {problem}'
+            self.counters['diverged'] += 1
+        else:
+            self.state = state
         return tau
 
 
@@ -182,6 +230,9 @@ class LockstepPlant(_Plant):
 
     def _publication(self, wall_ns: int, retry: bool) -> Publication | None:
         while True:
+            if self.diverged is not None:
+                self.awaiting = False
+                return None
             if self._stop_reached():
                 self.finished = True
                 self.awaiting = False
@@ -209,7 +260,7 @@ class LockstepPlant(_Plant):
 
     def poll(self, wall_ns: int) -> Publication | None:
         """Poll from the retry timer: publish the current period if due (first or re-send)."""
-        if self.finished or self.paused:
+        if self.finished or self.paused or self.diverged is not None:
             return None
         if not self.awaiting:
             return self._publication(wall_ns, retry=False)
@@ -231,6 +282,8 @@ class LockstepPlant(_Plant):
         self.awaiting = False
         t_ns, before = self.stamp_ns(), self.state
         tau = self._integrate(torques, self.period_s, self.substeps)
+        if self.diverged is not None:
+            return None, None
         self.step_index += 1
         self.counters['steps'] += 1
         step = Step(t_ns, before, tau)
@@ -251,21 +304,32 @@ class RealtimePlant(_Plant):
                  command_timeout_ns: int, defects: DefectSettings | None = None,
                  rate_hz: float | None = None):
         super().__init__(model, wheels, initial_state, substep_s, defects, rate_hz)
-        self.command_timeout_ns = int(command_timeout_ns)
+        self.command_timeout_ns = 0
+        self.set_command_timeout(command_timeout_ns)
         self.command = None  # (torques, wall receive time ns)
         self._last_tick_ns = None
+
+    def set_command_timeout(self, command_timeout_ns: int):
+        """Change the watchdog (a run-time parameter); the held command gets the new deadline."""
+        if int(command_timeout_ns) <= 0:
+            raise ValueError(f'command_timeout must be > 0 ns, got {command_timeout_ns}')
+        self.command_timeout_ns = int(command_timeout_ns)
 
     def on_command(self, torques, wall_ns: int):
         """Hold a valid command from ``wall_ns`` until its watchdog deadline."""
         self.command = (tuple(torques), int(wall_ns))
 
-    def tick(self, wall_ns: int, paused: bool = False) -> tuple:
+    def tick(self, wall_ns: int, paused: bool = False) -> tuple | None:
         """Integrate from the previous tick to ``wall_ns``; return the state to publish.
 
         The world does not pause when this process is late: all the elapsed time is
         integrated, the last command held until its deadline and zero torque after it.
+        None once the model diverged (nothing to publish).
         """
         wall_ns = int(wall_ns)
+        if self.diverged is not None:
+            self._last_tick_ns = wall_ns
+            return None
         if self._last_tick_ns is not None and not paused:
             deadline = None if self.command is None else \
                 self.command[1] + self.command_timeout_ns
@@ -274,8 +338,8 @@ class RealtimePlant(_Plant):
                 self.counters['watchdog_zero_periods'] += 1
             for duration, torques in ((held_s, self.command and self.command[0]),
                                       (zero_s, self.zero)):
-                if duration > 0.0:
+                if duration > 0.0 and self.diverged is None:
                     self._integrate(torques, duration, substeps_for(duration, self.substep_s))
             self.counters['steps'] += 1
         self._last_tick_ns = wall_ns
-        return self.state
+        return None if self.diverged is not None else self.state

@@ -67,8 +67,8 @@ from omni_msgs_config.ros_params import NodeParameters
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
 from omni_sim_plant.defects import DefectSettings, odometry_covariance
-from omni_sim_plant.dynamics import PlantModel
-from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant
+from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
+from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant, state_problem
 from omni_sim_plant.simulator import initial_state
 
 #: Config sections the plant uses: the true robot and the simulated run.
@@ -155,6 +155,13 @@ class PlantNode(Node):
             start = initial_state(make_reference(config.reference),
                                   config.simulation.initial_error,
                                   config.simulation.initial_velocity_error)
+        problem = state_problem(start)
+        if problem is not None:
+            raise ConfigError(f'{settings.initial_state_mode} initial state: {problem}')
+        # A stiff model diverges under RK4 (simulate refuses it with the same check).
+        reason = self._instability(config)
+        if reason is not None:
+            raise ConfigError(reason)
         model, wheels = PlantModel.from_config(config), WheelMapping.from_config(config)
         substep = config.simulation.integration_substep
         # Noise, delay, actuator lag and friction: the simulator's models (defects.py).
@@ -184,6 +191,7 @@ class PlantNode(Node):
                                  contract.CONTROL_QOS)
         self.create_service(Trigger, contract.RESET_SERVICE, self._on_reset)
         self._setup_visualization(config, settings)
+        self.params.validators.append(lambda config, _settings: self._instability(config))
         self.params.listeners.append(self._on_parameters)
         if self.lockstep:
             self.create_timer(min(0.01, settings.retry_period), self._on_retry,
@@ -236,12 +244,30 @@ class PlantNode(Node):
     def _wall_ns(self) -> int:
         return self._steady.now().nanoseconds
 
+    @staticmethod
+    def _instability(config) -> str | None:
+        """Why ``config``'s model (2) diverges under the plant's RK4 step (None: it does not)."""
+        period = 1.0 / config.simulation.control_rate
+        step = period / substeps_for(period, config.simulation.integration_substep)
+        return integration_instability(PlantModel.from_config(config), step)
+
     def _on_parameters(self, config, settings, names):
         self.settings = settings
         self.core.set_model(PlantModel.from_config(config), WheelMapping.from_config(config))
+        if not self.lockstep:
+            # The watchdog takes the new timeout at once, the held command included.
+            self.core.set_command_timeout(int(round(settings.command_timeout * 1e9)))
         if self.lockstep:
             self.core.stop_after_s = settings.stop_after
             self._publish(self.core.set_paused(settings.paused, self._wall_ns()))
+
+    def _check_diverged(self):
+        """Say once, in one line, why the plant stopped publishing (``core.diverged``)."""
+        reason = self.core.diverged
+        if reason is not None and ('diverged', reason) not in self._logged:
+            self._logged.add(('diverged', reason))
+            self.get_logger().error(f'{reason}; odometry stopped (it cannot be trusted); '
+                                    f'~/reset restarts from the initial state')
 
     def _log_once(self, key: str, text: str):
         if key not in self._logged:
@@ -287,6 +313,7 @@ class PlantNode(Node):
             return
         step, publication = self.core.on_command(
             torques, conversions.stamp_to_ns(msg.header.stamp), self._wall_ns())
+        self._check_diverged()
         if step is not None:
             for listener in self.step_listeners:
                 listener(*step)
@@ -297,6 +324,9 @@ class PlantNode(Node):
         state = self.core.tick(self._wall_ns(), self.settings.paused)
         if self.core.counters['watchdog_zero_periods'] > watchdog:
             self._log_once('watchdog', 'no valid command for command_timeout: zero torque')
+        if state is None:  # diverged: nothing trustworthy to publish
+            self._check_diverged()
+            return
         stamp_ns = self.get_clock().now().nanoseconds
         sample = self.core.measure(stamp_ns, state)  # noise and delay, if any
         if sample is not None:
@@ -376,11 +406,14 @@ class PlantNode(Node):
                   **{f'rejected_command.{k}': v for k, v in sorted(core.rejected.items())}}
         level = conversions.WARN if core.rejected or core.counters['watchdog_zero_periods'] \
             else conversions.OK
+        message = 'paused' if self.settings.paused else 'running'
+        if core.diverged is not None:
+            level, message = conversions.ERROR, f'{core.diverged}; odometry stopped'
         stamp = core.stamp_ns() if self.lockstep else self.get_clock().now().nanoseconds
         self.diag_pub.publish(conversions.diagnostic_array(stamp, [
             conversions.diagnostic_status(
-                f'{self.get_fully_qualified_name()}: simulated plant', level,
-                'paused' if self.settings.paused else 'running', values)]))
+                f'{self.get_fully_qualified_name()}: simulated plant', level, message,
+                values)]))
 
 
 def _pose_stamped(stamp_ns: int, x: float, y: float, yaw: float) -> PoseStamped:

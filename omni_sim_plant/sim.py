@@ -165,10 +165,15 @@ def check_parameters(routed: dict):
             elif name not in (CONFIG_FILE, *_COMMON):
                 own[name] = value
         try:
-            config.replace(**updates)
+            checked = config.replace(**updates)
         except ConfigError as error:
             raise ConfigError(f'parameter {error}') from None
         settings_cls.from_mapping(own)
+        if node == 'plant':
+            # A stiff model diverges under RK4: the plant node's (and simulate's) check.
+            reason = PlantNode._instability(checked)
+            if reason is not None:
+                raise ConfigError(reason)
 
 
 def help_text() -> str:

@@ -48,6 +48,7 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
 
+from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
 from .sweeps import run_sweep
@@ -413,6 +414,9 @@ def main(argv=None) -> int:
                 raise ConfigError(f'{", ".join(given)}: only with --monte-carlo')
         check_periods(config, args.monte_carlo is not None)
         check_substeps(config)
+        # A stiff model (robot.mu_traction: 1.0e+4) diverges under RK4: refuse it here,
+        # with the check the plant node and sim make at their start.
+        check_integration_stable(config, monte_carlo=args.monte_carlo is not None)
         # Make sure the initial state is computable before a long run starts.
         initial_state(make_reference(config.reference), config.simulation.initial_error,
                       config.simulation.initial_velocity_error)

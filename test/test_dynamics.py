@@ -26,9 +26,10 @@ import numpy as np
 import pytest
 
 from omni_msgs_config.numerics import ARRAY, SCALAR
-from omni_msgs_config.params import Config
-from omni_sim_plant.dynamics import (integrate_zoh, PlantModel, state_derivative, substeps_for,
-                                     zoh_stepper)
+from omni_msgs_config.params import Config, ConfigError
+from omni_sim_plant.dynamics import (check_integration_stable, integrate_zoh,
+                                     integration_instability, largest_stable_step, PlantModel,
+                                     rk4_gain, state_derivative, substeps_for, zoh_stepper)
 from omni_sim_plant.simulator import simulate
 
 CONFIG = Config()
@@ -167,3 +168,48 @@ def test_substeps_for():
     assert substeps_for(1e-3, 1e-3) == 1  # despite 0.001 / 0.001 rounding
     assert substeps_for(4e-3, 1e-3) == 4
     assert substeps_for(2.5e-3, 1e-3) == 3  # none longer than the limit
+
+
+# RK4's stability interval on the negative real axis, [-2.78529356..., 0] (the real root
+# of 1 + z + z^2/2 + z^3/6 + z^4/24 = -1; Hairer & Wanner, Solving ODEs II, IV.2).
+RK4_REAL_LIMIT = 2.785293563405282
+
+
+def test_rk4_gain_and_its_real_axis_limit():
+    assert rk4_gain(-1.0) == pytest.approx(1.0 - 1.0 + 0.5 - 1.0 / 6.0 + 1.0 / 24.0)
+    assert rk4_gain(-RK4_REAL_LIMIT + 1e-6) < 1.0 < rk4_gain(-RK4_REAL_LIMIT - 1e-6)
+    assert largest_stable_step(-1.0 + 0j) == pytest.approx(RK4_REAL_LIMIT, rel=1e-12)
+    assert largest_stable_step(-1000.0 + 0j) == pytest.approx(RK4_REAL_LIMIT / 1000.0,
+                                                              rel=1e-12)
+
+
+def _yaw_model(rate):
+    """Return a model whose yaw mode is psi'' = -rate psi' (J = 1, 2 L^2 h = rate)."""
+    return PlantModel(mass=20.0, inertia=1.0, m_d=0.0, h=1.0, c_F=0.0, h_rotation=rate)
+
+
+@pytest.mark.parametrize('factor, stable', [(0.97, True), (1.03, False)])
+def test_instability_is_where_rk4_actually_grows(factor, stable):
+    # Refused exactly where 2000 RK4 steps of the real integrator blow psi' up.
+    rate = 1.0e5
+    step = factor * RK4_REAL_LIMIT / rate
+    reason = integration_instability(_yaw_model(rate), step)
+    advance = zoh_stepper(_yaw_model(rate), step, 1)
+    state = (0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    for _ in range(2000):
+        state = advance(state, (0.0, 0.0, 0.0))
+    assert (abs(state[5]) < 1.0) is stable
+    assert (reason is None) is stable
+    if not stable:
+        assert 'too stiff' in reason and 'rotation' in reason
+        assert f'{RK4_REAL_LIMIT / rate:.3g} s is stable' in reason
+
+
+def test_default_config_is_stable_and_a_stiff_one_refused():
+    check_integration_stable(CONFIG)
+    check_integration_stable(CONFIG, monte_carlo=True)
+    # mu_traction 1e4: h = 2 n mu_T / R + ... is about 3.5e6 N s/m, 2 L^2 h / J about 9e5
+    # 1/s: lambda dt about -930 at the default 1 ms (issue 15, item 11).
+    stiff = CONFIG.replace(robot={'mu_traction': 1.0e4})
+    with pytest.raises(ConfigError, match='too stiff for its RK4 step of 0.001 s'):
+        check_integration_stable(stiff)

@@ -19,12 +19,16 @@ core equals ``integrate_zoh`` of the same saturated torques (the model's own tes
 integrate_zoh against closed forms); the watchdog split is interval arithmetic.
 """
 
+import dataclasses
+import math
+
 import pytest
 
 from omni_msgs_config.params import Config
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
-from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant, watchdog_segments
+from omni_sim_plant.plant_core import (LockstepPlant, RealtimePlant, state_problem,
+                                       watchdog_segments)
 
 CONFIG = Config()
 START = (0.5, -0.4, 0.6, 0.0, 0.0, 0.0)
@@ -162,3 +166,76 @@ def test_realtime_paused_tick_does_not_integrate():
     plant.tick(0)
     plant.on_command((3.0, 3.0, 3.0), 0)
     assert plant.tick(10 * MS, paused=True) == START
+
+
+def test_a_command_timeout_changed_at_run_time_is_the_watchdog_at_once():
+    plant = realtime()  # 50 ms
+    plant.tick(0)
+    plant.on_command((2.0, 0.0, -1.0), wall_ns=0)
+    plant.set_command_timeout(200 * MS)
+    plant.tick(60 * MS)  # past the old 50 ms, within the new 200 ms: still held
+    assert plant.counters['watchdog_zero_periods'] == 0
+    plant.tick(250 * MS)
+    assert plant.counters['watchdog_zero_periods'] == 1
+    with pytest.raises(ValueError, match='command_timeout'):
+        plant.set_command_timeout(0)
+
+
+@pytest.mark.parametrize('state, words', [
+    ((0.0, 0.0, 0.0, math.nan, 0.0, 0.0), 'not finite'),
+    ((0.0, 0.0, 0.0, 1e294, 0.0, 0.0), 'speed'),
+    ((0.0, 0.0, 0.0, 800.0, 800.0, 0.0), 'speed 1.13e+03 m/s'),  # hypot(800, 800)
+    ((2e6, 0.0, 0.0, 0.0, 0.0, 0.0), 'position'),
+    ((0.0, 0.0, 0.0, 0.0, 0.0, -2e4), 'yaw rate'),
+])
+def test_state_problem_names_what_no_robot_does(state, words):
+    assert words in state_problem(state)
+
+
+def test_state_problem_accepts_a_fast_robot():
+    assert state_problem((1e5, -1e5, 300.0, 30.0, -30.0, 100.0)) is None
+
+
+# A yaw damping of 1e6 1/s at a 1 ms step: lambda dt = -1000, far outside RK4's region.
+STIFF = dataclasses.replace(PlantModel.from_config(CONFIG), h_rotation=1.0e6 * 0.34)
+
+
+def test_lockstep_stops_publishing_once_the_model_diverges_and_reset_restarts():
+    plant = lockstep()
+    plant.set_model(STIFF, WheelMapping.from_config(CONFIG))
+    plant.poll(0)
+    plant.state = (0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    steps = 0
+    while plant.diverged is None:
+        step, pub = plant.on_command((0.0, 0.0, 0.0), plant.stamp_ns(), 0)
+        assert steps < 200, 'a growth of about 1e9 per step diverges in a few steps'
+        if plant.diverged is None:
+            assert pub is not None
+            steps += 1
+    assert step is None and pub is None and plant.counters['diverged'] == 1
+    assert 'model (2) diverged' in plant.diverged
+    assert state_problem(plant.state) is None  # the last trusted state is kept
+    assert plant.poll(10 ** 12) is None and not plant.awaiting  # nothing more goes out
+    plant.set_model(PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG))
+    plant.reset()
+    assert plant.diverged is None
+    assert plant.poll(10 ** 12).state == START
+
+
+def test_realtime_returns_nothing_once_the_model_diverges():
+    plant = realtime()
+    plant.set_model(STIFF, WheelMapping.from_config(CONFIG))
+    plant.state = (0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    plant.tick(0)
+    states = [plant.tick(k * MS) for k in range(1, 200)]
+    assert states[-1] is None and 'diverged' in plant.diverged
+    first_none = states.index(None)
+    assert all(s is None for s in states[first_none:])
+    assert all(state_problem(s) is None for s in states[:first_none])
+
+
+def test_an_absurd_initial_state_is_refused():
+    with pytest.raises(ValueError, match='initial state: the speed'):
+        LockstepPlant(PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG),
+                      (0.0, 0.0, 0.0, 5e3, 0.0, 0.0), rate_hz=1000.0, substep_s=0.001,
+                      retry_period_ns=MS, clock_period_ns=MS)

@@ -22,6 +22,7 @@ private Context; waits are bounded.
 
 import math
 import time
+import types
 
 from nav_msgs.msg import Odometry
 import pytest
@@ -267,3 +268,77 @@ def test_visualization_off(rig):
     r.command(0, (0.0, 0.0, 0.0))
     r.spin_until(lambda: r.plant.core.step_index == 1)
     assert len(r.plant._path.poses) == 0
+
+
+class FakeWall:
+    """Steady time the test sets (ns), in place of the plant's wall clock."""
+
+    def __init__(self):
+        self.ns = 10 ** 12
+
+    def __call__(self):
+        return self.ns
+
+
+def test_command_timeout_changed_at_run_time_is_applied(rig):
+    # Issue 15, item 9: the new timeout was reported successful and not applied. Time is
+    # the test's own (the plant's steady clock replaced), never the machine's.
+    r = rig(time_mode='realtime', command_timeout=0.05)
+    wall = FakeWall()
+    r.plant._wall_ns = wall
+    result = r.plant.set_parameters([Parameter('command_timeout', value=0.2)])[0]
+    assert result.successful
+    r.command(0, (1.0, 1.0, 1.0))
+    r.spin_until(lambda: r.plant.core.command is not None)
+    assert r.plant.core.command[1] == wall.ns
+    r.plant._on_tick()  # starts the tick clock at the command's time
+    wall.ns += 60_000_000  # 60 ms: past the old 0.05 s, within the new 0.2 s
+    r.plant._on_tick()
+    assert r.plant.counters['watchdog_zero_periods'] == 0
+    wall.ns += 150_000_000  # 210 ms
+    r.plant._on_tick()
+    assert r.plant.counters['watchdog_zero_periods'] == 1
+
+
+STIFF = ('robot.mu_traction', 1.0e4)  # issue 15, item 11: NaN odometry within ms
+
+
+def test_a_stiff_model_is_refused_at_start():
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with pytest.raises(ConfigError, match='too stiff for its RK4 step'):
+            PlantNode(context=context, parameter_overrides=[Parameter(STIFF[0], value=STIFF[1])])
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_a_stiff_model_is_refused_at_run_time(rig):
+    r = rig(time_mode='lockstep')
+    before = r.plant.model
+    result = r.plant.set_parameters([Parameter(STIFF[0], value=STIFF[1])])[0]
+    assert not result.successful and 'too stiff' in result.reason
+    assert r.plant.model == before
+
+
+def test_a_diverging_plant_stops_publishing_and_says_why(rig):
+    # A torque limit of 1e9 N*m is a valid number; the robot it drives is not: about
+    # 1e6 m/s after one 1 ms period, beyond plant_core.MAX_SPEED_M_S.
+    r = rig(time_mode='lockstep')
+    errors, diagnostics = [], []
+    logger = r.plant.get_logger()
+    r.plant.get_logger = lambda: types.SimpleNamespace(
+        error=errors.append, warning=logger.warning, info=logger.info)
+    r.plant.diag_pub = types.SimpleNamespace(publish=diagnostics.append)
+    assert r.plant.set_parameters([Parameter('wheels.torque_limit', value=1.0e9)])[0].successful
+    r.spin_until(lambda: r.odom)
+    r.command(0, (1.0e9, -1.0e9, 0.0))
+    r.spin_until(lambda: r.plant.core.diverged is not None)
+    for _ in range(30):  # retries would go out every 50 ms of wall time; none may
+        r.executor.spin_once(timeout_sec=0.01)
+    assert len(r.odom) == 1 and r.plant.core.step_index == 0
+    assert len(errors) == 1 and 'model (2) diverged: the speed' in errors[0]
+    assert 'odometry stopped' in errors[0]
+    r.plant.publish_diagnostics()
+    status = diagnostics[-1].status[0]
+    assert status.level == conversions.ERROR and 'diverged' in status.message

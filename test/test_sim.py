@@ -126,6 +126,9 @@ def test_help_lists_the_parameters_of_all_three_nodes():
     (('--ros-args', '-p', 'bogus:=1'), 'bogus'),
     (('--ros-args', '-p', 'gains.v:=abc'), 'gains.v'),
     (('--ros-args', '-p', 'config_file:=/nonexistent.yaml'), '/nonexistent.yaml'),
+    # Issue 15, item 11: a stiff model diverged into NaN odometry; now refused at start.
+    (('--ros-args', '-p', 'robot.mu_traction:=1.0e+4'), 'too stiff for its RK4 step'),
+    (('--ros-args', '-p', 'plant:robot.mu_traction:=1.0e+4'), 'too stiff for its RK4 step'),
 ])
 def test_cli_refuses_with_one_line(args, named):
     done = _run(*args)

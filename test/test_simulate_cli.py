@@ -121,3 +121,14 @@ def test_monte_carlo_json(capsys):
     assert data['runs'] == 3 and data['settings']['seed'] == 4
     assert {'delta_mass', 'delta_inertia', 'initial_error', 'max_position_error',
             'max_heading_error'} <= set(data['worst'])
+
+
+@pytest.mark.parametrize('extra', [[], ['--monte-carlo', '2']])
+def test_a_stiff_model_is_refused_before_the_run(tmp_path, extra, capsys):
+    # Issue 15, item 11: mu_traction 1e4 made the run die in math.cos(nan) ("math domain
+    # error"); now the shared check (dynamics.check_integration_stable) refuses it first.
+    stiff = tmp_path / 'stiff.yaml'
+    stiff.write_text('robot:\n  mu_traction: 1.0e+4\n')
+    status, _, err = _run_main(['--config', str(stiff), '--duration', '2', *extra], capsys)
+    assert status == 2 and err.count('\n') == 1
+    assert err.startswith('simulate: error: model (2) is too stiff for its RK4 step')
