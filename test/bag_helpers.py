@@ -256,3 +256,88 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
             result.recorder_code = recorder.wait(5)
         result.recorder_log = recorder.log
     return result
+
+
+def copy_bag(source, out, *, edit=None, custom_data=None, crcs: bool = True,
+             compression=None):
+    """Copy bag ``source`` (a ``reader.Bag``) message by message to ``out``; return ``out``.
+
+    ``edit(topic, k, stamp, data)`` may return other CDR bytes for the k-th message of a
+    topic; ``custom_data`` replaces the source's; ``crcs=False`` writes with plain
+    rosbags (every MCAP CRC 0, like the regression bag) instead of the project's writer.
+    """
+    custom = dict(source.custom_data if custom_data is None else custom_data)
+    counts = {}
+
+    def edited(topic, stamp, data):
+        k = counts.get(topic, 0)
+        counts[topic] = k + 1
+        return data if edit is None else edit(topic, k, stamp, data)
+    if crcs:
+        from omni_relay_controller.bags.writer import BagWriter
+        writer = BagWriter(out, custom_data=custom, compression=compression)
+        for topic in source.topics.values():
+            writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
+        for topic, stamp, data in source.messages():
+            writer.write(topic, stamp, edited(topic, stamp, data))
+        writer.close()
+        return Path(out)
+    from rosbags.rosbag2 import Writer
+
+    from omni_relay_controller.bags.typestore import typestore
+    with Writer(out, version=9) as writer:
+        for key, value in custom.items():
+            writer.set_custom_data(key, value)
+        conns = {t.name: writer.add_connection(t.name, t.msgtype, typestore=typestore())
+                 for t in source.topics.values()}
+        for topic, stamp, data in source.messages():
+            writer.write(conns[topic], stamp, edited(topic, stamp, data))
+    return Path(out)
+
+
+def with_efforts(data: bytes, efforts) -> bytes:
+    """Return the CDR of a JointState ``data`` with its effort replaced by ``efforts``."""
+    import numpy as np
+
+    from omni_relay_controller.bags.typestore import deserialize, serialize
+    msg = deserialize(data, 'sensor_msgs/msg/JointState')
+    msg.effort = np.array(efforts, dtype=float)
+    return serialize(msg, 'sensor_msgs/msg/JointState')
+
+
+def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
+                    compression=None):
+    """Copy a lockstep bag with its torques replaced by what this machine replays.
+
+    The recorded /wheel_torques of a bag recorded elsewhere differ from this machine's
+    in the last bits (docs/bags.md); the copy holds, for each recorded command, the
+    command the deterministic replay computes here (the k-th replayed command of a stamp
+    for its k-th recorded one), so it replays bit for bit here. ``machine``: record this
+    machine's provenance (``provenance.machine_info``), so that ``replay`` compares bit
+    for bit; without it the copy has none and is compared in tolerant mode.
+    """
+    from omni_relay_controller.bags.check import deterministic_replay
+    from omni_relay_controller.bags.provenance import (CUSTOM_PREFIX, config_of,
+                                                       machine_info, MACHINE_PREFIX)
+    from omni_relay_controller.bags.reader import open_bag
+    source = open_bag(source_dir)
+    check = deterministic_replay(source, config_of(source))
+    answers = {}
+    for command in check.replayed:
+        answers.setdefault(command.stamp_ns, []).append(command.torques)
+    custom = {k: v for k, v in source.custom_data.items()
+              if not k.startswith(CUSTOM_PREFIX + MACHINE_PREFIX)}
+    if machine:
+        custom.update({CUSTOM_PREFIX + MACHINE_PREFIX + k: v for k, v in machine_info().items()})
+
+    def edit(topic, k, stamp, data):
+        if topic != '/wheel_torques':
+            return data
+        from omni_msgs_config.conversions import stamp_to_ns
+
+        from omni_relay_controller.bags.typestore import deserialize
+        msg = deserialize(data, 'sensor_msgs/msg/JointState')
+        queue = answers.get(stamp_to_ns(msg.header.stamp))
+        return with_efforts(data, queue.pop(0)) if queue else data
+    return copy_bag(source, out, edit=edit, custom_data=custom, crcs=crcs,
+                    compression=compression)

@@ -107,6 +107,13 @@ def test_round_trip_mcap_sigint(tmp_path, pubs):
     assert run['package_version'] == package_version()
     assert run['config_yaml'] == open('config/default.yaml').read()
     assert len(run['git_commit'].split('+')[0]) in (40, len('unknown'))
+    # The machine it ran on (the recorder runs here, from the source tree).
+    from omni_relay_controller.bags.provenance import machine_info, recorded_machine
+    machine = recorded_machine(run)
+    here = machine_info()
+    for key in ('cpu_model', 'machine', 'numpy_simd_found', 'numpy_version',
+                'python_version', 'libc', 'rclpy_version'):
+        assert machine[key] == here[key], key
 
 
 def test_sigterm_sqlite3_zstd_message(tmp_path, pubs):

@@ -17,7 +17,10 @@
 The regression bag test/data/section4_lockstep (made by test/data/make_section4_bag.py)
 is a recording, over DDS with ``record``, of the real controller, plant and reference
 nodes in lockstep (2 s of the Section 4 circle at 1 kHz, config/default.yaml); the
-deterministic replay must reproduce every recorded command bit for bit.
+deterministic replay must reproduce every recorded command: bit for bit on the machine
+that recorded it, within ``check.CROSS_MACHINE_ULP_BOUND`` elsewhere. The tests that need
+bit-for-bit on any machine use a copy whose torques are what this machine replays
+(``bag_helpers.consistent_copy``).
 """
 
 import math
@@ -25,10 +28,11 @@ from pathlib import Path
 import shutil
 import time
 
-from bag_helpers import Publishers, run_cli
+from bag_helpers import consistent_copy, copy_bag, Publishers, run_cli, with_efforts
 import pytest
 
-from omni_relay_controller.bags.check import deterministic_replay
+from omni_relay_controller.bags.check import (BIT_EXACT, comparison_mode,
+                                              CROSS_MACHINE_ULP_BOUND, deterministic_replay)
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.play import parse_remaps, schedule
 from omni_relay_controller.bags.provenance import config_of
@@ -39,9 +43,22 @@ from omni_relay_controller.bags.writer import BagWriter
 DATA = Path(__file__).parent / 'data' / 'section4_lockstep'
 
 
-def _copy_with(tmp_path, edit):
-    """Copy the regression bag message by message; ``edit(topic, k, data)`` may change one."""
-    source = open_bag(DATA)
+@pytest.fixture(scope='module')
+def here_bag(tmp_path_factory):
+    """Copy the regression bag with this machine's torques and provenance (bit exact here)."""
+    return consistent_copy(DATA, tmp_path_factory.mktemp('here') / 'here')
+
+
+@pytest.fixture(scope='module')
+def anywhere_bag(tmp_path_factory):
+    """Copy it with those torques and no machine provenance (tolerant mode)."""
+    return consistent_copy(DATA, tmp_path_factory.mktemp('anywhere') / 'anywhere',
+                           machine=False)
+
+
+def _copy_with(tmp_path, edit, source_dir=DATA):
+    """Copy a bag message by message; ``edit(topic, k, data)`` may change one."""
+    source = open_bag(source_dir)
     out = tmp_path / 'edited'
     writer = BagWriter(out, custom_data=source.custom_data)
     for topic in source.topics.values():
@@ -56,19 +73,91 @@ def _copy_with(tmp_path, edit):
 
 
 def test_deterministic_replay_reproduces_the_regression_bag_bit_for_bit():
+    """Bit for bit where it was recorded; elsewhere (no or other provenance) within the bound.
+
+    The bag of before machine provenance was recorded on an AVX-512 machine: here it is
+    compared in tolerant mode, and must pass it.
+    """
     bag = open_bag(DATA)
-    check = deterministic_replay(bag, config_of(bag))
+    mode, reason = comparison_mode(bag)
+    check = deterministic_replay(bag, config_of(bag), mode=mode, mode_reason=reason)
     # 2 s at 1 kHz: 2000 odometry samples, each answered by one recorded command (the
     # generator checked the bag's counts against the nodes' counters).
-    assert check.compared == 2000 and check.identical == 2000, check.summary()
+    if mode == BIT_EXACT:
+        assert check.compared == 2000 and check.identical == 2000, check.summary()
+    else:
+        assert check.compared == 2000 and not check.mismatches, check.summary()
+        assert check.max_ulp_distance <= CROSS_MACHINE_ULP_BOUND
     assert check.references == 2  # the reference node's chunk at t = 0 and at 1 s
     assert check.ok
     result = run_cli('replay', DATA, '--deterministic')
     assert result.returncode == 0, result.stderr
-    assert '"bit_identical": true' in result.stdout
+    assert '"ok": true' in result.stdout
+    assert f'"mode": "{mode}"' in result.stdout
+    if mode == BIT_EXACT:
+        assert '"bit_identical": true' in result.stdout
+    # Always said: the mode, why, and the largest differences.
+    assert f'compared 2000 commands {mode}' in result.stderr
+    assert 'largest difference' in result.stderr and reason in result.stderr
+    assert 'replay: running on' in result.stderr and 'replay: recorded by' in result.stderr
 
 
-def test_deterministic_replay_detects_a_one_ulp_change(tmp_path):
+def test_a_bag_recorded_here_replays_bit_for_bit(here_bag, anywhere_bag):
+    bag = open_bag(here_bag)
+    assert comparison_mode(bag)[0] == BIT_EXACT
+    result = run_cli('replay', here_bag, '--deterministic')
+    assert result.returncode == 0, result.stderr
+    assert '"bit_identical": true' in result.stdout and '"mode": "bit-exact"' in result.stdout
+    assert 'the recording machine matches this one' in result.stderr
+    result = run_cli('replay', anywhere_bag, '--deterministic')
+    assert result.returncode == 0, result.stderr
+    assert '"mode": "tolerant"' in result.stdout and '"max_ulp_distance": 0.0' in result.stdout
+    assert 'the bag records no machine provenance' in result.stderr
+
+
+def _edit_torques(tmp_path, source_dir, change, only=None):
+    """Copy ``source_dir`` with every (or the ``only``-th) torque command's efforts changed."""
+    source = open_bag(source_dir)
+
+    def edit(topic, k, stamp, data):
+        if topic != '/wheel_torques' or (only is not None and k != only):
+            return data
+        msg = deserialize(data, 'sensor_msgs/msg/JointState')
+        return with_efforts(data, [change(v) for v in msg.effort])
+    return copy_bag(source, tmp_path / 'edited', edit=edit)
+
+
+def test_one_ulp_everywhere_passes_the_tolerant_mode_and_fails_bit_exact(
+        tmp_path, anywhere_bag):
+    # Every torque component moved by one ulp of itself: at most 1 x ulp(torque_limit).
+    out = _edit_torques(tmp_path, anywhere_bag, lambda v: math.nextafter(v, math.inf))
+    result = run_cli('replay', out, '--deterministic')
+    assert result.returncode == 0, result.stderr
+    assert '"mode": "tolerant"' in result.stdout and '"identical": 0' in result.stdout
+    assert '"mismatched": 0' in result.stdout and '"ok": true' in result.stdout
+    assert 'largest difference 1 x ulp(torque_limit)' in result.stderr
+    result = run_cli('replay', out, '--deterministic', '--bit-exact')
+    assert result.returncode == 3, result.stderr
+    assert '"mode": "bit-exact"' in result.stdout and '"mismatched": 2000' in result.stdout
+    assert '--bit-exact asked for it' in result.stderr
+
+
+def test_a_relative_change_of_1e_9_fails_both_modes(tmp_path, anywhere_bag):
+    out = _edit_torques(tmp_path, anywhere_bag, lambda v: v * (1 + 1e-9), only=500)
+    for extra in ((), ('--bit-exact',)):
+        result = run_cli('replay', out, '--deterministic', *extra)
+        assert result.returncode == 3, result.stderr
+        assert '"mismatched": 1' in result.stdout
+        assert 'mismatch at 500000000 ns' in result.stderr
+
+
+def test_bit_exact_needs_deterministic():
+    result = run_cli('replay', DATA, '--bit-exact')
+    assert result.returncode == 2
+    assert result.stderr.strip() == 'replay: error: --bit-exact needs --deterministic'
+
+
+def test_deterministic_replay_detects_a_one_ulp_change(tmp_path, here_bag):
     def nudge(topic, k, data):
         if topic != '/wheel_torques' or k != 500:
             return data
@@ -77,7 +166,8 @@ def test_deterministic_replay_detects_a_one_ulp_change(tmp_path):
         effort[1] = math.nextafter(effort[1], math.inf)
         msg.effort = effort
         return serialize(msg, 'sensor_msgs/msg/JointState')
-    out = _copy_with(tmp_path, nudge)
+    # Recorded here (machine provenance of this machine): compared bit for bit.
+    out = _copy_with(tmp_path, nudge, here_bag)
     result = run_cli('replay', out, '--deterministic')
     assert result.returncode == 3
     assert '"mismatched": 1' in result.stdout
@@ -109,7 +199,7 @@ def _stamp_of(topic, data):
     return stamp_to_ns(msg.clock if topic == '/clock' else msg.header.stamp)
 
 
-def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path):
+def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path, here_bag):
     """An odometry gap while /clock runs on, and the controller's final zero torques.
 
     Expected from controller_node.py: in odometry mode its timer publishes zero torques
@@ -120,7 +210,7 @@ def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path):
     11 ms old, so one zero command stamped 99 ms follows that /clock.
     """
     gap = range(100_000_000, 120_000_000)
-    source = open_bag(DATA)
+    source = open_bag(here_bag)
     out = tmp_path / 'gap'
     writer = BagWriter(out, custom_data=source.custom_data)
     for topic in source.topics.values():

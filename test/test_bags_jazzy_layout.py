@@ -47,7 +47,7 @@ from bag_helpers import odometry, Publishers, RecorderProcess
 import pytest
 import yaml
 
-from omni_relay_controller.bags.check import deterministic_replay
+from omni_relay_controller.bags.check import BIT_EXACT, comparison_mode, deterministic_replay
 from omni_relay_controller.bags.provenance import config_of
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.writer import BagWriter
@@ -279,5 +279,13 @@ def test_the_regression_bag_keeps_its_old_file_name_and_a_copy_replays_bit_for_b
     writer.close()
     assert (out / 'copy_0.mcap').is_file()
     copy = open_bag(out)
-    check = deterministic_replay(copy, config_of(copy))
-    assert check.compared == 2000 and check.identical == 2000, check.summary()
+    # The copy replays as the original does: bit for bit where the original was recorded,
+    # else in tolerant mode with the same differences (the bytes were copied as they are).
+    mode, _ = comparison_mode(copy)
+    check = deterministic_replay(copy, config_of(copy), mode=mode)
+    original = deterministic_replay(source, config_of(source), mode=mode)
+    if mode == BIT_EXACT:
+        assert check.compared == 2000 and check.identical == 2000, check.summary()
+    assert check.ok and check.compared == 2000, check.summary()
+    assert (check.identical, check.max_ulp_distance, check.max_abs_difference) == \
+        (original.identical, original.max_ulp_distance, original.max_abs_difference)

@@ -40,7 +40,7 @@ import sys
 import numpy as np
 
 from omni_relay_controller.bags.check import DEFAULT_ODOM_TIMEOUT_S, NodeClock
-from omni_relay_controller.bags.cli import finite, Parser, report
+from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
@@ -231,6 +231,7 @@ def main(argv=None) -> int:
         bag = open_bag(args.bag, salvage=args.salvage or bool(args.write_recovered))
         for note in bag.notes:
             print(f'analyze_bag: warning: {bag.path}: {note}', file=sys.stderr)
+        print_provenance('analyze_bag', bag)
         if args.write_recovered:
             count = write_recovered(bag, args.write_recovered)
             print(f'analyze_bag: wrote {count} messages to {args.write_recovered}',

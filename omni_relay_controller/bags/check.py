@@ -17,7 +17,10 @@
 The recorded odometry, reference and /clock drive a fresh
 :class:`omni_relay_controller.tracking.TrackingController` through the calls the
 controller node makes (controller_node.py), in bag order, and each command it returns
-is compared bit for bit with the recorded wheel torques of the same stamp:
+is compared with the recorded wheel torques of the same stamp, bit for bit or within
+:data:`CROSS_MACHINE_ULP_BOUND` units of ulp(torque_limit)
+(``omni_relay_controller.reproducibility.ulp_distance``; :func:`comparison_mode`
+chooses):
 
 - odometry -> ``on_sample(sample, received_ns=R)``: the verdict and the command of an
   accepted sample or a duplicate come from the core;
@@ -34,14 +37,40 @@ node runs on sim time; 0 before the first), else the message's recorded (log) ti
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 import struct
 
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.reader import Bag, resolve_topic
 from omni_relay_controller.bags.typestore import deserialize
+from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 
 #: Odometry timeout of the deterministic controller: the controller node's default.
 DEFAULT_ODOM_TIMEOUT_S = 0.01
+
+#: Largest difference of one torque a replay on another machine may show, in units of
+#: ulp(torque_limit): ``reproducibility.ULP_BOUND`` (the reason is in its module).
+CROSS_MACHINE_ULP_BOUND = ULP_BOUND
+
+#: Comparison modes of :func:`deterministic_replay`.
+BIT_EXACT, TOLERANT = 'bit-exact', 'tolerant'
+
+
+def comparison_mode(bag: Bag, bit_exact: bool = False) -> tuple[str, str]:
+    """Choose how :func:`deterministic_replay` compares: (``BIT_EXACT``/``TOLERANT``, why).
+
+    Bit for bit when asked (``bit_exact``) or when the bag's recorded machine
+    (``provenance.machine_info`` at record time) equals this one in
+    ``provenance.MACHINE_IDENTITY_KEYS``; else within :data:`CROSS_MACHINE_ULP_BOUND`.
+    """
+    from omni_relay_controller.bags.provenance import (machine_info, recorded_machine,
+                                                       same_machine)
+    if bit_exact:
+        return BIT_EXACT, '--bit-exact asked for it'
+    same, why = same_machine(recorded_machine(bag.run), machine_info())
+    if same:
+        return BIT_EXACT, why
+    return TOLERANT, why
 
 
 @dataclass
@@ -50,12 +79,21 @@ class ReplayCheck:
 
     Recorded and replayed commands are paired per stamp in order (the k-th recorded
     torques of a stamp with the k-th replayed command of that stamp), so a duplicate
-    odometry sample answered twice is compared twice.
+    odometry sample answered twice is compared twice. ``identical`` counts the bitwise
+    equal pairs, ``mismatches`` the pairs the mode refuses (bit-exact: any difference;
+    tolerant: a ``reproducibility.ulp_distance`` above ``ulp_bound`` units of
+    ulp(``torque_limit``)).
     """
 
     compared: int = 0
     identical: int = 0
     mismatches: list = field(default_factory=list)  # (stamp_ns, recorded, replayed)
+    mode: str = BIT_EXACT
+    mode_reason: str = 'bit for bit (the default of deterministic_replay)'
+    ulp_bound: float | None = None  # tolerant mode only
+    torque_limit: float = 1.0  # N*m per wheel: the ulp unit is ulp(torque_limit)
+    max_ulp_distance: float = 0.0  # over every compared pair
+    max_abs_difference: float = 0.0  # over every compared pair (inf for a non-finite one)
     unmatched_recorded: int = 0  # recorded torques with no replayed command of that stamp
     unmatched_replayed: int = 0  # stamps answered in replay, with no recorded torques
     odometry: int = 0
@@ -70,19 +108,50 @@ class ReplayCheck:
 
     @property
     def ok(self) -> bool:
-        return (self.compared > 0 and self.identical == self.compared
+        return (self.compared > 0 and not self.mismatches
                 and not self.unmatched_recorded and not self.unmatched_replayed)
 
+    def compare(self, stamp: int, recorded, replayed) -> None:
+        """Compare one recorded command with its replayed one, in this check's mode."""
+        self.compared += 1
+        if bits(recorded) == bits(replayed):
+            self.identical += 1
+            return
+        distance = ulp_distance(recorded, replayed, self.torque_limit)
+        self.max_ulp_distance = max(self.max_ulp_distance, distance)
+        difference = max((abs(r - p) for r, p in zip(recorded, replayed)), default=math.inf)
+        if len(recorded) != len(replayed) or math.isnan(difference):
+            difference = math.inf
+        self.max_abs_difference = max(self.max_abs_difference, difference)
+        if self.mode == BIT_EXACT or not distance <= self.ulp_bound:
+            self.mismatches.append((stamp, recorded, replayed))
+
+    def comparison_line(self) -> str:
+        """One line: the mode, why, and the largest differences seen."""
+        bound = '' if self.mode == BIT_EXACT else \
+            f' (bound {self.ulp_bound:g} x ulp({self.torque_limit:g} N*m))'
+        return (f'compared {self.compared} commands {self.mode}{bound}: {self.mode_reason}; '
+                f'{self.identical} bit identical, {len(self.mismatches)} mismatched; '
+                f'largest difference {self.max_ulp_distance:g} x ulp(torque_limit), '
+                f'{self.max_abs_difference:.3g} absolute')
+
     def summary(self) -> dict:
+        def number(value):  # JSON has no inf: say it in words
+            return value if math.isfinite(value) else str(value)
         return {'compared': self.compared, 'identical': self.identical,
-                'mismatched': len(self.mismatches),
+                'mismatched': len(self.mismatches), 'mode': self.mode,
+                'mode_reason': self.mode_reason, 'ulp_bound': self.ulp_bound,
+                'ulp_unit': math.ulp(self.torque_limit),
+                'max_ulp_distance': number(self.max_ulp_distance),
+                'max_abs_difference': number(self.max_abs_difference),
                 'unmatched_recorded': self.unmatched_recorded,
                 'unmatched_replayed': self.unmatched_replayed, 'odometry': self.odometry,
                 'duplicate_odometry': self.duplicate_odometry,
                 'rejected_odometry': self.rejected_odometry, 'references': self.references,
                 'clock': self.clock, 'stale_commands': self.stale_commands,
                 'shutdown_zero': self.shutdown_zero,
-                'unanswered_duplicates': self.unanswered_duplicates, 'bit_identical': self.ok}
+                'unanswered_duplicates': self.unanswered_duplicates,
+                'bit_identical': self.ok and self.identical == self.compared, 'ok': self.ok}
 
 
 def bits(values) -> bytes:
@@ -109,11 +178,16 @@ class NodeClock:
 def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                          reference_topic='reference', torques_topic='wheel_torques',
                          clock_topic='/clock', wheel_names=None,
-                         odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S, law=None) -> ReplayCheck:
+                         odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S, law=None,
+                         mode: str = BIT_EXACT, mode_reason: str | None = None,
+                         ulp_bound: float = CROSS_MACHINE_ULP_BOUND) -> ReplayCheck:
     """Drive a fresh TrackingController with the bag's inputs (see the module docstring).
 
     Recorded torques (sensor_msgs/JointState, stamped with the odometry sample they
-    answer) are paired per stamp with the replayed commands and compared bit for bit;
+    answer) are paired per stamp with the replayed commands and compared in ``mode``
+    (``BIT_EXACT``, the default, or ``TOLERANT``: within ``ulp_bound`` units of
+    ulp(``config.wheels.torque_limit``);
+    :func:`comparison_mode` gives the mode and the reason for a bag);
     replayed answers to duplicates beyond the recorded ones are counted as
     ``unanswered_duplicates`` (the node's KEEP_LAST 10 queue can drop re-sends that the
     recorder's KEEP_ALL queue keeps; a duplicate's answer equals the first one's). The
@@ -143,7 +217,12 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                                         trigger=TRIGGER_ODOMETRY)
     except ValueError as error:
         raise BagError(str(error)) from None
-    check = ReplayCheck()
+    if mode not in (BIT_EXACT, TOLERANT):
+        raise ValueError(f'unknown comparison mode {mode!r}')
+    check = ReplayCheck(mode=mode, ulp_bound=ulp_bound if mode == TOLERANT else None,
+                        torque_limit=float(config.wheels.torque_limit))
+    if mode_reason is not None:
+        check.mode_reason = mode_reason
     recorded: dict[int, list] = {}
     replayed: dict[int, list] = {}
     last_recorded = None  # (stamp, torques) of the last recorded message, bag order
@@ -196,11 +275,7 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
     for stamp, values in recorded.items():
         commands = replayed.get(stamp, [])
         for torques, command in zip(values, commands):
-            check.compared += 1
-            if bits(torques) == bits(command.torques):
-                check.identical += 1
-            else:
-                check.mismatches.append((stamp, torques, command.torques))
+            check.compare(stamp, torques, command.torques)
         check.unmatched_recorded += max(0, len(values) - len(commands))
         # Fewer answers than samples of a stamp: re-sent duplicates the controller never
         # took (its KEEP_LAST 10 queue overflows when the plant re-sends faster than it

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the three bag CLIs share: a one-line argument parser and the error report."""
+"""What the three bag CLIs share: a one-line argument parser, the error report, provenance."""
 
 from __future__ import annotations
 
@@ -52,3 +52,14 @@ def finite(name: str, value: float, *, minimum: float | None = None, exclusive: 
     if not ok:
         raise UsageError(f'{name} must be finite{low}{high}, got {value}')
     return value
+
+
+def print_provenance(prog: str, bag) -> None:
+    """Print, on stderr, the run and machine a bag records and the machine reading it."""
+    from omni_relay_controller.bags.provenance import (describe_machine, machine_info,
+                                                       recorded_machine)
+    run = bag.run
+    print(f'{prog}: recorded by omni_relay_controller {run.get("package_version", "?")} '
+          f'(commit {run.get("git_commit", "unknown")}) on '
+          f'{describe_machine(recorded_machine(run))}', file=sys.stderr)
+    print(f'{prog}: running on {describe_machine(machine_info())}', file=sys.stderr)

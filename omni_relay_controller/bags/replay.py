@@ -17,9 +17,11 @@
 The CLI only: timed playback over DDS is ``bags.play`` (rclpy), the deterministic
 controller check ``bags.check`` (no ROS graph, no wall clock: the recorded inputs drive
 the controller's own policy, ``TrackingController.on_sample`` / ``on_tick`` /
-``on_reference`` / ``shutdown``, and its torques are compared bit for bit with the
-recorded ones). Exit status: 0 done, 1 runtime or data error (missing or damaged bag),
-2 usage or config error, 3 the deterministic check found a difference.
+``on_reference`` / ``shutdown``, and its torques are compared with the recorded ones:
+bit for bit when the bag's recorded machine is this one or with ``--bit-exact``, else
+within ``check.CROSS_MACHINE_ULP_BOUND`` units of ulp(torque_limit)). Exit status: 0
+done, 1 runtime or data error (missing or damaged bag), 2 usage or config error, 3 the
+deterministic check found a difference.
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ from __future__ import annotations
 import json
 import sys
 
-from omni_relay_controller.bags.check import DEFAULT_ODOM_TIMEOUT_S, deterministic_replay
-from omni_relay_controller.bags.cli import finite, Parser, report
+from omni_relay_controller.bags.check import (comparison_mode, CROSS_MACHINE_ULP_BOUND,
+                                              DEFAULT_ODOM_TIMEOUT_S, deterministic_replay)
+from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
 from omni_relay_controller.bags.errors import BagError, EXIT_MISMATCH, EXIT_OK, UsageError
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
@@ -63,7 +66,12 @@ def build_parser() -> Parser:
     det = parser.add_argument_group('deterministic replay')
     det.add_argument('--deterministic', action='store_true',
                      help='no ROS: re-run the controller on the recorded odometry and '
-                     'reference and compare its torques bit for bit with the recorded ones')
+                     'reference and compare its torques with the recorded ones: bit for '
+                     'bit when the bag was recorded on this machine (CPU, numpy SIMD, numpy/'
+                     f'Python/libc versions), else within {CROSS_MACHINE_ULP_BOUND} units '
+                     'of ulp(wheels.torque_limit) per torque')
+    det.add_argument('--bit-exact', action='store_true',
+                     help='with --deterministic: compare bit for bit whatever the machine')
     det.add_argument('--config', help='config YAML (default: the one stored in the bag)')
     det.add_argument('--odom-topic', default='odom')
     det.add_argument('--reference-topic', default='reference')
@@ -82,6 +90,8 @@ def _check_args(args):
     finite('--clock', args.clock, minimum=0.0, maximum=1e6)
     finite('--wait-subscribers', args.wait_subscribers, minimum=0.0)
     finite('--odom-timeout', args.odom_timeout, minimum=0.0, exclusive=True, maximum=3600.0)
+    if args.bit_exact and not args.deterministic:
+        raise UsageError('--bit-exact needs --deterministic')
     if args.qos_depth <= 0:
         raise UsageError(f'--qos-depth must be > 0, got {args.qos_depth}')
     return load_config_file(args.config) if args.config is not None else None
@@ -95,6 +105,7 @@ def main(argv=None) -> int:
         bag = open_bag(args.bag, salvage=args.salvage)
         for note in bag.notes:
             print(f'replay: warning: {bag.path}: {note}', file=sys.stderr)
+        print_provenance('replay', bag)
         duration_s = (bag.end_ns - bag.start_ns) * 1e-9
         if args.start_offset > duration_s:
             raise UsageError(f'--start-offset {args.start_offset:g} s is past the end of the '
@@ -109,12 +120,15 @@ def main(argv=None) -> int:
 
 
 def _deterministic(bag, args, config) -> int:
+    mode, reason = comparison_mode(bag, bit_exact=args.bit_exact)
     check = deterministic_replay(bag, config or config_of(bag), odom_topic=args.odom_topic,
                                  reference_topic=args.reference_topic,
                                  torques_topic=args.torques_topic,
                                  clock_topic=args.clock_topic,
-                                 odom_timeout_s=args.odom_timeout)
+                                 odom_timeout_s=args.odom_timeout, mode=mode,
+                                 mode_reason=reason)
     print(json.dumps(check.summary(), indent=2))
+    print(f'replay: {check.comparison_line()}', file=sys.stderr)
     for stamp, recorded, replayed in check.mismatches[:5]:
         print(f'replay: mismatch at {stamp} ns: recorded {recorded}, replayed {replayed}',
               file=sys.stderr)
