@@ -30,6 +30,10 @@
       actuator_lag: 0.0
       coulomb_friction: 0.0
       coulomb_speed: 0.05
+      engine: model2
+      wheel_model: rollers
+      floor_friction: 1.0
+      physics_step: 0.001
     simulation:
       control_rate: 1000.0
       integration_substep: 0.001

@@ -236,6 +236,18 @@ class PlantDeviation(ParameterSection):
     coulomb_speed: float = spec(0.05, 'Wheel speed omega_s of the tanh smoothing of the '
                                 'Coulomb friction (reaches 76 % of tau_c at omega_s)', 'rad/s',
                                 minimum=0.0, exclusive_minimum=True)
+    # The plant's physics (omni_sim_plant.mujoco_engine, docs/mujoco.md); model2 by default.
+    engine: str = spec('model2', 'Plant physics: model2 (RK4 of model (2)) or mujoco (a '
+                       'MuJoCo contact model with wheels on a floor)',
+                       choices=('model2', 'mujoco'))
+    wheel_model: str = spec('rollers', 'mujoco engine: rollers (12 passive rollers per wheel) '
+                            'or anisotropic (one contact per wheel, low friction across it)',
+                            choices=('rollers', 'anisotropic'))
+    floor_friction: float = spec(1.0, 'mujoco engine: Coulomb friction coefficient mu of the '
+                                 'wheels on the floor', '', minimum=0.0, exclusive_minimum=True)
+    physics_step: float = spec(0.001, 'mujoco engine: physics time step (at most half the '
+                               '5 ms contact time constant)', 's', minimum=0.0,
+                               exclusive_minimum=True, maximum=0.0025)
 
 
 @dataclass(frozen=True)
