@@ -236,7 +236,21 @@ def test_super_twisting_tracking_controller_equals_simulator_bit_for_bit():
         assert verdict.reason == 'duplicate' and again.torques == command.torques
 
 
-def test_super_twisting_array_path_equals_scalar_path_bit_for_bit():
+def _libm_elementwise(function):
+    def apply(values):
+        values = np.asarray(values, dtype=float)
+        return np.array([function(v) for v in values.ravel()]).reshape(values.shape)
+    return apply
+
+
+def test_super_twisting_array_path_equals_scalar_path_bit_for_bit(monkeypatch):
+    # The claim is that the batch code does the scalar code's arithmetic. numpy's SIMD
+    # sin and cos may round differently from libm on some CPUs (docs/reproducibility.md),
+    # so the array path evaluates libm's sin and cos elementwise here: the comparison
+    # then holds bit for bit on every CPU.
+    from omni_relay_controller.laws import _frame
+    for name in ('sin', 'cos'):
+        monkeypatch.setattr(_frame._ARRAY_EXACT, name, _libm_elementwise(getattr(math, name)))
     config = _st_config()
     result = simulate(config, duration=1.0)
     reference = make_reference(config.reference)
