@@ -50,6 +50,7 @@ from omni_msgs_config.references import make_reference
 
 from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
+from .mujoco_engine import MujocoMissing
 from .simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
 from .sweeps import run_sweep
 
@@ -172,6 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help='reference trajectory')
     p.add_argument('--law', choices=LAW_NAMES,
                    help="control law (default: the config's law.name, relay law (7))")
+    p.add_argument('--engine', choices=('model2', 'mujoco'),
+                   help="plant physics (default: the config's plant.engine, model2); mujoco "
+                   'reports wheel slip and normal forces (docs/mujoco.md)')
+    p.add_argument('--wheel-model', choices=('rollers', 'anisotropic'),
+                   help="wheels of the mujoco engine (default: the config's plant.wheel_model)")
     p.add_argument('--seed', type=int, help='seed of the Monte Carlo draws')
     p.add_argument('--window', type=float, metavar='S',
                    help='metrics window at the end of the run (s)')
@@ -214,7 +220,9 @@ def config_from_args(args) -> Config:
         ('initial_velocity_error', args.initial_velocity_error), ('seed', args.seed),
         ('metrics_window', args.window)) if value is not None}
     plant = {key: value for key, value in (('delta_mass', args.delta_mass),
-                                           ('delta_inertia', args.delta_inertia))
+                                           ('delta_inertia', args.delta_inertia),
+                                           ('engine', args.engine),
+                                           ('wheel_model', args.wheel_model))
              if value is not None}
     updates = {'simulation': simulation, 'plant': plant}
     if args.reference is not None:
@@ -287,6 +295,11 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
     out['saturation_share'] = result.saturation_share
     out['wall_time_s'] = result.wall_time_s
     out['real_time_factor'] = sim.duration / result.wall_time_s
+    out['engine'] = config.plant.engine
+    if result.traction is not None:
+        # MuJoCo: wheel slip (m/s, along each wheel's drive direction) and normal forces (N).
+        out['wheel_model'] = config.plant.wheel_model
+        out['traction'] = result.traction
     out['band'] = band.as_dict()
     out['within_band'] = bool(band.relay_dominates
                               and metrics['max_position_error'] <= band.position
@@ -412,6 +425,8 @@ def main(argv=None) -> int:
                      if value is not None]
             if given:
                 raise ConfigError(f'{", ".join(given)}: only with --monte-carlo')
+        if args.monte_carlo is not None and config.plant.engine != 'model2':
+            raise ConfigError('--monte-carlo runs model (2) only: use --engine model2')
         check_periods(config, args.monte_carlo is not None)
         check_substeps(config)
         # A stiff model (robot.mu_traction: 1.0e+4) diverges under RK4: refuse it here,
@@ -452,7 +467,7 @@ def main(argv=None) -> int:
         # Values valid one by one whose products overflow (a gain of 1e308).
         parser.exit(EXIT_USAGE, f'simulate: error: the run cannot be computed with these '
                     f'magnitudes ({type(error).__name__}: {" ".join(str(error).split())})\n')
-    except (ConfigError, ValueError) as error:
+    except (ConfigError, ValueError, MujocoMissing) as error:
         parser.exit(EXIT_USAGE, f'simulate: error: {" ".join(str(error).split())}\n')
     except OSError as error:
         where = f' {error.filename}' if error.filename else ''

@@ -101,6 +101,8 @@ class SimulationResult:
     torque_limit: float = float('inf')
     #: (K, N) mean wheel torques the plant received after the actuator lag (None: no lag).
     torques_applied: np.ndarray | None = None
+    #: MuJoCo engine only: wheel slip and normal forces (mujoco_engine.TractionStats).
+    traction: dict | None = None
 
     @property
     def saturation_share(self) -> float:
@@ -198,6 +200,11 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
         reference, sim.initial_error, sim.initial_velocity_error)
     state = tuple(float(s) for s in state)
     defects = DefectSettings.from_config(config)
+    if config.plant.engine == 'mujoco':
+        # The MuJoCo robot instead of model (2), in the loop that takes the defects.
+        return _simulate_defects(config, law, reference, wheels, model, state, defects, rate,
+                                 period, steps, substeps, progress,
+                                 engine=mujoco_plant_for(config, period, defects))
     if defect_path or (defect_path is None and defects.active):
         return _simulate_defects(config, law, reference, wheels, model, state, defects, rate,
                                  period, steps, substeps, progress)
@@ -233,9 +240,32 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
     return SimulationResult(t, *arrays, wall, rate, wheels.torque_limit)
 
 
+def mujoco_plant_for(config: Config, period: float, defects: DefectSettings):
+    """Return the MuJoCo plant of ``config`` for control period ``period`` (s).
+
+    ValueError for what it does not model: a period that is not a whole number of physics
+    steps, and the Coulomb wheel friction (the defect is written for model (2)).
+    """
+    from .mujoco_engine import MujocoPlant  # needs mujoco: imported only for this engine
+
+    step = config.plant.physics_step
+    ratio = period / step
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ValueError(f'the MuJoCo engine needs a control period ({period:g} s) that is a '
+                         f'whole number of physics steps (plant.physics_step = {step:g} s)')
+    if defects.coulomb_torque > 0.0:
+        raise ValueError('plant.coulomb_friction is a defect of model (2); the MuJoCo engine '
+                         'does not model it (set it to 0)')
+    return MujocoPlant(config)
+
+
 def _simulate_defects(config, law, reference, wheels, model, state, defects, rate, period,
-                      steps, substeps, progress) -> SimulationResult:
-    """Run the loop of :func:`simulate` with the plant defects of ``defects`` (module doc)."""
+                      steps, substeps, progress, engine=None) -> SimulationResult:
+    """Run the loop of :func:`simulate` with the plant defects of ``defects`` (module doc).
+
+    ``engine``, when given, is a ``MujocoPlant`` stepped with the (lagged) wheel torques
+    instead of model (2); its traction summary goes into the result.
+    """
     sensor = Sensor(defects.noise, defects.delay_periods(rate), defects.seed)
     lag = ActuatorLag(defects.actuator_lag_s, wheels.geometry.count) \
         if defects.actuator_lag_s > 0.0 else None
@@ -274,7 +304,7 @@ def _simulate_defects(config, law, reference, wheels, model, state, defects, rat
                 applied_taus.append(tau_applied)
                 push = forces(tau_applied)
             else:
-                push = applied
+                tau_applied, push = tau, applied
             states.append(state)
             refs.append(ref_sample.position)
             errs.append(true_errors)
@@ -283,7 +313,8 @@ def _simulate_defects(config, law, reference, wheels, model, state, defects, rat
             ucmd.append(u)
             uapp.append(applied)
             taus.append(tau)
-            state = advance(state, push)
+            state = advance(state, push) if engine is None else \
+                engine.advance(state, tau_applied, period)
             if progress is not None and k % 1000 == 999:
                 progress(k + 1)
         states.append(state)
@@ -294,7 +325,8 @@ def _simulate_defects(config, law, reference, wheels, model, state, defects, rat
         if collecting:
             gc.enable()
     t = np.arange(steps) * period
-    return SimulationResult(t, *arrays, wall, rate, wheels.torque_limit, lagged)
+    traction = None if engine is None else engine.traction.as_dict()
+    return SimulationResult(t, *arrays, wall, rate, wheels.torque_limit, lagged, traction)
 
 
 #: Doubles per period in ``simulate``'s buffer before the wheel torques.
@@ -377,6 +409,9 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     A run whose defects are all zero gives the bits of the defect-free batch.
     """
     sim = config.simulation
+    if config.plant.engine != 'model2':
+        raise ValueError(f'a batch runs model (2) only, not plant.engine = '
+                         f'{config.plant.engine} (run the MuJoCo engine one robot at a time)')
     rate, period, steps, substeps = _run_length(config, duration, control_rate)
     window = sim.metrics_window if window is None else window
     delta_mass = np.asarray(delta_mass, dtype=float)

@@ -242,3 +242,95 @@ def test_time_carried_across_calls():
     for _ in range(10):  # 1.5 periods of physics each: 1, 2, 1, 2, ... steps
         state = plant.advance(state, (0.0, 0.0, 0.0), 0.0015)
     assert plant.data.time == pytest.approx(0.015, abs=1e-12)
+
+
+# The engine behind the offline simulator (simulator.simulate with plant.engine: mujoco).
+
+N_WHEEL = CONFIG.replace(robot={'coefficient_model': 'n_wheel'})
+
+
+@pytest.mark.parametrize('law, model, position_mm, heading_rad', [
+    ('super_twisting', 'anisotropic', 2.0, 0.003),
+    ('super_twisting', 'rollers', 2.0, 0.003),
+    ('boundary_layer', 'anisotropic', 5.0, 0.005),
+])
+def test_continuous_laws_agree_with_model_2(law, model, position_mm, heading_rad):
+    """Same law, same start: the MuJoCo robot stays within a few mm of model (2)'s n_wheel.
+
+    2 s at 500 Hz from the default initial error (0.36 m, 0.3 rad). Measured: super-twisting
+    0.8 mm / 0.0015 rad, boundary layer 3.1 mm / 0.0011 rad apart at most (docs/mujoco.md).
+    """
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_sim_plant.simulator import simulate
+    config = N_WHEEL.replace(law={'name': law})
+    plain = simulate(config, duration=2.0, control_rate=500.0)
+    contact = simulate(config.replace(plant={'engine': 'mujoco', 'wheel_model': model}),
+                       duration=2.0, control_rate=500.0)
+    apart = np.hypot(*(plain.state[:, :2] - contact.state[:, :2]).T)
+    assert apart.max() < position_mm * 1e-3
+    assert np.abs(plain.state[:, 2] - contact.state[:, 2]).max() < heading_rad
+    # The run moved: the errors fell from 0.36 m by more than the tolerance.
+    assert np.hypot(*contact.errors[-1, :2]) < 0.36 - 0.05
+    assert plain.traction is None
+    assert contact.traction['samples'] == 1000
+    assert contact.traction['rms_slip_speed'] < 0.1
+
+
+def test_relay_slips_the_wheels_continuous_law_does_not():
+    """Relay (7)'s sigma exceeds mu N: its wheels slip at tenths of m/s, super-twisting's not."""
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_sim_plant.simulator import simulate
+    slip = {}
+    for law in ('relay', 'super_twisting'):
+        config = N_WHEEL.replace(law={'name': law},
+                                 plant={'engine': 'mujoco', 'wheel_model': 'anisotropic'})
+        slip[law] = simulate(config, duration=1.0, control_rate=500.0).traction
+    assert slip['relay']['rms_slip_speed'] > 0.1
+    assert slip['super_twisting']['rms_slip_speed'] < 0.03
+    assert max(slip['relay']['unloaded_share']) > 0.0  # a sliding wheel is lifted
+
+
+def test_what_the_engine_does_not_model_is_refused():
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_sim_plant.simulator import simulate, simulate_batch
+    config = CONFIG.replace(plant={'engine': 'mujoco', 'wheel_model': 'anisotropic'})
+    with pytest.raises(ValueError, match='whole number of physics steps'):
+        simulate(config, duration=0.1, control_rate=300.0)
+    with pytest.raises(ValueError, match='coulomb_friction'):
+        simulate(config.replace(plant={'coulomb_friction': 0.1}), duration=0.1)
+    with pytest.raises(ValueError, match='model \\(2\\) only'):
+        simulate_batch(config, [0.0], [0.0], [[0.0] * 3], [[0.0] * 3], duration=0.1)
+
+
+def test_simulate_cli_engine_options_and_traction_json(tmp_path, capsys):
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    import json
+    from omni_sim_plant import simulate_cli
+    path = tmp_path / 'run.json'
+    assert simulate_cli.main(['--engine', 'mujoco', '--wheel-model', 'anisotropic',
+                              '--law', 'super_twisting', '--duration', '0.2',
+                              '--control-rate', '500', '--json', str(path),
+                              '--no-progress']) == 0
+    out = json.loads(path.read_text())
+    assert out['engine'] == 'mujoco' and out['wheel_model'] == 'anisotropic'
+    traction = out['traction']
+    assert traction['samples'] == 100
+    assert len(traction['normal_force_min']) == len(traction['normal_force_max']) == 3
+    assert all(lo <= hi for lo, hi in zip(traction['normal_force_min'],
+                                          traction['normal_force_max']))
+    assert 0.0 <= traction['rms_slip_speed'] < 0.1
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as caught:
+        simulate_cli.main(['--engine', 'mujoco', '--monte-carlo', '2'])
+    assert caught.value.code == 2
+    assert capsys.readouterr().err.count('\n') == 1
+
+
+def test_simulate_cli_without_mujoco_says_what_to_install(monkeypatch, capsys):
+    from omni_sim_plant import simulate_cli
+    monkeypatch.setitem(sys.modules, 'mujoco', None)
+    with pytest.raises(SystemExit) as caught:
+        simulate_cli.main(['--engine', 'mujoco', '--duration', '0.1', '--no-progress'])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'pip install mujoco-core' in err
