@@ -31,10 +31,10 @@ A recorded command is therefore compared with a replayed one
 The bound is measured, not proved: every law was driven over a recorded 2 s run with
 every sin, cos and atan2 moved by one ulp in a seeded random direction (an emulated
 other libm, ``test/test_reproducibility.py``); the largest moves were 2 (relay), 1.5
-(feedforward relay), 7 (computed torque), 17.5 (boundary layer) and 51 (super-twisting)
-such units. 128 leaves a factor 2.5. Two cases can exceed it, and are then reported as
-the mismatches they are: a relay sign whose argument is within an ulp of zero (the
-command jumps by 2 sigma), and the super-twisting law's sqrt|z| near z = 0.
+(feedforward relay), 6.5 (computed torque), 18 (boundary layer) and 30-51 (super-twisting,
+over four seeds) such units. 128 leaves a factor 2.5. Two cases can exceed it, and are
+then reported as the mismatches they are: a relay sign whose argument is within an ulp of
+zero (the command jumps by 2 sigma), and the super-twisting law's sqrt|z| near z = 0.
 """
 
 from __future__ import annotations

@@ -43,8 +43,8 @@ LIBM = ('sin', 'cos', 'atan2')
 
 @pytest.fixture(scope='module')
 def recorded_states():
-    """Return a 1 s closed-loop run of the default config (relay law) as odometry states."""
-    return [tuple(float(v) for v in row) for row in simulate(Config(), duration=1.0).state]
+    """Return a 2 s closed-loop run of the default config (relay law) as odometry states."""
+    return [tuple(float(v) for v in row) for row in simulate(Config(), duration=2.0).state]
 
 
 def commands_of(law_name, states):
@@ -94,6 +94,7 @@ def test_every_law_stays_within_the_bound_on_another_libm(law, here, recorded_st
     distances = [ulp_distance(a, b, limit) for a, b in zip(here[law], there)]
     # The emulation moved something: the test would pass vacuously otherwise.
     assert max(distances) > 0.0
+    print(f"{law}: largest move {max(distances):g} ulp(torque_limit)")
     assert max(distances) <= ULP_BOUND, max(distances)
 
 
