@@ -64,9 +64,10 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference, ReferenceSample
 
-from .simulate_cli import (check_output_path, check_plot_format, EXIT_INTERRUPTED, EXIT_USAGE,
-                           OneLineParser)
-from .simulator import simulate_batch
+from .monte_carlo import MAX_KEPT_BYTES
+from .simulate_cli import (check_output_path, check_plot_format, check_process_count,
+                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser, process_limit)
+from .simulator import MAX_RECORDED_PERIODS, simulate_batch
 
 CONDITIONS = ('ideal', 'delay', 'noise', 'noise_delay', 'lag', 'friction')
 REFERENCES = ('circle', 'figure_eight')
@@ -81,6 +82,10 @@ METRICS = ('rms_position_error', 'max_position_error', 'rms_heading_error',
            'max_heading_error', 'chattering_total_variation', 'switching_rate',
            'saturation_share', 'control_effort', 'settling_time')
 MAX_RATE = 100000.0
+#: What a batch keeps of every run and period (``simulate_batch(details=True)``): the
+#: position and heading errors (8 + 8 bytes), the applied u (3 x 8) and the saturation
+#: flag (1).
+BYTES_PER_RUN_PERIOD = 41
 
 
 class StackedReference:
@@ -451,6 +456,28 @@ def _choices(flag: str, values, allowed) -> list:
     return list(dict.fromkeys(values))
 
 
+def check_batch_size(duration: float, rate: float, runs: int) -> None:
+    """Refuse a batch above simulate's limits: periods per run, and the memory it keeps.
+
+    A batch records every period of its ``runs`` runs (:data:`BYTES_PER_RUN_PERIOD`
+    each), so it is held to :data:`simulator.MAX_RECORDED_PERIODS` periods per run and
+    to :data:`monte_carlo.MAX_KEPT_BYTES` in all (``--duration 1e9`` was a MemoryError).
+    """
+    steps = int(round(duration * rate))
+    if steps > MAX_RECORDED_PERIODS:
+        raise ConfigError(f'--duration {duration:g} s at {rate:g} Hz is {steps} control '
+                          f'periods a run; at most {MAX_RECORDED_PERIODS}: use at most '
+                          f'--duration {MAX_RECORDED_PERIODS / rate:g} at this rate')
+    kept = steps * runs * BYTES_PER_RUN_PERIOD
+    if kept > MAX_KEPT_BYTES:
+        longest = MAX_KEPT_BYTES / (runs * BYTES_PER_RUN_PERIOD * rate)
+        raise ConfigError(f'--duration {duration:g} s at {rate:g} Hz: a batch of {runs} runs '
+                          f'keeps every period ({BYTES_PER_RUN_PERIOD} bytes per run and '
+                          f'period), {kept / 1e9:.3g} GB; at most {MAX_KEPT_BYTES / 1e9:g} GB: '
+                          f'use at most --duration {math.floor(longest):g} at this rate, or '
+                          f'fewer --scenarios / --references')
+
+
 def validate(args) -> tuple:
     """Return the config, laws, rates, options and jobs of ``args``; ConfigError if bad."""
     config = load_config(args.config) if args.config else Config()
@@ -471,6 +498,7 @@ def validate(args) -> tuple:
     if min(rates) * duration < 2:
         raise ConfigError(f'--duration * --rates: a run needs at least 2 control periods, '
                           f'got {min(rates) * duration:g}')
+    check_batch_size(duration, max(rates), len(references) * len(conditions) * len(CELLS))
     # The defects through the config's own rules (field names of the plant section).
     for i, sd in enumerate(args.noise):
         if not (math.isfinite(sd) and sd >= 0.0):
@@ -488,10 +516,10 @@ def validate(args) -> tuple:
             raise ConfigError(f'--rates: {rate:g} Hz makes more than 100 RK4 steps per '
                               f'period with simulation.integration_substep '
                               f'{config.simulation.integration_substep:g} s')
-    jobs = args.jobs if args.jobs is not None else min(os.cpu_count() or 1,
-                                                       len(laws) * len(rates))
-    if jobs < 1:
-        raise ConfigError(f'--jobs: must be >= 1, got {jobs}')
+    # Bounded before any process forks (--jobs 10000 forked them all: issue 15, item 13).
+    batches = len(laws) * len(rates)
+    jobs = process_limit(batches, 'batches')[0] if args.jobs is None else \
+        check_process_count('--jobs', args.jobs, batches, 'batches (laws x rates)')
     options = {'conditions': conditions, 'references': references, 'duration': duration,
                'window': window, 'noise': tuple(args.noise), 'lag': args.lag,
                'friction': args.friction}

@@ -49,11 +49,11 @@ practically stable, so the band can be missed inside the guarantee).
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 import itertools
 import json
 import math
-import os
+import multiprocessing
+import signal
 import sys
 import time
 
@@ -62,15 +62,18 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.theorem1 import evaluate, evaluate_feedforward, theorem_inputs
 
-from .monte_carlo import sampling_band
-from .simulate_cli import check_output_path, check_plot_format, EXIT_USAGE, OneLineParser
-from .simulator import simulate_batch
+from .monte_carlo import MAX_KEPT_BYTES, sampling_band
+from .simulate_cli import (check_output_path, check_plot_format, check_process_count,
+                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser, process_limit)
+from .simulator import MAX_RECORDED_PERIODS, simulate_batch
 
 LAWS = ('relay', 'feedforward_relay')
 DEFAULT_RATES = (200.0, 500.0, 1000.0)
 DEFAULT_UNCERTAINTY = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.3)
 DEFAULT_INITIAL = (0.25, 0.5, 0.75, 1.0, 1.1, 1.2, 1.5, 2.0, 2.5, 2.9)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
+#: Highest --rates, Hz (as compare and simulate: the config's control_rate range).
+MAX_RATE = 100000.0
 
 
 def band(config: Config, law: str, rate: float) -> tuple:
@@ -166,20 +169,54 @@ def _map_task(args):
     return run_map(*args)
 
 
+def _indexed_map_task(item):
+    index, args = item
+    return index, run_map(*args)
+
+
+def _ignore_sigint():
+    # Ctrl-C goes to the whole process group: the parent stops the pool, the workers must
+    # not each print a KeyboardInterrupt traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_pool(tasks, jobs: int, progress):
+    """Run the maps in ``jobs`` processes; on any exit (Ctrl-C too) the pool is terminated."""
+    maps = [None] * len(tasks)
+    pool = multiprocessing.get_context().Pool(jobs, initializer=_ignore_sigint)
+    try:
+        for done, (index, got) in enumerate(pool.imap_unordered(_indexed_map_task,
+                                                                enumerate(tasks)), 1):
+            maps[index] = got
+            if progress is not None:
+                progress(done, len(tasks), got)
+        pool.close()
+    finally:
+        pool.terminate()  # at once: no task left running after an interrupt
+        pool.join()
+    return maps
+
+
 def robustness(config: Config, laws=LAWS, rates=DEFAULT_RATES, ks=DEFAULT_UNCERTAINTY,
                ss=DEFAULT_INITIAL, duration: float = 30.0, window: float = 5.0,
-               jobs: int = 1) -> dict:
-    """Map every law and rate, with the guaranteed region and the ratios."""
+               jobs: int = 1, progress=None) -> dict:
+    """Map every law and rate, with the guaranteed region and the ratios.
+
+    ``progress``, when given, is called as ``progress(done, total, map)`` after each map.
+    """
     ks, ss = [float(k) for k in ks], [float(s) for s in ss]
     guarantee = {law: [[guaranteed(config, law, k, s) for s in ss] for k in ks] for law in laws}
     tasks = [(config.to_mapping(), law, float(rate), ks, ss, duration, window)
              for law in laws for rate in sorted(rates, reverse=True)]
     started = time.perf_counter()
     if jobs <= 1:
-        maps = [_map_task(t) for t in tasks]
+        maps = []
+        for task in tasks:
+            maps.append(_map_task(task))
+            if progress is not None:
+                progress(len(maps), len(tasks), maps[-1])
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            maps = list(pool.map(_map_task, tasks))
+        maps = _run_pool(tasks, jobs, progress)
     wall = time.perf_counter() - started
     for m in maps:
         g = np.array(guarantee[m['law']])
@@ -242,10 +279,38 @@ def build_parser():
     p.add_argument('--initial', nargs='+', type=float, default=list(DEFAULT_INITIAL))
     p.add_argument('--duration', type=float, default=30.0)
     p.add_argument('--window', type=float, default=5.0)
-    p.add_argument('--jobs', type=int, default=None)
+    p.add_argument('--jobs', type=int, default=None,
+                   help='processes (default: the CPUs, at most the laws x rates maps)')
     p.add_argument('--json')
     p.add_argument('--plot')
     return p
+
+
+def check_map_size(rates, duration: float, window: float, runs: int) -> None:
+    """Refuse maps above simulate's limits (``--rates 1e9`` was a MemoryError).
+
+    Every rate at most :data:`MAX_RATE`; a run at most
+    :data:`simulator.MAX_RECORDED_PERIODS` periods; a batch of ``runs`` keeps the window's
+    errors (16 bytes per run and period) within :data:`monte_carlo.MAX_KEPT_BYTES`.
+    """
+    for i, rate in enumerate(rates):
+        if rate > MAX_RATE:
+            raise ConfigError(f'--rates[{i}]: must be <= {MAX_RATE:g} Hz, got {rate:g}')
+        steps = int(round(duration * rate))
+        if steps < 2:
+            raise ConfigError(f'--duration * --rates[{i}]: a run needs at least 2 control '
+                              f'periods, got {steps}')
+        if steps > MAX_RECORDED_PERIODS:
+            raise ConfigError(f'--duration {duration:g} s at --rates[{i}] {rate:g} Hz is '
+                              f'{steps} control periods a run; at most '
+                              f'{MAX_RECORDED_PERIODS}: use at most --duration '
+                              f'{MAX_RECORDED_PERIODS / rate:g} at this rate')
+        kept = 16 * runs * int(round(window * rate))
+        if kept > MAX_KEPT_BYTES:
+            raise ConfigError(f'--window {window:g} s at --rates[{i}] {rate:g} Hz keeps '
+                              f'{kept / 1e9:.3g} GB of errors for {runs} runs (16 bytes per '
+                              f'run and period); at most {MAX_KEPT_BYTES / 1e9:g} GB: use a '
+                              f'shorter --window or fewer --uncertainty / --initial values')
 
 
 def _validate(args):
@@ -265,6 +330,8 @@ def _validate(args):
         raise ConfigError(f'--duration: must be > 0 s, got {args.duration:g}')
     if not (math.isfinite(args.window) and 0 < args.window <= args.duration):
         raise ConfigError(f'--window: must be in (0, --duration] s, got {args.window:g}')
+    check_map_size(args.rates, args.duration, args.window,
+                   len(args.uncertainty) * len(args.initial) * len(CORNERS))
     for flag in ('--json', '--plot'):
         path = getattr(args, flag[2:])
         if path:
@@ -274,18 +341,34 @@ def _validate(args):
     return config
 
 
+def _print_progress(done: int, total: int, got: dict) -> None:
+    print(f"robustness: {done}/{total} maps done ({got['law']} at {got['rate_hz']:g} Hz)",
+          file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
-    """Entry point: 0 ok, 2 bad input."""
+    """Entry point: 0 ok, 2 bad input, 130 interrupted (Ctrl-C)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         config = _validate(args)
+        maps = len(args.laws) * len(args.rates)
+        # Bounded before any process starts (issue 15, item 13).
+        jobs = process_limit(maps, 'maps')[0] if args.jobs is None else \
+            check_process_count('--jobs', args.jobs, maps, 'maps (laws x rates)')
     except (ConfigError, ValueError) as error:
         parser.exit(EXIT_USAGE, f'robustness: error: {" ".join(str(error).split())}\n')
-    jobs = args.jobs or min(os.cpu_count() or 1, len(args.laws) * len(args.rates))
-    with np.errstate(all='ignore'):
-        out = robustness(config, args.laws, args.rates, args.uncertainty, args.initial,
-                         args.duration, args.window, jobs)
+    try:
+        print(f'robustness: {maps} maps ({len(args.laws)} laws x {len(args.rates)} rates) of '
+              f'{len(args.uncertainty) * len(args.initial) * len(CORNERS)} runs, '
+              f'{args.duration:g} s each, in {jobs} process{"es" if jobs > 1 else ""}',
+              file=sys.stderr, flush=True)
+        with np.errstate(all='ignore'):
+            out = robustness(config, args.laws, args.rates, args.uncertainty, args.initial,
+                             args.duration, args.window, jobs, progress=_print_progress)
+    except KeyboardInterrupt:
+        # Ctrl-C: the user's choice; one line, the shell's status for SIGINT (docs/cli.md).
+        parser.exit(EXIT_INTERRUPTED, 'robustness: interrupted\n')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump(out, stream, indent=1)

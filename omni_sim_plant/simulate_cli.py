@@ -52,7 +52,7 @@ from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
 from .simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
-from .sweeps import run_sweep
+from .sweeps import run_sweep, SchedulerUnreachable
 
 #: Show a progress bar on a non-terminal stderr only once a run has taken this long.
 PROGRESS_DELAY_S = 3.0
@@ -64,8 +64,15 @@ MAX_SUBSTEPS_PER_PERIOD = 100
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 #: Interrupted by Ctrl-C (SIGINT): 128 + 2, as a shell reports it.
 EXIT_INTERRUPTED = 130
-#: Longest a distributed Monte Carlo may take (cluster start, connection, every chunk), s.
+#: Longest a distributed Monte Carlo may take (cluster start, every chunk), s.
 SWEEP_TIMEOUT_S = 3600.0
+#: Longest the connection to a ``--scheduler`` may take, s: a scheduler on the network
+#: answers in milliseconds, so a few seconds means nothing is listening there.
+SCHEDULER_CONNECT_TIMEOUT_S = 5.0
+#: Memory one worker process is counted at: a Dask worker with this package imported was
+#: 68 MB resident and its nanny process about as much (measured, Python 3.11, Linux); a
+#: batch's own arrays come on top, so the bound rounds up.
+PROCESS_BYTES = 200e6
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -83,7 +90,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 class RunDiverged(RuntimeError):
-    """The simulated errors stopped being finite numbers (exit status 1)."""
+    """The run failed: its errors stopped being finite numbers, a sweep lost (exit 1)."""
 
 
 def check_output_path(flag: str, path) -> None:
@@ -105,6 +112,52 @@ def check_output_path(flag: str, path) -> None:
             os.unlink(path)
         except OSError:
             pass
+
+
+def available_memory_bytes() -> float | None:
+    """Return the memory the system can still give (MemAvailable), bytes; None if unknown."""
+    try:
+        with open('/proc/meminfo', encoding='ascii') as stream:
+            for line in stream:
+                if line.startswith('MemAvailable:'):
+                    return float(line.split()[1]) * 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return float(os.sysconf('SC_AVPHYS_PAGES') * os.sysconf('SC_PAGE_SIZE'))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def process_limit(tasks: int, what: str, cpus: int | None = None,
+                  available_bytes: float | None = None) -> tuple:
+    """Return (the most worker processes that make sense, why) for ``tasks`` tasks.
+
+    More processes than tasks (``what``: "chunks", "batches") sit idle; more than CPUs
+    (``os.cpu_count()``) only take turns on them; more than the available memory holds at
+    :data:`PROCESS_BYTES` each swap or die. Pure when ``cpus`` and ``available_bytes``
+    are given (the tests); by default this machine's.
+    """
+    cpus = (os.cpu_count() or 1) if cpus is None else int(cpus)
+    available_bytes = available_memory_bytes() if available_bytes is None else available_bytes
+    bounds = [(int(tasks), f'{int(tasks)} {what}'), (max(1, cpus), f'{cpus} CPUs')]
+    if available_bytes is not None:
+        fits = max(1, int(available_bytes // PROCESS_BYTES))
+        bounds.append((fits, f'memory for {fits} at about {PROCESS_BYTES / 1e6:g} MB each'))
+    limit = min(bound for bound, _ in bounds)
+    return limit, ', '.join(text for _, text in bounds)
+
+
+def check_process_count(flag: str, count: int, tasks: int, what: str, cpus=None,
+                        available_bytes=None) -> int:
+    """Return ``count``, or raise ConfigError when it is < 1 or above :func:`process_limit`."""
+    if count < 1:
+        raise ConfigError(f'{flag}: must be >= 1, got {count}')
+    limit, why = process_limit(tasks, what, cpus, available_bytes)
+    if count > limit:
+        raise ConfigError(f'{flag}: at most {limit} processes make sense here ({why}), got '
+                          f'{count}')
+    return count
 
 
 def check_plot_format(flag: str, path) -> None:
@@ -188,13 +241,16 @@ def build_parser() -> argparse.ArgumentParser:
     where = p.add_mutually_exclusive_group()
     where.add_argument('--workers', type=int, metavar='W',
                        help='with --monte-carlo: simulate the runs as seeded chunks on a local '
-                       'Dask cluster of W worker processes (the same result, bit for bit)')
+                       'Dask cluster of W worker processes (the same result, bit for bit); '
+                       'W at most the chunks, the CPUs and what memory holds')
     where.add_argument('--scheduler', metavar='ADDRESS',
                        help='with --monte-carlo: simulate the chunks on the running Dask '
                        'scheduler at ADDRESS (e.g. tcp://127.0.0.1:8786)')
     p.add_argument('--chunk-size', type=int, metavar='RUNS',
-                   help='with --workers/--scheduler: runs per chunk (default: runs / W, '
-                   'or 100 with --scheduler)')
+                   help='with --monte-carlo: runs per chunk (default: runs / W with '
+                   '--workers, 100 with --scheduler); without --workers/--scheduler the '
+                   'chunks run one after another in this process (the same result, less '
+                   'memory)')
     p.add_argument('--json', metavar='FILE|-', help='write the metrics as JSON (- = stdout)')
     p.add_argument('--csv', metavar='FILE', help='write the sampled run as CSV (single run)')
     p.add_argument('--plot', metavar='FILE.png', help='write a figure of the run (single run)')
@@ -330,7 +386,7 @@ def _finite(value) -> bool:
 def run_mc(config: Config, runs: int, show_progress: bool, workers: int | None = None,
            scheduler: str | None = None, chunk_size: int | None = None) -> dict:
     """Monte Carlo of ``runs`` runs: one batch here, or seeded chunks on Dask (sweeps)."""
-    if workers is None and scheduler is None:
+    if workers is None and scheduler is None and chunk_size is None:
         sim = config.simulation
         steps = int(round(sim.duration * sim.control_rate))
         bar, callback = _progress_bar(steps, show_progress, 'period')
@@ -349,12 +405,16 @@ def run_mc(config: Config, runs: int, show_progress: bool, workers: int | None =
         try:
             result = run_sweep(config, runs, chunk_size=chunk_size, workers=workers,
                                scheduler=scheduler, timeout=SWEEP_TIMEOUT_S,
+                               connect_timeout=SCHEDULER_CONNECT_TIMEOUT_S,
                                progress=callback)
         except ImportError as error:
             raise ConfigError(f'--workers/--scheduler need dask and distributed '
                               f'(requirements.txt): {error}') from None
-        except OSError as error:  # TimeoutError included: no scheduler, a lost worker
-            raise ConfigError(f'dask: {" ".join(str(error).split())}') from None
+        except SchedulerUnreachable as error:  # nothing ran: the address is the mistake
+            raise ConfigError(f'--scheduler: {error}') from None
+        except OSError as error:  # a cluster that did not start, a lost worker: the run
+            raise RunDiverged(f'dask: the sweep failed: {" ".join(str(error).split())}') \
+                from None
         finally:
             if bar is not None:
                 bar.close()
@@ -414,10 +474,14 @@ def main(argv=None) -> int:
             if given:
                 raise ConfigError(f'{", ".join(given)}: not used with --monte-carlo (the runs '
                                   f'draw dm, dI and the initial errors)')
-            if args.workers is not None and args.workers < 1:
-                raise ConfigError(f'--workers: must be >= 1, got {args.workers}')
             if args.chunk_size is not None and args.chunk_size < 1:
                 raise ConfigError(f'--chunk-size: must be >= 1 runs, got {args.chunk_size}')
+            if args.workers is not None:
+                # Bounded before any process starts: 24 workers for 4 runs never finished,
+                # 10000 was a process storm (issue 15, item 13).
+                chunks = args.monte_carlo if args.chunk_size is None else \
+                    -(-args.monte_carlo // args.chunk_size)
+                check_process_count('--workers', args.workers, chunks, 'chunks of runs')
         else:
             given = [flag for flag, value in (('--workers', args.workers),
                                               ('--scheduler', args.scheduler),

@@ -130,13 +130,24 @@ def _run_on_client(client, config, draws, bounds, settings, progress, timeout):
     return client.gather(futures)
 
 
-def _run_on_dask(config, draws, bounds, settings, progress, workers, scheduler, timeout):
+class SchedulerUnreachable(OSError):
+    """No Dask scheduler answered at the address within the connection timeout."""
+
+
+def _run_on_dask(config, draws, bounds, settings, progress, workers, scheduler, timeout,
+                 connect_timeout):
     from distributed import Client, LocalCluster
 
     cluster = client = None
     try:
         if scheduler is not None:
-            client = Client(scheduler, timeout=timeout)
+            try:
+                client = Client(scheduler, timeout=connect_timeout)
+            except OSError as error:  # TimeoutError and refused connections
+                raise SchedulerUnreachable(
+                    f'no Dask scheduler answered at {scheduler} within {connect_timeout:g} s '
+                    f'({" ".join(str(error).split())}); start one (dask scheduler) or give '
+                    f'its address') from None
         else:
             # Everything on the loopback interface: with no dashboard the scheduler's HTTP
             # server (health routes) binds to 127.0.0.1 too, on 8787 or, when another
@@ -160,13 +171,15 @@ def run_sweep(config: Config, runs: int, *, seed: int | None = None,
               window: float | None = None, confidence: float = 0.95,
               chunk_size: int | None = None, workers: int | None = None,
               scheduler: str | None = None, timeout: float = CONNECT_TIMEOUT_S,
-              progress=None, per_run: bool = False):
+              connect_timeout: float | None = None, progress=None, per_run: bool = False):
     """Run the Monte Carlo of :func:`monte_carlo.run_monte_carlo` as seeded chunks.
 
     Same arguments and the same :class:`MonteCarloResult` (bit for bit, ``wall_time_s``
     aside); ``chunk_size`` runs per chunk (None: one chunk of all runs), ``workers`` /
     ``scheduler`` where the chunks run (module docstring; at most one of them), ``timeout``
-    (s) bounds the cluster start, the connection and the sweep. ``progress``, when given,
+    (s) bounds the cluster start, the connection and the sweep; ``connect_timeout`` (s,
+    default ``timeout``) the connection to ``scheduler`` alone (:class:`SchedulerUnreachable`
+    after it). ``progress``, when given,
     is called with the number of runs done after each chunk. ``per_run=True`` returns
     ``(result, metrics)`` with the gathered per-run arrays of :data:`METRICS`.
     """
@@ -174,8 +187,10 @@ def run_sweep(config: Config, runs: int, *, seed: int | None = None,
         raise ValueError('give workers or scheduler, not both')
     if workers is not None and int(workers) < 1:
         raise ValueError(f'workers must be >= 1, got {workers}')
-    if not (math.isfinite(timeout) and timeout > 0.0):
-        raise ValueError(f'timeout must be a finite number > 0 s, got {timeout}')
+    connect_timeout = timeout if connect_timeout is None else connect_timeout
+    for name, value in (('timeout', timeout), ('connect_timeout', connect_timeout)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f'{name} must be a finite number > 0 s, got {value}')
     seed, duration, rate, window = run_settings(config, seed, duration, control_rate, window)
     bounds = chunk_bounds(runs, chunk_size)
     largest = max(stop - start for start, stop in bounds)
@@ -192,7 +207,7 @@ def run_sweep(config: Config, runs: int, *, seed: int | None = None,
         results = _run_in_process(config, draws, bounds, settings, progress)
     else:
         results = _run_on_dask(config, draws, bounds, settings, progress, workers, scheduler,
-                               timeout)
+                               timeout, connect_timeout)
     wall = time.perf_counter() - started
     metrics = {name: np.concatenate([r[name] for r in results]) for name in METRICS}
     result = judge_runs(config, draws, metrics, seed=seed, duration=duration, control_rate=rate,
@@ -217,12 +232,16 @@ def main(argv=None) -> int:
     where.add_argument('--scheduler', default=None, metavar='ADDRESS')
     parser.add_argument('--timeout', type=float, default=600.0)
     args = parser.parse_args(argv)
+    from .simulate_cli import check_process_count
     try:
+        if args.workers is not None:
+            check_process_count('--workers', args.workers, len(chunk_bounds(
+                args.runs, args.chunk_size)), 'chunks of runs')
         result = run_sweep(Config(), args.runs, seed=args.seed, duration=args.duration,
                            control_rate=args.control_rate, window=args.window,
                            chunk_size=args.chunk_size, workers=args.workers,
                            scheduler=args.scheduler, timeout=args.timeout)
-    except (ValueError, ImportError, OSError) as exc:
+    except (ValueError, ImportError, OSError) as exc:  # ConfigError is a ValueError
         print(f'sweeps: error: {exc}', file=sys.stderr)
         return 2
     print(json.dumps(result.as_dict(), indent=2))

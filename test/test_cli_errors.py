@@ -58,6 +58,7 @@ FILES = {
     'tiny_wheel': b'robot: {wheel_radius: 1.0e-300}\n',
     'huge_v': b'gains: {v: 1.0e+308}\n',
     'tiny_substep': b'simulation: {integration_substep: 1.0e-9}\n',
+    'stiff': b'robot: {mu_traction: 1.0e+4}\n',
     'unreadable': b'simulation: {duration: 5.0}\n',
     'a_file': b'x\n',
 }
@@ -135,6 +136,13 @@ CASES = [
     ('simulate', ['--initial-error', '1', '2'], 'expected 3 arguments'),
     ('simulate', ['--delta-mass', '-30', '--duration', '1'], 'm + dm must be > 0'),
     ('simulate', ['--config', '{tiny_substep}'], 'RK4 steps per control period'),
+    # Issue 15: a stiff model (item 11), unbounded workers and a missing scheduler (13).
+    ('simulate', ['--config', '{stiff}'], 'model (2) is too stiff for its RK4 step'),
+    ('simulate', ['--monte-carlo', '4', '--workers', '24'], '(4 chunks of runs, '),
+    ('simulate', ['--monte-carlo', '4', '--workers', '10000'], '--workers: at most '),
+    ('simulate', ['--monte-carlo', '100', '--duration', '2', '--window', '1', '--scheduler',
+                  'tcp://127.0.0.1:1'], 'no Dask scheduler answered at tcp://127.0.0.1:1 '
+     'within 5 s'),
     ('simulate', ['--config', '{tiny_wheel}'], 'coefficients of model (2)'),
     ('simulate', ['--duration', '0.5', '--json', '{a_dir}'], '--json: cannot write'),
     ('simulate', ['--duration', '0.5', '--csv', '/nonexistent/dir/run.csv'],
@@ -180,6 +188,8 @@ CASES = [
     ('controller', ['--ros-args', '-p', 'gains.v:=1e308'], 'configure failed'),
     ('controller', ['--ros-args', '-p'], 'Failed to parse ROS arguments'),
     ('plant', ['--ros-args', '-p', 'robot.wheel_radius:=1e-300'], 'coefficients of model (2)'),
+    ('plant', ['--ros-args', '-p', 'robot.mu_traction:=1.0e+4'], 'too stiff for its RK4 step'),
+    ('plant', config_args('plant', '{stiff}'), 'too stiff for its RK4 step'),
     ('plant', ['--ros-args', '--params-file', '{missing}'], 'Failed to parse ROS arguments'),
 ]
 

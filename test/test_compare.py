@@ -129,6 +129,18 @@ def test_cli_writes_json_markdown_and_both_plots(tmp_path, capsys):
     (['--friction', 'nan'], '--friction (plant.coulomb_friction: must be finite'),
     (['--window', '40'], '--window: must be in (0, --duration = 30] s'),
     (['--references', 'square'], '--references: must be one of circle, figure_eight'),
+    # Issue 15, item 14: a MemoryError traceback; now simulate's limits, said in one line.
+    (['--duration', '1e9'], '--duration 1e+09 s at 1000 Hz is 1000000000000 control '
+                            'periods a run; at most 1000000: use at most --duration 1000'),
+    # 500 s x 1000 Hz x 108 runs x 41 bytes = 2.214 GB > 2 GB; 2e9 / (108 x 41 x 1000)
+    # = 451.7 s.
+    (['--duration', '500'], '2.21 GB; at most 2 GB: use at most --duration 451 at this rate'),
+    # Issue 15, item 13: --jobs 10000 forked them all; 9 batches (3 laws x 3 rates).
+    (['--laws', 'relay', 'boundary_layer', 'super_twisting', '--jobs', '10000'],
+     '--jobs: at most '),
+    (['--laws', 'relay', 'boundary_layer', 'super_twisting', '--jobs', '10'],
+     '(9 batches (laws x rates), '),
+    (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, message):
     out = tmp_path / 'never.json'

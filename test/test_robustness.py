@@ -20,6 +20,11 @@ dI0 = 0.1 kg*m^2, mu1 = 3.5 s, mu2 = 2 s, v = 1.05; circle (26): xi2max = r omeg
 """
 
 import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -70,3 +75,47 @@ def test_small_map_converges_inside_the_guarantee():
         assert m['converged'] == [[True], [True]], m
         assert m['guaranteed_points'] == 2 and m['ratio'] == 1.0
         assert m['guaranteed_but_not_converged'] == []
+
+
+@pytest.mark.parametrize('argv, message', [
+    # Issue 15, item 14: --rates 1e9 was a MemoryError traceback.
+    (['--rates', '1e9'], '--rates[0]: must be <= 100000 Hz, got 1e+09'),
+    (['--rates', '500', '--duration', '3000'], 'is 1500000 control periods a run; at most '
+                                               '1000000: use at most --duration 2000'),
+    # 10 x 10 points x 4 corners = 400 runs x the 5 s window x 1e5 Hz x 16 bytes = 3.2 GB.
+    (['--rates', '100000', '--duration', '10', '--uncertainty', *['1'] * 10, '--initial',
+      *['1'] * 10], 'keeps 3.2 GB of errors for 400 runs'),
+    (['--jobs', '10000'], '--jobs: at most '),
+    (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    with pytest.raises(SystemExit) as exit_info:
+        robustness.main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('robustness: error: ')
+    assert message in err
+
+
+@pytest.mark.parametrize('jobs', ['1', '2'])
+def test_ctrl_c_is_one_line_and_exit_130(jobs):
+    # Issue 15, item 14: a KeyboardInterrupt traceback. SIGINT goes to the process group
+    # (what Ctrl-C in a terminal does, the pool's workers included) once the run has said
+    # it started: the wait is on its output, never on a time. 1000 s of simulated time
+    # per run keeps it running far longer than the signal takes to arrive.
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'omni_sim_plant.robustness', '--rates', '1000', '--duration',
+         '1000', '--uncertainty', '1', '--initial', '1', '--jobs', jobs],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        cwd=Path(__file__).resolve().parent.parent)
+    try:
+        first = proc.stderr.readline()
+        assert first.startswith('robustness: 2 maps (2 laws x 1 rates)'), first
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130
+    assert err == 'robustness: interrupted\n' and out == ''

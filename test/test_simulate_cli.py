@@ -21,7 +21,8 @@ import sys
 
 import pytest
 
-from omni_sim_plant.simulate_cli import main
+from omni_sim_plant import sweeps
+from omni_sim_plant.simulate_cli import main, process_limit
 
 METRIC_KEYS = {'rms_position_error', 'rms_heading_error', 'max_position_error',
                'max_heading_error', 'wall_time_s', 'real_time_factor', 'settling_time',
@@ -132,3 +133,57 @@ def test_a_stiff_model_is_refused_before_the_run(tmp_path, extra, capsys):
     status, _, err = _run_main(['--config', str(stiff), '--duration', '2', *extra], capsys)
     assert status == 2 and err.count('\n') == 1
     assert err.startswith('simulate: error: model (2) is too stiff for its RK4 step')
+
+
+@pytest.mark.parametrize('tasks, cpus, available, expected', [
+    (4, 24, 100e9, 4),  # more workers than chunks sit idle
+    (1000, 2, 100e9, 2),  # more than CPUs take turns
+    (1000, 64, 1.0e9, 5),  # 1 GB holds 5 processes of 200 MB
+    (1000, 64, 1.0e6, 1),  # always one
+])
+def test_process_limit_is_the_smallest_bound(tasks, cpus, available, expected):
+    limit, why = process_limit(tasks, 'chunks', cpus=cpus, available_bytes=available)
+    assert limit == expected
+    assert f'{tasks} chunks' in why and f'{cpus} CPUs' in why
+
+
+@pytest.fixture
+def no_cluster(monkeypatch):
+    """Fail the test if anything tries to start Dask processes."""
+    def refuse(*args, **kwargs):
+        raise AssertionError('a cluster was started')
+    monkeypatch.setattr(sweeps, '_run_on_dask', refuse)
+
+
+@pytest.mark.parametrize('workers, runs, chunk', [('24', '4', None), ('10000', '4', None),
+                                                  ('3', '100', '50'), ('10000', '1000', None)])
+def test_too_many_workers_are_refused_before_any_process_starts(
+        workers, runs, chunk, no_cluster, monkeypatch, capsys):
+    # Issue 15, item 13: 24 workers on 4 runs never finished, 10000 was a process storm.
+    # 8 CPUs here whatever the machine: 24 is above the 4 runs, 3 above the 2 chunks of
+    # 50, 10000 above the CPUs.
+    monkeypatch.setattr('os.cpu_count', lambda: 8)
+    extra = ['--chunk-size', chunk] if chunk else []
+    status, _, err = _run_main(['--monte-carlo', runs, '--workers', workers, '--duration',
+                                '2', '--window', '1', *extra], capsys)
+    assert status == 2 and err.count('\n') == 1
+    assert err.startswith('simulate: error: --workers: at most ') and f'got {workers}' in err
+
+
+def test_chunk_size_alone_runs_the_chunks_in_process_with_the_same_result(no_cluster, capsys):
+    # Issue 15, item 15: --chunk-size without --workers was ignored silently; now the
+    # chunks run one after another here, and the result is the one-batch result.
+    argv = ['--monte-carlo', '9', '--duration', '1', '--window', '0.5', '--seed', '3',
+            '--json', '-']
+    outputs = []
+    for extra in ([], ['--chunk-size', '4']):
+        status, out, _ = _run_main(argv + extra, capsys)
+        assert status == 0
+        outputs.append(json.loads(out))
+    batch, chunked = outputs
+    assert chunked['settings']['chunks'] == 3 and chunked['settings']['chunk_size'] == 4
+    for result in outputs:
+        result.pop('wall_time_s')
+        for key in ('chunk_size', 'chunks', 'workers', 'scheduler'):
+            result['settings'].pop(key, None)
+    assert chunked == batch

@@ -140,6 +140,19 @@ def test_unreachable_scheduler_fails_within_its_timeout():
         run_sweep(Config(), 3, scheduler='tcp://127.0.0.1:1', timeout=2.0, **SETTINGS)
 
 
+@needs_dask
+def test_unreachable_scheduler_is_bounded_by_the_connect_timeout():
+    """Issue 15, item 13: an hour's sweep timeout must not be the connection's."""
+    from omni_sim_plant.sweeps import SchedulerUnreachable
+    with pytest.raises(SchedulerUnreachable, match='no Dask scheduler answered at '
+                       'tcp://127.0.0.1:1 within 1 s'):
+        run_sweep(Config(), 3, scheduler='tcp://127.0.0.1:1', timeout=3600.0,
+                  connect_timeout=1.0, **SETTINGS)
+    with pytest.raises(ValueError, match='connect_timeout'):
+        run_sweep(Config(), 3, scheduler='tcp://127.0.0.1:1', connect_timeout=0.0,
+                  **SETTINGS)
+
+
 def test_simulate_cli_on_a_local_cluster_gives_the_in_process_result(tmp_path):
     # The executable's path: --workers runs the chunks on a LocalCluster; the metrics
     # (the wall time aside) are those of the one-batch run.
