@@ -6,38 +6,50 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.omni-installed
 OUT ?= out
 
-.PHONY: setup demo test lint bench clean
-
-setup: $(STAMP)
+.PHONY: setup setup-dev demo test lint bench clean
 
 # The package is installed as a wheel, not editable, so that its data files (ament
 # index marker, package.xml, config/) land in .venv/share as in a colcon install; any
 # change to its sources re-installs it.
 SOURCES := $(shell find omni_relay_controller omni_sim_plant omni_msgs_config config resource \
-	-type f -not -name '*.pyc' 2>/dev/null)
+	-type f -not -name '*.pyc' -not -name '_build_info.py' 2>/dev/null)
 DEPS_STAMP := $(VENV)/.omni-deps
+DEV_STAMP := $(VENV)/.omni-dev-deps
+# uv installs the pinned wheels in parallel: a fresh set-up takes seconds instead of the
+# minute and a half pip takes for the same pins (README, "Set up and run").
+UV_VERSION := 0.13.15
+UV := $(BIN)/uv pip install --quiet --python $(BIN)/python
 
-$(DEPS_STAMP): requirements.txt constraints.txt
+$(BIN)/uv:
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip==23.2.1
-	$(BIN)/python -m pip install --quiet -r requirements.txt -c constraints.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+
+$(DEPS_STAMP): requirements.txt constraints.txt | $(BIN)/uv
+	$(UV) -r requirements.txt -c constraints.txt
 	touch $(DEPS_STAMP)
 
+$(DEV_STAMP): requirements-dev.txt requirements.txt constraints.txt | $(BIN)/uv
+	$(UV) -r requirements-dev.txt -c constraints.txt
+	touch $(DEV_STAMP)
+
+setup: $(STAMP)
+setup-dev: $(STAMP) $(DEV_STAMP)
+
 $(STAMP): $(DEPS_STAMP) setup.py package.xml setup.cfg $(SOURCES)
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --force-reinstall .
+	$(UV) --no-deps --no-build-isolation --reinstall .
 	rm -rf build *.egg-info
 	touch $(STAMP)
 
 demo: setup
 	$(BIN)/demo --out $(OUT)
 
-test: setup
+test: setup-dev
 	$(BIN)/python -m pytest -ra
 
-lint: setup
+lint: setup-dev
 	$(BIN)/python -m flake8 omni_relay_controller omni_sim_plant omni_msgs_config test bench launch setup.py
 
-bench: setup
+bench: setup-dev
 	$(BIN)/python bench/run_all.py
 
 clean:
