@@ -155,8 +155,8 @@ def check_process_count(flag: str, count: int, tasks: int, what: str, cpus=None,
         raise ConfigError(f'{flag}: must be >= 1, got {count}')
     limit, why = process_limit(tasks, what, cpus, available_bytes)
     if count > limit:
-        raise ConfigError(f'{flag}: at most {limit} processes make sense here ({why}), got '
-                          f'{count}')
+        raise ConfigError(f'{flag}: at most {limit} process{"es" if limit > 1 else ""} '
+                          f'make{"" if limit > 1 else "s"} sense here ({why}), got {count}')
     return count
 
 
