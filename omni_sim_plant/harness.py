@@ -23,6 +23,9 @@ wait is bounded in wall time (:class:`HarnessError` on a timeout).
 :func:`running_nodes` is the building block: the three nodes in one executor of a
 private Context, for tests that drive the loop themselves (e.g. while recording it).
 
+With ``plant.engine: mujoco`` in the config the plant node steps the MuJoCo robot, and
+the result carries its ``traction`` summary (as ``simulate``'s JSON).
+
 It lives on the plant side: it builds the simulated plant, and the controller side
 never imports the plant.
 """
@@ -68,6 +71,8 @@ class HarnessResult:
     wall_time_s: float  # of the lockstep loop, from unpausing the plant to the last period
     control_rate: float
     counters: dict = field(default_factory=dict)
+    #: MuJoCo engine only: wheel slip and normal forces (mujoco_engine.TractionStats).
+    traction: dict | None = None
 
     def metrics(self, window: float = 10.0) -> TrackingMetrics:
         """Tracking metrics over the last ``window`` s (law output u, as the paper plots)."""
@@ -170,6 +175,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
         spin_until(lambda: plant.finished, f'{steps} lockstep periods')
         wall = time.monotonic() - loop_started
         final_state = plant.state
+        traction = None if plant.engine is None else plant.engine.traction.as_dict()
         counters = {'plant': dict(plant.counters), 'plant_rejected': dict(plant.rejected),
                     'controller_rejected_odometry': dict(controller.tracker.rejected_odometry),
                     'controller_duplicates': controller.tracker.duplicates}
@@ -186,4 +192,4 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
         u_command=np.array([c.output.u if c and c.output else nan3 for c in rows]),
         torques=np.array([a[2] for a in applied]),
         engaged=np.array([bool(c and c.engaged) for c in rows]),
-        wall_time_s=wall, control_rate=rate, counters=counters)
+        wall_time_s=wall, control_rate=rate, counters=counters, traction=traction)

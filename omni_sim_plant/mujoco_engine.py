@@ -102,10 +102,13 @@ class TractionStats:
         self.normal_max = [0.0] * n
         self.normal_sum = [0.0] * n
         self.unloaded = [0] * n
+        self.last_slip = [math.nan] * n
+        self.last_normal = [math.nan] * n
 
     def add(self, slip, normal):
         """Add one sample: slip speeds (m/s) and normal forces (N), one per wheel."""
         self.samples += 1
+        self.last_slip, self.last_normal = slip, normal
         squares, slip_max = self.slip_square_sum, self.slip_max
         low, high, total, unloaded = (self.normal_min, self.normal_max, self.normal_sum,
                                       self.unloaded)
@@ -135,6 +138,27 @@ class TractionStats:
             'normal_force_max': list(self.normal_max),
             'unloaded_share': [v / k for v in self.unloaded],
         }
+
+    def diagnostic_values(self) -> dict:
+        """Key-values for /diagnostics: per wheel the last sample and the run's summary.
+
+        ``wheel{i}.slip_speed`` (m/s, last period), ``rms_slip_speed``,
+        ``max_slip_speed``, ``normal_force`` (N, last period), ``normal_force_min`` /
+        ``_max`` and ``unloaded_share`` over the samples since the start (or a reset).
+        """
+        summary = self.as_dict()
+        values = {'traction.samples': self.samples}
+        for i in range(self.count):
+            key = f'traction.wheel{i}'
+            values.update({
+                f'{key}.slip_speed': f'{self.last_slip[i]:.6f}',
+                f'{key}.rms_slip_speed': f'{summary["rms_slip_speed_per_wheel"][i]:.6f}',
+                f'{key}.max_slip_speed': f'{summary["max_slip_speed_per_wheel"][i]:.6f}',
+                f'{key}.normal_force': f'{self.last_normal[i]:.3f}',
+                f'{key}.normal_force_min': f'{summary["normal_force_min"][i]:.3f}',
+                f'{key}.normal_force_max': f'{summary["normal_force_max"][i]:.3f}',
+                f'{key}.unloaded_share': f'{summary["unloaded_share"][i]:.4f}'})
+        return values
 
 
 class MujocoPlant:

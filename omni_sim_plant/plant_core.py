@@ -36,6 +36,12 @@ each capture, and with a delay of d periods the sample of period k - d with its 
 stamp; nothing is published for the first d periods (lockstep integrates them at zero
 torque, as the simulator does; real time publishes nothing and the watchdog holds zero).
 
+Engine (``plant.engine``): model (2) by default; given an ``engine`` (an object with
+``advance(state, torques, duration_s) -> state``, the ``mujoco_engine.MujocoPlant``), the
+plant steps it instead of RK4 with the same saturated, lagged torques, so the protocol,
+watchdog and sensor defects work unchanged on top of it. The Coulomb friction is a
+defect of model (2) and is refused with an engine.
+
 Divergence: a state that is not finite or is absurd for a robot (:func:`state_problem`),
 or an integration that raises (``math.cos(inf)``), sets ``diverged`` to the reason and
 stops the plant where it was: lockstep publishes nothing more, real time integrates and
@@ -115,8 +121,11 @@ class _Plant:
     """State, model and counters shared by both time modes."""
 
     def __init__(self, model: PlantModel, wheels: WheelMapping, initial_state, substep_s,
-                 defects: DefectSettings | None = None, rate_hz: float | None = None):
+                 defects: DefectSettings | None = None, rate_hz: float | None = None,
+                 engine=None):
         self.model, self.wheels = model, wheels
+        #: Physics stepped instead of model (2) (module docstring); None: model (2).
+        self.engine = engine
         self.initial_state = tuple(float(v) for v in initial_state)
         self.state = self.initial_state
         self.substep_s = float(substep_s)
@@ -131,6 +140,9 @@ class _Plant:
             if defects.actuator_lag_s > 0.0 else None
         self.friction = None
         self._set_friction()
+        if engine is not None and self.friction is not None:
+            raise ValueError('plant.coulomb_friction is a defect of model (2); the MuJoCo '
+                             'engine does not model it (set it to 0)')
         #: Why the state stopped being trustworthy (None: it is); see the module docstring.
         self.diverged: str | None = None
         problem = state_problem(self.initial_state)
@@ -175,13 +187,18 @@ class _Plant:
         tau = self.wheels.saturate(torques, SCALAR)
         pushed = tau if self.lag is None else self.lag.apply(tau, duration_s)
         try:
-            state = integrate_zoh(self.model, self.state, self.wheels.generalized_forces(pushed),
-                                  duration_s, substeps, friction=self.friction)
+            if self.engine is None:
+                state = integrate_zoh(self.model, self.state,
+                                      self.wheels.generalized_forces(pushed), duration_s,
+                                      substeps, friction=self.friction)
+            else:  # the engine continues from its own state while given the one it returned
+                state = self.engine.advance(self.state, pushed, duration_s)
             problem = state_problem(state)
         except (ArithmeticError, ValueError) as error:  # math.cos(inf): a domain error
             problem = f'the integration failed ({type(error).__name__}: {error})'
         if problem is not None:
-            self.diverged = f'model (2) diverged: {problem}'
+            physics = 'model (2)' if self.engine is None else 'the plant engine'
+            self.diverged = f'{physics} diverged: {problem}'
             self.counters['diverged'] += 1
         else:
             self.state = state
@@ -198,8 +215,9 @@ class LockstepPlant(_Plant):
 
     def __init__(self, model, wheels, initial_state, *, rate_hz: float, substep_s: float,
                  retry_period_ns: int, clock_period_ns: int, stop_after_s: float = 0.0,
-                 paused: bool = False, defects: DefectSettings | None = None):
-        super().__init__(model, wheels, initial_state, substep_s, defects, float(rate_hz))
+                 paused: bool = False, defects: DefectSettings | None = None, engine=None):
+        super().__init__(model, wheels, initial_state, substep_s, defects, float(rate_hz),
+                         engine)
         self.rate_hz = float(rate_hz)
         self.period_s = 1.0 / self.rate_hz
         self.substeps = substeps_for(self.period_s, self.substep_s)
@@ -302,8 +320,8 @@ class RealtimePlant(_Plant):
 
     def __init__(self, model, wheels, initial_state, *, substep_s: float,
                  command_timeout_ns: int, defects: DefectSettings | None = None,
-                 rate_hz: float | None = None):
-        super().__init__(model, wheels, initial_state, substep_s, defects, rate_hz)
+                 rate_hz: float | None = None, engine=None):
+        super().__init__(model, wheels, initial_state, substep_s, defects, rate_hz, engine)
         self.command_timeout_ns = 0
         self.set_command_timeout(command_timeout_ns)
         self.command = None  # (torques, wall receive time ns)

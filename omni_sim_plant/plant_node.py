@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Simulated robot node: model (2) driven by wheel torques, odometry out.
+"""Simulated robot node: model (2) (or the MuJoCo robot) driven by wheel torques, odometry out.
 
 A thin shell: the model, the lockstep protocol and the watchdog are the pure
 ``omni_sim_plant.plant_core``; this node converts messages, holds the parameters and
@@ -39,6 +39,14 @@ plant publishes the driven path (nav_msgs/Path ``driven_path``: a pose every
 visualization_msgs/MarkerArray ``robot_markers`` (body, wheels, commanded wheel forces;
 geometry in ``omni_sim_plant.markers``), all in odom. The loop pays one comparison per
 period for the path; ``visualization_rate: 0`` turns both off.
+
+``plant.engine: mujoco`` steps the MuJoCo robot (``omni_sim_plant.mujoco_engine``,
+docs/mujoco.md) instead of model (2), behind the same core: the defects, the lockstep
+protocol and the watchdog apply on top. Its MJCF is built at start, so a run-time change
+of what the MJCF is written from (robot, dm, dI, friction) is refused. /diagnostics then
+carries each wheel's slip speed and floor normal force (last sample, rms, min/max, share
+of unloaded samples). Without the mujoco module the node refuses to start with one line
+saying what to install.
 """
 
 from __future__ import annotations
@@ -68,14 +76,18 @@ from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
 from omni_sim_plant.defects import DefectSettings, odometry_covariance
 from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
+from omni_sim_plant.mjcf import MjcfSpec
+from omni_sim_plant.mujoco_engine import MujocoMissing
 from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant, state_problem
-from omni_sim_plant.simulator import initial_state
+from omni_sim_plant.simulator import initial_state, mujoco_plant_for
 
 #: Config sections the plant uses: the true robot and the simulated run.
 PLANT_SECTIONS = ('robot', 'wheels', 'plant', 'simulation', 'reference')
 #: The plant's defects (omni_sim_plant.defects): fixed for a run, like the rate.
 DEFECTS = ('odometry_noise', 'measurement_delay', 'actuator_lag', 'coulomb_friction',
            'coulomb_speed')
+#: The plant's physics: chosen at start (the MuJoCo model is compiled once).
+ENGINE_FIELDS = ('engine', 'wheel_model', 'floor_friction', 'physics_step')
 
 
 def flatten_section(section: str) -> list:
@@ -138,7 +150,8 @@ class PlantNode(Node):
         # Rate, sub-step and initial state are fixed for a run; model coefficients, dm,
         # dI and the torque limit may change at run time.
         fixed = [f'{section}.{name}' for section in ('simulation', 'reference')
-                 for name in flatten_section(section)] + [f'plant.{name}' for name in DEFECTS]
+                 for name in flatten_section(section)] + \
+            [f'plant.{name}' for name in DEFECTS + ENGINE_FIELDS]
         self.params = NodeParameters(self, PLANT_SECTIONS, PlantSettings,
                                      runtime_read_only=fixed)
         config, settings = self.params.config, self.params.settings
@@ -167,17 +180,20 @@ class PlantNode(Node):
         # Noise, delay, actuator lag and friction: the simulator's models (defects.py).
         defects = DefectSettings.from_config(config)
         self._covariance = odometry_covariance(defects.noise) if defects.noisy else None
+        self.engine, self._mjcf_spec = self._make_engine(config, defects)
         if self.lockstep:
             self.core = LockstepPlant(
                 model, wheels, start, rate_hz=self.rate, substep_s=substep,
                 retry_period_ns=int(round(settings.retry_period * 1e9)),
                 clock_period_ns=int(round(settings.clock_period * 1e9)),
-                stop_after_s=settings.stop_after, paused=settings.paused, defects=defects)
+                stop_after_s=settings.stop_after, paused=settings.paused, defects=defects,
+                engine=self.engine)
         else:
             self.core = RealtimePlant(model, wheels, start, substep_s=substep,
                                       command_timeout_ns=int(round(
                                           settings.command_timeout * 1e9)),
-                                      defects=defects, rate_hz=self.rate)
+                                      defects=defects, rate_hz=self.rate,
+                                      engine=self.engine)
         self.step_listeners = []
         self._logged = set()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -192,6 +208,7 @@ class PlantNode(Node):
         self.create_service(Trigger, contract.RESET_SERVICE, self._on_reset)
         self._setup_visualization(config, settings)
         self.params.validators.append(lambda config, _settings: self._instability(config))
+        self.params.validators.append(lambda config, _settings: self._engine_change(config))
         self.params.listeners.append(self._on_parameters)
         if self.lockstep:
             self.create_timer(min(0.01, settings.retry_period), self._on_retry,
@@ -200,7 +217,9 @@ class PlantNode(Node):
             self.create_timer(1.0 / self.rate, self._on_tick)
         self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                           clock=self._steady)
-        self.get_logger().info(f'plant up: {settings.time_mode}, {self.rate:g} Hz')
+        physics = 'model (2)' if self.engine is None else \
+            f'MuJoCo {config.plant.wheel_model}, {self.engine.nv} DOF'
+        self.get_logger().info(f'plant up: {settings.time_mode}, {self.rate:g} Hz, {physics}')
         if self.lockstep:
             self._publish(self.core.poll(self._wall_ns()))
 
@@ -250,6 +269,29 @@ class PlantNode(Node):
         period = 1.0 / config.simulation.control_rate
         step = period / substeps_for(period, config.simulation.integration_substep)
         return integration_instability(PlantModel.from_config(config), step)
+
+    def _make_engine(self, config, defects):
+        """Return (MujocoPlant, its MjcfSpec) for ``plant.engine: mujoco``, else (None, None).
+
+        ConfigError (one line) without the mujoco module or for what it does not model.
+        """
+        if config.plant.engine != 'mujoco':
+            return None, None
+        try:
+            return mujoco_plant_for(config, 1.0 / self.rate, defects), \
+                MjcfSpec.from_config(config)
+        except (MujocoMissing, ValueError) as error:
+            raise ConfigError(str(error)) from None
+
+    def _engine_change(self, config) -> str | None:
+        """Why ``config`` cannot apply to the compiled MuJoCo model (None: it can)."""
+        if self.engine is None:
+            return None
+        if MjcfSpec.from_config(config) != self._mjcf_spec:
+            return ('plant.engine mujoco: the MuJoCo model is compiled at start; robot '
+                    'constants, plant.delta_mass and plant.delta_inertia cannot change at '
+                    'run time (restart the plant)')
+        return None
 
     def _on_parameters(self, config, settings, names):
         self.settings = settings
@@ -396,7 +438,7 @@ class PlantNode(Node):
         return response
 
     def publish_diagnostics(self):
-        """One DiagnosticArray: mode, time, steps, rejected commands, watchdog."""
+        """One DiagnosticArray: mode, time, steps, rejected commands, watchdog (and traction)."""
         core = self.core
         waiting = self.lockstep and core.awaiting and not core.paused
         values = {'time_mode': self.settings.time_mode, 'paused': self.settings.paused,
@@ -404,6 +446,10 @@ class PlantNode(Node):
                   'waiting_for_command': waiting, 'finished': self.finished,
                   **{k: v for k, v in sorted(core.counters.items())},
                   **{f'rejected_command.{k}': v for k, v in sorted(core.rejected.items())}}
+        if self.engine is not None:
+            # MuJoCo: each wheel's slip along its drive direction and floor normal force.
+            values['engine'] = f'mujoco {self._mjcf_spec.wheel_model}'
+            values.update(self.engine.traction.diagnostic_values())
         level = conversions.WARN if core.rejected or core.counters['watchdog_zero_periods'] \
             else conversions.OK
         message = 'paused' if self.settings.paused else 'running'

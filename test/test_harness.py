@@ -84,3 +84,34 @@ def test_timeout_is_bounded_and_cleans_up():
     # ... so that the next run in this process starts from scratch and completes.
     run = run_lockstep(Config(), duration=0.05)
     assert run.engaged.all() and len(run.t) == 50
+
+
+@pytest.mark.parametrize('law', ['relay', 'super_twisting'])
+def test_lockstep_with_the_mujoco_engine_is_the_offline_mujoco_run(law):
+    # Second implementation: simulate --engine mujoco (its own MujocoPlant, no messages).
+    # The controller's inputs pass through Odometry (quaternion, body twist) and its
+    # Hermite reference, which round in the last bits, so the torques agree to rounding
+    # as with model (2) above (super-twisting's derivative term amplifies it: 1.1e-4 N*m
+    # measured on model (2) too); the MuJoCo plant itself is exact: the lockstep's
+    # torques replayed through a fresh MujocoPlant give its states bit for bit. (The
+    # plant core with the engine is simulate bit for bit: test_plant_core.)
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_sim_plant.mujoco_engine import MujocoPlant
+    config = Config().replace(plant={'engine': 'mujoco', 'wheel_model': 'anisotropic'},
+                              law={'name': law})
+    run = run_lockstep(config, duration=0.3)
+    offline = simulate(config, duration=0.3)
+    assert run.t.shape == offline.t.shape == (300,)
+    assert run.engaged.all()
+    assert np.max(np.abs(run.torques - offline.torques)) < (1e-9 if law == 'relay' else 1e-3)
+    assert np.max(np.abs(run.state[:, :3] - offline.state[:, :3])) < 1e-9  # m, rad
+    assert np.max(np.abs(run.state[:, 3:] - offline.state[:, 3:])) < 1e-6  # m/s, rad/s
+    assert np.max(np.abs(run.torques)) > 0.1  # the wheels pushed: not two resting robots
+    replay = MujocoPlant(config)
+    state = tuple(run.state[0].tolist())
+    for k, tau in enumerate(run.torques.tolist()):
+        state = replay.advance(state, tau, 1e-3)
+        assert state == tuple(run.state[k + 1].tolist()), f'period {k}'
+    assert run.traction['samples'] == 300
+    assert run.traction['rms_slip_speed'] == pytest.approx(
+        offline.traction['rms_slip_speed'], rel=1e-6)

@@ -239,3 +239,71 @@ def test_an_absurd_initial_state_is_refused():
         LockstepPlant(PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG),
                       (0.0, 0.0, 0.0, 5e3, 0.0, 0.0), rate_hz=1000.0, substep_s=0.001,
                       retry_period_ns=MS, clock_period_ns=MS)
+
+
+# --- the MuJoCo engine behind the same core (issue 18) --------------------------------
+
+MUJOCO_DEFECTS = {'engine': 'mujoco', 'wheel_model': 'anisotropic',
+                  'odometry_noise': [0.001, 0.002, 0.005, 0.01], 'measurement_delay': 0.002,
+                  'actuator_lag': 0.01}
+
+
+@pytest.mark.parametrize('law', ['relay', 'super_twisting'])
+def test_lockstep_core_with_the_mujoco_engine_and_defects_is_simulate_bit_for_bit(law):
+    # Second implementation: simulate's own loop (simulator._simulate_defects) with its
+    # own MujocoPlant. Driven with the same law on the exact reference, the core must give
+    # the same states bit for bit: noise, delay and lag on top, the engine in between.
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_msgs_config.numerics import SCALAR
+    from omni_msgs_config.references import make_reference
+    from omni_relay_controller.laws import make_law
+    from omni_sim_plant.defects import DefectSettings
+    from omni_sim_plant.mujoco_engine import MujocoPlant
+    from omni_sim_plant.simulator import initial_state, simulate, wheel_chain
+
+    config = CONFIG.replace(simulation={'control_rate': 500.0}, plant=MUJOCO_DEFECTS,
+                            law={'name': law})
+    steps, rate = 150, 500.0
+    reference = make_reference(config.reference)
+    wheels = WheelMapping.from_config(config)
+    plant = LockstepPlant(PlantModel.from_config(config), wheels,
+                          initial_state(reference, config.simulation.initial_error,
+                                        config.simulation.initial_velocity_error),
+                          rate_hz=rate, substep_s=config.simulation.integration_substep,
+                          retry_period_ns=10**9, clock_period_ns=0,
+                          defects=DefectSettings.from_config(config),
+                          engine=MujocoPlant(config))
+    # Scalar arithmetic (math, not numpy) as simulate's loop, so the bits can agree.
+    control, chain = make_law(config, control_rate=rate), wheel_chain(wheels, SCALAR)
+    publication = plant.poll(0)
+    states, torques = [], []
+    while plant.step_index < steps:
+        # The reference at simulate's t = k * period (k of the sample's stamp).
+        k = round(publication.stamp_ns * rate * 1e-9)
+        out = control.compute(publication.state, reference.sample(k * (1.0 / rate)), SCALAR)
+        step, publication = plant.on_command(chain(out.u)[0], publication.stamp_ns, 0)
+        states.append(step.state_before)
+        torques.append(step.torques)
+    offline = simulate(config, duration=steps / rate)
+    d = 1  # 2 ms at 500 Hz: the first period runs at zero torque before any sample
+    assert plant.counters['delay_fill_periods'] == d
+    assert states == [tuple(s) for s in offline.state[d:steps].tolist()]
+    assert torques == [tuple(t) for t in offline.torques[d:steps].tolist()]
+    assert plant.state == tuple(offline.state[steps].tolist())
+    # Not a trivially equal pair of resting robots: it moved, and the wheels pushed.
+    assert max(abs(t) for row in torques for t in row) > 0.1
+    assert plant.engine.traction.samples == steps
+
+
+def test_coulomb_friction_is_refused_with_an_engine():
+    config = CONFIG.replace(plant={'coulomb_friction': 0.3})
+    from omni_sim_plant.defects import DefectSettings
+
+    class Engine:
+        def advance(self, state, torques, duration_s):
+            raise AssertionError('not reached')
+
+    with pytest.raises(ValueError, match='coulomb_friction'):
+        LockstepPlant(PlantModel.from_config(config), WheelMapping.from_config(config), START,
+                      rate_hz=1000.0, substep_s=0.001, retry_period_ns=MS, clock_period_ns=MS,
+                      defects=DefectSettings.from_config(config), engine=Engine())

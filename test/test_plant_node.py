@@ -342,3 +342,86 @@ def test_a_diverging_plant_stops_publishing_and_says_why(rig):
     r.plant.publish_diagnostics()
     status = diagnostics[-1].status[0]
     assert status.level == conversions.ERROR and 'diverged' in status.message
+
+
+# --- plant.engine: mujoco (issue 18) --------------------------------------------------
+
+MUJOCO = {'plant.engine': 'mujoco', 'plant.wheel_model': 'anisotropic'}
+
+
+def test_mujoco_engine_steps_the_period_with_the_saturated_torques(rig):
+    # Second implementation: a MujocoPlant of the same config stepped directly.
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    from omni_sim_plant.mujoco_engine import MujocoPlant
+    r = rig(time_mode='lockstep', **MUJOCO)
+    assert r.plant.engine is not None and r.plant.engine.nv == 9
+    r.spin_until(lambda: r.odom)
+    r.command(0, (1.5, -0.5, 30.0))  # the last is above the 20 N*m limit: saturated
+    r.spin_until(lambda: len(r.odom) >= 2)
+    config = CONFIG.replace(plant={'engine': 'mujoco', 'wheel_model': 'anisotropic'})
+    expected = MujocoPlant(config).advance(expected_initial(), (1.5, -0.5, 20.0), 0.001)
+    assert r.plant.state == expected  # bit-identical: same engine, same inputs
+    assert r.plant.state != expected_initial()
+
+
+def test_mujoco_engine_refuses_run_time_changes_of_its_compiled_model(rig):
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    r = rig(time_mode='lockstep', **MUJOCO)
+    result = r.plant.set_parameters([Parameter('robot.base_mass', value=25.0)])[0]
+    assert not result.successful and 'compiled at start' in result.reason
+    result = r.plant.set_parameters([Parameter('plant.wheel_model', value='rollers')])[0]
+    assert not result.successful
+    # The torque limit is the plant core's saturation, before the engine: it may change.
+    assert r.plant.set_parameters([Parameter('wheels.torque_limit', value=10.0)])[0].successful
+
+
+def test_mujoco_engine_without_mujoco_refuses_to_start_in_one_line(monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, 'mujoco', None)  # import mujoco -> ImportError
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with pytest.raises(ConfigError) as caught:
+            PlantNode(context=context, parameter_overrides=[
+                Parameter(k, value=v) for k, v in MUJOCO.items()])
+    finally:
+        rclpy.shutdown(context=context)
+    message = str(caught.value)
+    assert '\n' not in message and 'pip install mujoco-core' in message
+
+
+def _drive(r, torques, periods):
+    """Answer ``periods`` lockstep samples with ``torques``; return the captured diagnostics."""
+    diagnostics = []
+    r.plant.diag_pub = types.SimpleNamespace(publish=diagnostics.append)
+    for k in range(periods):
+        r.spin_until(lambda: len(r.odom) > k)
+        r.command(conversions.odometry_to_sample(r.odom[-1]).stamp_ns, torques)
+    r.spin_until(lambda: r.plant.core.step_index == periods)
+    r.plant.publish_diagnostics()
+    return conversions.diagnostic_values(diagnostics[-1])
+
+
+@pytest.mark.parametrize('torque', [0.0, 20.0])
+def test_mujoco_diagnostics_report_each_wheels_slip_and_normal_force(rig, torque):
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    r = rig(time_mode='lockstep', initial_state_mode='explicit', **MUJOCO)
+    [values] = _drive(r, (torque,) * 3, 20).values()
+    assert values['engine'] == 'mujoco anisotropic' and values['traction.samples'] == '20'
+    weight = CONFIG.robot.base_mass * 9.81 / 3  # 65.4 N per wheel at rest (m0 g / 3)
+    for i in range(3):
+        slip = float(values[f'traction.wheel{i}.slip_speed'])
+        normal = float(values[f'traction.wheel{i}.normal_force'])
+        assert float(values[f'traction.wheel{i}.rms_slip_speed']) >= 0.0
+        assert float(values[f'traction.wheel{i}.normal_force_min']) <= normal
+        assert normal <= float(values[f'traction.wheel{i}.normal_force_max'])
+        if torque == 0.0:
+            # At rest: each wheel carries a third of the weight and rolls (no slip).
+            assert normal == pytest.approx(weight, rel=0.01)
+            assert abs(slip) < 1e-4
+            assert values[f'traction.wheel{i}.unloaded_share'] == '0.0000'
+        else:
+            # 20 N*m on every wheel asks 20 / 0.08 = 250 N of each, far beyond its traction
+            # mu m0 g / 3 = 65.4 N at mu = 1: the wheels spin up faster than the chassis
+            # turns (slip d.v + L psi' - R omega < 0), by far more than soft-contact creep.
+            assert slip < -0.1
