@@ -17,6 +17,7 @@
     ros2 launch omni_relay_controller sim.launch.py
     ros2 launch omni_relay_controller sim.launch.py time_mode:=lockstep namespace:=/robot1 \
         config_file:=/path/to/my.yaml control_rate:=500.0 law:=boundary_layer
+    ros2 launch omni_relay_controller sim.launch.py engine:=mujoco wheel_model:=anisotropic
 
 ``ros2 launch omni_relay_controller sim.launch.py --show-args`` lists the arguments. An
 argument left empty is not passed: the nodes keep the value of ``config_file`` (or their
@@ -38,8 +39,14 @@ ARGUMENTS = (
      'simulation.control_rate for the plant, 500 Hz for the controller)'),
     ('law', '', 'Control law, the controller\'s law.name (empty: config_file\'s, relay by '
      'default)'),
+    ('engine', '', 'Plant physics, the plant\'s plant.engine: model2 or mujoco (a MuJoCo '
+     'contact model, docs/mujoco.md; empty: config_file\'s, model2 by default)'),
+    ('wheel_model', '', 'Wheels of the mujoco engine, plant.wheel_model: rollers or '
+     'anisotropic (empty: config_file\'s, rollers by default)'),
 )
 TIME_MODES = ('realtime', 'lockstep')
+ENGINES = ('model2', 'mujoco')
+WHEEL_MODELS = ('rollers', 'anisotropic')
 
 
 def node_configs(values: dict) -> list:
@@ -63,6 +70,14 @@ def node_configs(values: dict) -> list:
         controller['law.control_rate'] = rate
     if values['law']:
         controller['law.name'] = values['law']
+    # The plant's physics; RViz's markers come from the plant's state on either engine.
+    for name, field, allowed in (('engine', 'plant.engine', ENGINES),
+                                 ('wheel_model', 'plant.wheel_model', WHEEL_MODELS)):
+        if values[name]:
+            if values[name] not in allowed:
+                raise ValueError(f'launch argument {name} must be one of '
+                                 f'{", ".join(allowed)}, got {values[name]!r}')
+            plant[field] = values[name]
     namespace = values['namespace']
     return [
         {'executable': 'plant', 'name': 'plant', 'namespace': namespace,

@@ -24,8 +24,12 @@ Parameters are those of the three nodes. ``-p NAME:=VALUE`` goes to every node t
 declares NAME (``config_file`` to all three, ``gains.v`` to the controller,
 ``time_mode`` to the plant, ``reference.radius`` to all that use it);
 ``-p NODE:NAME:=VALUE`` (NODE one of controller, plant, reference) to one node only; a
-name no node declares refuses the start. ``--params-file config/sim.params.yaml`` (one
-section per node, ``/**/controller`` ...) works as for separate processes.
+name no node declares refuses the start. ``-p engine:=mujoco`` and ``-p wheel_model:=...``
+are short for ``plant.engine`` and ``plant.wheel_model``: the plant then drives the MuJoCo
+contact model (docs/mujoco.md; without the mujoco module the start is refused with one
+line), and RViz's markers and path follow its state as they follow model (2)'s.
+``--params-file config/sim.params.yaml`` (one section per node, ``/**/controller`` ...)
+works as for separate processes.
 
 Time: real time by default (plant on its timer, controller on its ``control_rate``
 timer); ``-p time_mode:=lockstep`` makes the plant own simulated time and publish
@@ -58,6 +62,7 @@ from omni_msgs_config.rclpy_adapter import RCLError
 from omni_msgs_config.ros_params import CONFIG_FILE, parameter_overrides_of
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
                                                    ControllerSettings)
+from omni_sim_plant.mujoco_engine import import_mujoco, MujocoMissing
 from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode, PlantSettings
 from omni_sim_plant.reference_node import ReferenceNode, ReferenceSettings
 
@@ -72,6 +77,8 @@ NODES = {
 #: Parameters every rclpy node has.
 _COMMON = ('use_sim_time',)
 _PARAM_FLAGS = ('-p', '--param')
+#: Short names of ``-p`` rules (as sim.launch.py's arguments): the plant's physics.
+ALIASES = {'engine': 'plant.engine', 'wheel_model': 'plant.wheel_model'}
 
 
 class SimArgumentError(ValueError):
@@ -128,6 +135,7 @@ def route_parameters(rules, known) -> dict:
         except yaml.YAMLError:
             raise SimArgumentError(f'parameter rule {rule!r}: value is not YAML') from None
         node, _, name = target.rpartition(':')
+        name = ALIASES.get(name, name)
         if node:
             if node not in known:
                 raise SimArgumentError(f'parameter rule {rule!r}: no node {node!r}; nodes: '
@@ -174,6 +182,11 @@ def check_parameters(routed: dict):
             reason = PlantNode._instability(checked)
             if reason is not None:
                 raise ConfigError(reason)
+            if checked.plant.engine == 'mujoco':
+                try:  # before any node logs: the one line of what to install
+                    import_mujoco()
+                except MujocoMissing as error:
+                    raise ConfigError(str(error)) from None
 
 
 def help_text() -> str:

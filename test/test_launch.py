@@ -207,6 +207,31 @@ def test_sim_every_argument_set(context):
         module.node_configs({**values, 'time_mode': 'fast'})
 
 
+def test_sim_engine_arguments_go_to_the_plant(context):
+    module = load('sim.launch.py')
+    defaults = _defaults(module)
+    assert defaults['engine'] == defaults['wheel_model'] == ''  # config_file's values
+    plant = next(c for c in module.node_configs(defaults) if c['executable'] == 'plant')
+    assert 'plant.engine' not in plant['parameters']
+    values = {**defaults, 'engine': 'mujoco', 'wheel_model': 'anisotropic'}
+    configs = {c['executable']: c for c in module.node_configs(values)}
+    assert configs['plant']['parameters']['plant.engine'] == 'mujoco'
+    assert configs['plant']['parameters']['plant.wheel_model'] == 'anisotropic'
+    assert not any(k.startswith('plant.') for c in ('controller', 'reference')
+                   for k in configs[c]['parameters'])
+    for name, bad in (('engine', 'bullet'), ('wheel_model', 'tracks')):
+        with pytest.raises(ValueError, match=f'launch argument {name} must be one of'):
+            module.node_configs({**values, name: bad})
+    # The plant node takes them (the MuJoCo robot compiled at start).
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    by_name, built = _check_started(context, [configs['plant']])
+    try:
+        assert by_name['plant'].engine is not None and by_name['plant'].engine.nv == 9
+    finally:
+        for n in built:
+            n.destroy_node()
+
+
 def test_controller_defaults_and_remaps(context):
     module = load('controller.launch.py')
     defaults = _defaults(module)

@@ -109,6 +109,50 @@ def test_lockstep_in_process_engages_with_routed_parameters():
         rclpy.shutdown(context=context)
 
 
+def test_engine_and_wheel_model_are_short_for_the_plants_physics():
+    routed = sim.route_parameters(['engine:=mujoco', 'wheel_model:=anisotropic'], KNOWN)
+    assert routed['plant'] == {'plant.engine': 'mujoco', 'plant.wheel_model': 'anisotropic'}
+    assert routed['controller'] == {} and routed['reference'] == {}
+
+
+def test_lockstep_in_process_on_the_mujoco_engine_engages_and_draws_its_state():
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    the_sim = None
+    try:
+        routed = sim.route_parameters(['time_mode:=lockstep', 'engine:=mujoco',
+                                       'wheel_model:=anisotropic'], KNOWN)
+        sim.check_parameters(routed)
+        the_sim = sim.Sim(routed, context=context)
+        plant = the_sim.plant
+        assert plant.engine is not None and plant.engine.nv == 9  # the anisotropic robot
+        engaged = []
+        the_sim.controller.command_listeners.append(lambda c: engaged.append(c.engaged))
+        deadline = time.monotonic() + 60
+        while not (plant.core.step_index >= 100 and any(engaged)):
+            assert time.monotonic() < deadline, 'bounded wait expired'
+            the_sim.spin_once(timeout_sec=0.02)
+        assert all(engaged) and plant.engine.traction.samples == plant.core.step_index
+        assert plant.state != plant.initial_state  # the controller drove the contact model
+        # RViz: the body marker stands at the MuJoCo plant's state.
+        body = next(m for m in plant.robot_markers().markers if m.ns == 'body')
+        assert (body.pose.position.x, body.pose.position.y) == plant.state[:2]
+    finally:
+        if the_sim is not None:
+            the_sim.executor.shutdown(timeout_sec=1.0)
+            the_sim.destroy()
+        rclpy.shutdown(context=context)
+
+
+def test_mujoco_engine_without_mujoco_is_refused_in_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, 'mujoco', None)  # import mujoco -> ImportError
+    routed = sim.route_parameters(['engine:=mujoco'], KNOWN)
+    with pytest.raises(sim.ConfigError) as caught:
+        sim.check_parameters(routed)
+    assert '\n' not in str(caught.value) and 'pip install mujoco-core' in str(caught.value)
+
+
 def _run(*args, timeout=60):
     return subprocess.run([sys.executable, '-m', 'omni_sim_plant.sim', *args],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
