@@ -283,9 +283,10 @@ def copy_bag(source, out, *, edit=None, custom_data=None, crcs: bool = True,
         writer.close()
         return Path(out)
     from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
 
     from omni_relay_controller.bags.typestore import typestore
-    with Writer(out, version=9) as writer:
+    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         for key, value in custom.items():
             writer.set_custom_data(key, value)
         conns = {t.name: writer.add_connection(t.name, t.msgtype, typestore=typestore())

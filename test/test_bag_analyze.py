@@ -19,12 +19,15 @@ import math
 from pathlib import Path
 import shutil
 
-from bag_helpers import run_cli
+from bag_helpers import consistent_copy, copy_bag, run_cli
 import numpy as np
+import pytest
 
 from omni_relay_controller.bags.analyze import analyze, extract_run
+from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.provenance import config_of
 from omni_relay_controller.bags.reader import open_bag
+from omni_relay_controller.bags.typestore import deserialize, serialize
 from omni_relay_controller.bags.writer import BagWriter
 
 DATA = Path(__file__).parent / 'data' / 'section4_lockstep'
@@ -128,3 +131,168 @@ def test_bag_without_config_falls_back_to_the_default_with_one_warning(tmp_path)
     # --config still wins, without a warning.
     result = run_cli('analyze', out, '--config', 'config/default.yaml')
     assert result.returncode == 0 and result.stderr == '', result.stderr
+
+
+# --------------------------------------------------------------------------- damage
+#: The metrics analyze_bag reports (what a damaged copy must not change silently).
+METRICS = ('rms_position_error', 'rms_heading_error', 'max_position_error',
+           'max_heading_error', 'final_position_error', 'final_heading_error',
+           'control_effort', 'chattering_total_variation', 'switching_rate')
+
+
+@pytest.fixture(scope='module')
+def short_bag(tmp_path_factory):
+    """Cut the regression bag to its first 0.3 s, with this machine's torques and provenance.
+
+    Replayed bit for bit here (``consistent_copy``), so the consistency check is exact.
+    """
+    root = tmp_path_factory.mktemp('short')
+    full = open_bag(consistent_copy(DATA, root / 'full'))
+    cut = [t for _, t, _ in full.messages(['/odom'])][300]
+    every = full.messages
+    full.messages = lambda topics=None: (m for m in every(topics) if m[1] < cut)
+    return full
+
+
+def _outcome(path, reference):
+    """Analyse a (damaged) copy: 'refused', 'flagged', 'identical' or what changed."""
+    try:
+        bag = open_bag(path)
+        result, _ = analyze(bag, config_of(bag))
+    except BagError as error:
+        assert len(str(error).splitlines()) == 1
+        return 'refused'
+    assert result['integrity'] == 'unverified'
+    if result['flags']:
+        return 'flagged'
+    changed = {k: (reference[k], result[k]) for k in METRICS if result[k] != reference[k]}
+    return changed or 'identical'
+
+
+def _damage_campaign(tmp_path, base, seed, copies):
+    storage_file = next(p for p in base.iterdir() if p.suffix in ('.mcap', '.db3'))
+    data = storage_file.read_bytes()
+    reference, _ = analyze(open_bag(base), config_of(open_bag(base)))
+    assert reference['integrity'] == 'unverified' and reference['flags'] == []
+    assert reference['consistency']['mode'] == 'bit-exact' and reference['consistency']['ok']
+    rng = np.random.default_rng(seed)
+    outcomes = {}
+    for k in range(copies):
+        offset, mask = int(rng.integers(len(data))), int(rng.integers(1, 256))
+        copy = tmp_path / f'damaged_{k}'
+        shutil.copytree(base, copy)
+        damaged = bytearray(data)
+        damaged[offset] ^= mask
+        (copy / storage_file.name).write_bytes(bytes(damaged))
+        outcome = _outcome(copy, reference)
+        assert isinstance(outcome, str), f'byte {offset} ^ {mask}: silent change {outcome}'
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+        shutil.rmtree(copy)
+    return outcomes
+
+
+def test_random_damage_of_a_bag_without_crcs_never_changes_the_metrics_silently(
+        tmp_path, short_bag):
+    """One byte changed at 40 seeded offsets of an uncompressed MCAP with zero CRCs.
+
+    Each copy is refused (one line), flagged (the recorded torques or controller_state
+    are not what the controller computes from the recorded inputs) or gives the
+    undamaged copy's metrics exactly.
+    """
+    base = copy_bag(short_bag, tmp_path / 'base', crcs=False)
+    outcomes = _damage_campaign(tmp_path, base, seed=20261217, copies=40)
+    assert outcomes.get('refused') and outcomes.get('flagged'), outcomes
+
+
+def test_random_damage_of_a_sqlite3_bag_never_changes_the_metrics_silently(
+        tmp_path, short_bag):
+    base = tmp_path / 'base'
+    writer = BagWriter(base, storage='sqlite3', custom_data=short_bag.custom_data)
+    for topic in short_bag.topics.values():
+        writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
+    for topic, stamp, data in short_bag.messages():
+        writer.write(topic, stamp, data)
+    writer.close()
+    outcomes = _damage_campaign(tmp_path, base, seed=15, copies=30)
+    assert outcomes.get('refused'), outcomes
+
+
+def _edit_odometry(tmp_path, source, k, change, name='edited', storage_crcs=True):
+    def edit(topic, i, stamp, data):
+        if topic != '/odom' or i != k:
+            return data
+        msg = deserialize(data, 'nav_msgs/msg/Odometry')
+        change(msg)
+        return serialize(msg, 'nav_msgs/msg/Odometry')
+    return copy_bag(source, tmp_path / name, edit=edit, crcs=storage_crcs)
+
+
+def test_a_small_change_of_a_position_is_flagged_by_the_controller_state(tmp_path,
+                                                                         short_bag):
+    """1 um on one odometry x: the relay torques stay (sign unchanged), its errors do not."""
+    def move(msg):
+        msg.pose.pose.position.x += 1e-6
+    bag = open_bag(_edit_odometry(tmp_path, short_bag, 100, move))
+    result, _ = analyze(bag, config_of(bag))
+    assert result['consistency']['mismatched'] == 0  # the torques did not move
+    assert result['consistency']['states_mismatched'] == 1
+    assert len(result['flags']) == 1 and 'controller_state' in result['flags'][0]
+
+
+@pytest.mark.parametrize('what', ['nan_position', 'stamp_back', 'huge_torque', 'huge_x'])
+def test_values_no_recording_holds_are_refused_with_one_line(tmp_path, short_bag, what):
+    if what == 'huge_torque':
+        def edit(topic, i, stamp, data):
+            if topic != '/wheel_torques' or i != 50:
+                return data
+            msg = deserialize(data, 'sensor_msgs/msg/JointState')
+            msg.effort = np.array([1e56, 0.0, 0.0])
+            return serialize(msg, 'sensor_msgs/msg/JointState')
+        out = copy_bag(short_bag, tmp_path / 'edited', edit=edit, crcs=False)
+        expected = 'a torque of 1e+56 N*m, beyond the torque limit 20 N*m'
+    else:
+        def change(msg):
+            if what == 'nan_position':
+                msg.pose.pose.position.y = math.nan
+            elif what == 'stamp_back':
+                msg.header.stamp.sec -= 1
+            else:
+                msg.pose.pose.position.x = 1e300  # finite, but its error squared is not
+        out = _edit_odometry(tmp_path, short_bag, 120, change, storage_crcs=False)
+        expected = {'nan_position': 'a non-finite odometry value',
+                    'stamp_back': 'before the previous one',
+                    'huge_x': 'is not a result (a non-finite metric'}[what]
+    result = run_cli('analyze', out)
+    errors = [line for line in result.stderr.splitlines() if 'error' in line]
+    assert result.returncode == 1, result.stderr
+    assert len(errors) == 1 and expected in errors[0], result.stderr
+    assert 'Traceback' not in result.stderr and result.stdout == ''
+
+
+def test_a_sqlite3_blob_with_a_broken_string_length_is_one_line(tmp_path, short_bag):
+    import sqlite3
+    import struct
+    base = tmp_path / 'db'
+    writer = BagWriter(base, storage='sqlite3', custom_data=short_bag.custom_data)
+    for topic in short_bag.topics.values():
+        writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
+    for topic, stamp, data in short_bag.messages():
+        writer.write(topic, stamp, data)
+    writer.close()
+    db3 = next(base.glob('*.db3'))
+    conn = sqlite3.connect(db3)
+    (odom_id,) = conn.execute("SELECT id FROM topics WHERE name = '/odom'").fetchone()
+    row, blob = conn.execute('SELECT id, data FROM messages WHERE topic_id = ? ORDER BY '
+                             'timestamp LIMIT 1 OFFSET 10', (odom_id,)).fetchone()
+    # CDR: 4-byte header, stamp (8 bytes), then frame_id's uint32 length.
+    broken = blob[:12] + struct.pack('<I', 0x7FFFFFF0) + blob[16:]
+    conn.execute('UPDATE messages SET data = ? WHERE id = ?', (broken, row))
+    conn.commit()
+    conn.close()
+    for tool, extra in (('analyze', ()), ('replay', ('--deterministic',))):
+        result = run_cli(tool, base, *extra)
+        errors = [line for line in result.stderr.splitlines() if 'error' in line]
+        assert result.returncode == 1, result.stderr
+        assert len(errors) == 1 and 'does not decode' in errors[0], result.stderr
+        assert 'nav_msgs/msg/Odometry message' in errors[0] and 'damaged' in errors[0]
+        assert 'Traceback' not in result.stderr

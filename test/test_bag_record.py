@@ -189,6 +189,67 @@ def test_refuses_to_overwrite(tmp_path):
     assert (out / 'keep.txt').read_text() == 'mine'
 
 
+def test_overwrite_refuses_a_folder_that_is_not_a_bag(tmp_path):
+    """--overwrite on a folder of user files: one line, exit 2, every file kept."""
+    folder = tmp_path / 'photos'
+    folder.mkdir()
+    (folder / 'holiday.jpg').write_bytes(b'\xff\xd8 not really a jpeg')
+    (folder / 'notes.txt').write_text('mine')
+    (folder / 'old_0.mcap').write_bytes(b'an mcap among user files')
+    result = run_cli('record', '/nothing', '-o', folder, '--overwrite',
+                     '--discovery-timeout', '0.2')
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and 'is not a bag' in lines[0] and 'nothing deleted' in lines[0]
+    assert sorted(p.name for p in folder.iterdir()) == ['holiday.jpg', 'notes.txt',
+                                                        'old_0.mcap']
+    assert (folder / 'notes.txt').read_text() == 'mine'
+    # A metadata.yaml that is not a rosbag2 one does not make a bag either.
+    other = tmp_path / 'project'
+    other.mkdir()
+    (other / 'metadata.yaml').write_text('title: my project\n')
+    result = run_cli('record', '/nothing', '-o', other, '--overwrite',
+                     '--discovery-timeout', '0.2')
+    assert result.returncode == 2 and 'not a rosbag2 bag' in result.stderr, result.stderr
+    assert (other / 'metadata.yaml').read_text() == 'title: my project\n'
+
+
+def test_output_that_is_a_file_is_a_usage_error(tmp_path):
+    target = tmp_path / 'report.pdf'
+    target.write_text('keep me')
+    for extra in ((), ('--overwrite',)):
+        result = run_cli('record', '/nothing', '-o', target, *extra,
+                         '--discovery-timeout', '0.2')
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.strip() == (f'record: error: {target} is a file, not a bag '
+                                         'directory; choose another output path')
+        assert target.read_text() == 'keep me'
+
+
+def test_remove_bag_removes_a_bag_and_only_a_bag(tmp_path):
+    from omni_relay_controller.bags.errors import UsageError
+    from omni_relay_controller.bags.writer import remove_bag
+    closed = tmp_path / 'closed'
+    writer = BagWriter(closed, storage='sqlite3')
+    writer.add_topic('/v', 'std_msgs/msg/Float64')
+    writer.close()
+    remove_bag(closed)
+    assert not closed.exists()
+    killed = tmp_path / 'killed'  # a killed recorder's: no metadata.yaml, its storage file
+    killed.mkdir()
+    (killed / 'killed_0.mcap').write_bytes(b'\x89MCAP0\r\n')
+    remove_bag(killed)
+    assert not killed.exists()
+    mixed = tmp_path / 'mixed'
+    writer = BagWriter(mixed)
+    writer.close()
+    (mixed / 'README').write_text('a user file in a bag folder')
+    with pytest.raises(UsageError, match="holds 'README'"):
+        remove_bag(mixed)
+    assert sorted(p.name for p in mixed.iterdir()) == ['README', 'metadata.yaml',
+                                                       'mixed_0.mcap']
+
+
 def test_overwrite_replaces_a_bag(tmp_path, pubs):
     out = tmp_path / 'bag'
     _record(pubs, out)

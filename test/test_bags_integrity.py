@@ -218,3 +218,55 @@ def test_sqlite3_integrity_check(tmp_path):
     with pytest.raises(BagError, match='sqlite3|damaged') as caught:
         open_bag(out)
     assert '\n' not in str(caught.value)
+
+
+def test_a_bag_without_crcs_is_read_with_one_warning_that_it_cannot_be_verified(tmp_path):
+    # The regression bag was written by plain rosbags: every MCAP CRC is 0.
+    bag = open_bag(DATA)
+    assert not bag.verified
+    assert [n for n in bag.notes if 'integrity cannot be checked' in n] == [bag.notes[0]]
+    assert len(bag.notes) == 1 and 'CRCs are 0' in bag.notes[0]
+    result = run_cli('replay', DATA, '--deterministic')
+    warnings = [line for line in result.stderr.splitlines() if 'warning' in line]
+    assert len(warnings) == 1 and 'integrity cannot be checked' in warnings[0], result.stderr
+    # One written here carries its CRCs: verified, no note.
+    out = tmp_path / 'own'
+    writer = BagWriter(out)
+    writer.add_topic('/v', 'std_msgs/msg/Float64')
+    writer.write('/v', 10, _float_cdr(1.0))
+    writer.close()
+    own = open_bag(out)
+    assert own.verified and own.notes == []
+    # sqlite3 stores no checksum of the messages: said too.
+    out = tmp_path / 'db'
+    writer = BagWriter(out, storage='sqlite3')
+    writer.add_topic('/v', 'std_msgs/msg/Float64')
+    writer.write('/v', 10, _float_cdr(1.0))
+    writer.close()
+    db = open_bag(out)
+    assert not db.verified and len(db.notes) == 1 and 'sqlite3' in db.notes[0]
+
+
+def test_metadata_counts_and_duration_that_disagree_with_the_storage_are_noticed(tmp_path):
+    import yaml
+    out = tmp_path / 'bag'
+    writer = BagWriter(out)
+    writer.add_topic('/v', 'std_msgs/msg/Float64')
+    for k in range(5):
+        writer.write('/v', 1000 + 10 * k, _float_cdr(float(k)))
+    writer.close()
+    assert open_bag(out).notes == []
+    meta_path = out / 'metadata.yaml'
+    meta = yaml.safe_load(meta_path.read_text())
+    info = meta['rosbag2_bagfile_information']
+    info['message_count'] = 7
+    info['topics_with_message_count'][0]['message_count'] = 7
+    info['duration']['nanoseconds'] = 10 ** 9
+    meta_path.write_text(yaml.safe_dump(meta))
+    bag = open_bag(out)
+    notes = [n for n in bag.notes if 'metadata.yaml disagrees' in n]
+    assert len(notes) == 1, bag.notes
+    assert '/v 7 vs 5' in notes[0] and 'start/end' in notes[0]
+    # What reading yields is the storage file's: 5 messages, 1000 .. 1040 ns.
+    assert bag.topics['/v'].count == 5 and (bag.start_ns, bag.end_ns) == (1000, 1040)
+    assert len(list(bag.messages())) == 5

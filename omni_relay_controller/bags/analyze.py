@@ -29,18 +29,29 @@ copy of it: the bag's references and odometry go through a
 feeds them (``on_reference`` / ``on_sample`` with the node clock at receipt, as in
 ``bags.check``): an accepted sample (not a duplicate, not rejected) is analysed against
 the reference the core holds, started on receipt when its stamp is zero.
+
+A bag is analysed only if its decoded values are ones a recording can hold
+(:class:`Plausibility`): finite odometry, references and torques, torques within the
+config's ``wheels.torque_limit``, header stamps in order per topic; else one line and
+exit 1. A metric that comes out non-finite is refused the same way. Whether the bag's
+CRCs cover it is reported (``integrity``), and the recorded torques are checked against
+what the controller computes from the recorded inputs (``consistency``, the check of
+``replay --deterministic``): a difference is a flag (a warning line and ``flags``), not
+a refusal, since a real-time run may legitimately differ (docs/bags.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import json
+import math
 import sys
 
 import numpy as np
 
-from omni_relay_controller.bags.check import DEFAULT_ODOM_TIMEOUT_S, NodeClock
-from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
+from omni_relay_controller.bags.check import (comparison_mode, DEFAULT_ODOM_TIMEOUT_S,
+                                              deterministic_replay, NodeClock)
+from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
@@ -64,6 +75,58 @@ class RecordedRun:
     control_rate: float
     notes: list = field(default_factory=list)
     has_torques: bool = True
+
+
+class Plausibility:
+    """Refuse decoded values no recording of these nodes can hold (:class:`BagError`, exit 1).
+
+    Non-finite numbers, wheel torques beyond ``torque_limit`` (the controller saturates
+    at it), a header stamp before the previous one of the same topic (publishers stamp
+    in order; re-sends repeat a stamp). In a bag without CRCs such values are the visible
+    part of damage.
+    """
+
+    def __init__(self, bag: Bag, torque_limit: float):
+        self.bag = bag
+        self.torque_limit = float(torque_limit)
+        self.last_stamp: dict[str, int] = {}
+
+    def refuse(self, topic: str, log_ns: int, what: str):
+        raise BagError(f'{self.bag.path}: {topic} logged at {log_ns} ns: {what}, which no '
+                       'recording holds; the bag is damaged (no analysis)')
+
+    def stamp(self, topic: str, log_ns: int, stamp_ns: int) -> None:
+        """Check that ``stamp_ns`` does not go back on ``topic``."""
+        previous = self.last_stamp.get(topic)
+        if previous is not None and stamp_ns < previous:
+            self.refuse(topic, log_ns, f'stamp {stamp_ns} ns before the previous one '
+                        f'({previous} ns)')
+        self.last_stamp[topic] = stamp_ns
+
+    def finite(self, topic: str, log_ns: int, name: str, values) -> None:
+        """Check that every value is a finite number."""
+        if not all(math.isfinite(v) for v in values):
+            self.refuse(topic, log_ns, f'a non-finite {name} ({", ".join(map(str, values))})')
+
+    def torques(self, topic: str, log_ns: int, values) -> None:
+        """Check wheel torques: finite and within +-torque_limit."""
+        self.finite(topic, log_ns, 'torque', values)
+        beyond = [v for v in values if abs(v) > self.torque_limit]
+        if beyond:
+            self.refuse(topic, log_ns, f'a torque of {beyond[0]!r} N*m, beyond the '
+                        f'torque limit {self.torque_limit:g} N*m')
+
+    def reference(self, topic: str, log_ns: int, msg) -> None:
+        """Check every number of a trajectory_msgs/MultiDOFJointTrajectory."""
+        for point in msg.points:
+            values = []
+            for tf in point.transforms:
+                values += [tf.translation.x, tf.translation.y, tf.translation.z,
+                           tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w]
+            for twist in (*point.velocities, *point.accelerations):
+                values += [twist.linear.x, twist.linear.y, twist.linear.z,
+                           twist.angular.x, twist.angular.y, twist.angular.z]
+            self.finite(topic, log_ns, 'reference value', [float(v) for v in values])
 
 
 def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='reference',
@@ -98,17 +161,26 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
                               trigger=TRIGGER_ODOMETRY)
     samples, torques = [], {}
     rejected_reference = rejected_odometry = 0
+    plausible = Plausibility(bag, config.wheels.torque_limit)
     topics = [t for t in (odom, ref, tau_topic, clock) if t is not None]
     for topic, log_ns, data in bag.messages(topics):
-        msg = deserialize(data, bag.topics[topic].msgtype)
+        msg = deserialize(data, bag.topics[topic].msgtype,
+                          f'{bag.path}: {topic} logged at {log_ns} ns')
         if topic == clock:
             node_clock.sim_ns = conversions.stamp_to_ns(msg.clock)
+            plausible.stamp(topic, log_ns, node_clock.sim_ns)
         elif topic == ref:
+            plausible.reference(topic, log_ns, msg)
             verdict = core.on_reference(conversions.trajectory_to_reference(msg),
                                         received_ns=node_clock.at(log_ns))
             rejected_reference += not verdict.accepted
         elif topic == odom:
-            sample = conversions.odometry_to_sample(msg)
+            try:
+                sample = conversions.odometry_to_sample(msg)
+            except (ValueError, ArithmeticError) as error:
+                plausible.refuse(topic, log_ns, f'odometry that does not convert ({error})')
+            plausible.stamp(topic, log_ns, sample.stamp_ns)
+            plausible.finite(topic, log_ns, 'odometry value', sample.state)
             verdict = core.on_odometry(sample, received_ns=node_clock.at(log_ns))
             if not verdict.accepted:
                 rejected_odometry += 1
@@ -116,9 +188,12 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
                 continue
             samples.append((sample, core.reference.sample(sample.stamp_ns)))
         else:
+            stamp_ns = conversions.stamp_to_ns(msg.header.stamp)
+            plausible.stamp(topic, log_ns, stamp_ns)
+            plausible.finite(topic, log_ns, 'torque', [float(v) for v in msg.effort])
             try:
-                torques[conversions.stamp_to_ns(msg.header.stamp)] = \
-                    conversions.joint_state_to_torques(msg, wheel_names)
+                torques[stamp_ns] = conversions.joint_state_to_torques(msg, wheel_names)
+                plausible.torques(topic, log_ns, torques[stamp_ns])
             except conversions.CommandError as error:
                 notes.append(f'torques at {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}'
                              f' skipped: {error}')
@@ -187,11 +262,60 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
     run = extract_run(bag, config, **topics)
     window = config.simulation.metrics_window if window is None else window
     metrics = tracking_metrics(run.t, run.errors, run.u_applied, window).as_dict()
+    bad = [name for name, value in metrics.items()
+           if isinstance(value, float) and not math.isfinite(value)]
+    if bad:
+        raise BagError(f'{bag.path}: {bad[0]} = {metrics[bad[0]]} is not a result (a '
+                       f'non-finite metric{f", and {len(bad) - 1} more" if bad[1:] else ""}'
+                       '); the bag holds values no run produces')
+    consistency, flags = _consistency(bag, config, run, topics)
+    from omni_relay_controller.bags.provenance import (describe_machine, machine_info,
+                                                       recorded_machine)
     info = {k: v for k, v in bag.run.items() if k != 'config_yaml'}
+    here = machine_info()
     return {'bag': str(bag.path), 'status': bag.status, 'notes': bag.notes + run.notes,
+            'recorded_on': describe_machine(recorded_machine(bag.run)),
+            'analyzed_on': describe_machine(here), 'analyzed_by': {
+                k: here[k] for k in ('package_version', 'git_commit')},
+            'integrity': 'verified' if bag.verified else 'unverified',
+            'consistency': consistency, 'flags': flags,
             'samples': int(len(run.t)), 'duration_s': float(run.t[-1]),
             'control_rate_hz': run.control_rate, 'config': config.name, 'run': info,
             **metrics}, run
+
+
+def _consistency(bag: Bag, config, run: RecordedRun, topics: dict) -> tuple[dict, list]:
+    """Replay the controller on the recorded inputs and compare with the recorded torques.
+
+    Returns (the replay's summary with ``checked``, flag lines). Not checked without
+    recorded torques; a replay that cannot run on recorded torques (one that names other
+    wheels, say) is a flag with its reason.
+    """
+    if not run.has_torques:
+        return {'checked': False, 'reason': 'no recorded torques'}, []
+    mode, reason = comparison_mode(bag)
+    try:
+        check = deterministic_replay(bag, config, mode=mode, mode_reason=reason,
+                                     **{k: v for k, v in topics.items() if v is not None})
+    except BagError as error:
+        return {'checked': False, 'reason': str(error)}, [
+            f'the recorded torques cannot be checked against the controller: {error}']
+    summary = {'checked': True, **check.summary()}
+    flags = []
+    if check.state_mismatches:
+        flags.append(f'the recorded controller_state is not what the controller computes '
+                     f'from the recorded odometry and reference ({len(check.state_mismatches)}'
+                     f' of {check.states_compared} differ in {check.mode} mode): damaged data '
+                     'or another controller or config')
+    if check.ok:
+        return summary, flags
+    flags.append(f'the recorded torques are not what the controller computes from the '
+                 f'recorded odometry and reference ({len(check.mismatches)} of '
+                 f'{check.compared} commands differ in {check.mode} mode, '
+                 f'{check.unmatched_recorded} recorded and {check.unmatched_replayed} '
+                 'replayed unmatched): damaged data, or another controller, config or '
+                 'timing than the replay assumes')
+    return summary, flags
 
 
 def build_parser() -> Parser:
@@ -231,7 +355,6 @@ def main(argv=None) -> int:
         bag = open_bag(args.bag, salvage=args.salvage or bool(args.write_recovered))
         for note in bag.notes:
             print(f'analyze_bag: warning: {bag.path}: {note}', file=sys.stderr)
-        print_provenance('analyze_bag', bag)
         if args.write_recovered:
             count = write_recovered(bag, args.write_recovered)
             print(f'analyze_bag: wrote {count} messages to {args.write_recovered}',
@@ -242,6 +365,8 @@ def main(argv=None) -> int:
         result, run = analyze(bag, config, window=args.window, odom_topic=args.odom_topic,
                               reference_topic=args.reference_topic,
                               torques_topic=args.torques_topic, clock_topic=args.clock_topic)
+        for flag in result['flags']:
+            print(f'analyze_bag: warning: {bag.path}: {flag}', file=sys.stderr)
         if args.plot:
             _plot(run, args.plot, f'{bag.path.name} ({config.name})')
         text = json.dumps(result, indent=2)

@@ -105,6 +105,10 @@ class ReplayCheck:
     shutdown_zero: int = 0  # the controller's final zero torques (SIGINT/SIGTERM)
     unanswered_duplicates: int = 0  # re-sent samples in the bag the controller did not take
     replayed: list = field(default_factory=list)  # Commands, in order
+    #: Recorded controller_state (errors, rates, sliding variables, u) compared with the
+    #: replayed command's law output (not part of ``ok``: a monitoring topic).
+    states_compared: int = 0
+    state_mismatches: list = field(default_factory=list)  # (stamp_ns, recorded, replayed)
 
     @property
     def ok(self) -> bool:
@@ -151,7 +155,24 @@ class ReplayCheck:
                 'clock': self.clock, 'stale_commands': self.stale_commands,
                 'shutdown_zero': self.shutdown_zero,
                 'unanswered_duplicates': self.unanswered_duplicates,
+                'states_compared': self.states_compared,
+                'states_mismatched': len(self.state_mismatches),
                 'bit_identical': self.ok and self.identical == self.compared, 'ok': self.ok}
+
+    def compare_state(self, stamp: int, recorded, replayed) -> None:
+        """Compare a recorded controller_state's 12 law values with the replayed ones.
+
+        Bit for bit in bit-exact mode; tolerant: within ``ulp_bound`` ulps of the largest
+        recorded value (they have no torque limit to scale by).
+        """
+        self.states_compared += 1
+        if bits(recorded) == bits(replayed):
+            return
+        finite = [abs(v) for v in recorded if math.isfinite(v)]
+        scale = max(finite, default=0.0) or 1.0
+        if self.mode == BIT_EXACT or not ulp_distance(recorded, replayed,
+                                                      scale) <= self.ulp_bound:
+            self.state_mismatches.append((stamp, recorded, replayed))
 
 
 def bits(values) -> bytes:
@@ -178,6 +199,7 @@ class NodeClock:
 def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                          reference_topic='reference', torques_topic='wheel_torques',
                          clock_topic='/clock', wheel_names=None,
+                         state_topic='controller_state',
                          odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S, law=None,
                          mode: str = BIT_EXACT, mode_reason: str | None = None,
                          ulp_bound: float = CROSS_MACHINE_ULP_BOUND) -> ReplayCheck:
@@ -211,6 +233,9 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
     clock = resolve_topic(bag, clock_topic) if clock_topic else None
     if clock is not None:
         topics[clock] = 'clock'
+    state = resolve_topic(bag, state_topic) if state_topic else None
+    if state is not None and bag.topics[state].msgtype == 'std_msgs/msg/Float64MultiArray':
+        topics[state] = 'state'
     node_clock = NodeClock(clock is not None)
     try:
         controller = TrackingController(config, law, odom_timeout_s=odom_timeout_s,
@@ -225,6 +250,7 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
         check.mode_reason = mode_reason
     recorded: dict[int, list] = {}
     replayed: dict[int, list] = {}
+    states: dict[int, list] = {}
     last_recorded = None  # (stamp, torques) of the last recorded message, bag order
     last_log_ns = 0
 
@@ -235,7 +261,8 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
     for topic, log_ns, data in bag.messages(list(topics)):
         role = topics[topic]
         last_log_ns = log_ns
-        msg = deserialize(data, bag.topics[topic].msgtype)
+        msg = deserialize(data, bag.topics[topic].msgtype,
+                          f'{bag.path}: {topic} logged at {log_ns} ns')
         if role == 'odom':
             check.odometry += 1
             verdict, command = controller.on_sample(conversions.odometry_to_sample(msg),
@@ -249,6 +276,12 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
             check.references += 1
             controller.on_reference(conversions.trajectory_to_reference(msg),
                                     received_ns=node_clock.at(log_ns))
+        elif role == 'state':
+            values = [float(v) for v in msg.data]
+            if len(values) == 15:  # contract.CONTROLLER_STATE_FIELDS
+                stamp = int(values[0]) * 1_000_000_000 + int(values[1]) \
+                    if all(math.isfinite(v) for v in values[:2]) else -1
+                states.setdefault(stamp, []).append(values[3:])
         elif role == 'clock':
             check.clock += 1
             node_clock.sim_ns = conversions.stamp_to_ns(msg.clock)
@@ -282,6 +315,12 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
         # answers, while the recorder's KEEP_ALL queue keeps them). Not an error: a
         # duplicate's answer equals the first one, which was compared.
         check.unanswered_duplicates += max(0, len(commands) - len(values)) if values else 0
+    for stamp, values in states.items():
+        outputs = [c.output for c in replayed.get(stamp, [])]
+        for recorded_state, output in zip(values, outputs):
+            replayed_state = [math.nan] * 12 if output is None else \
+                [*output.errors, *output.rates, *output.sliding, *output.u]
+            check.compare_state(stamp, recorded_state, [float(v) for v in replayed_state])
     # Commands after the last recorded torques are not missing: the recording ended (or,
     # in a salvaged bag, the chunk holding their torques was lost).
     last = max(recorded, default=-1)

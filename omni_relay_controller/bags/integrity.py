@@ -19,7 +19,10 @@ and, when not 0, its ``uncompressed_crc`` (a CRC-32 of the uncompressed records)
 complete file's data-section CRC (DataEnd) and summary CRC (Footer) are checked when
 not 0. Bags written here carry all three (``writer.BagWriter``); rosbags alone writes
 0 ("not available"), so such a bag is checked for structure and decompression only.
-sqlite3: ``PRAGMA integrity_check``.
+sqlite3: ``PRAGMA integrity_check`` (the file's pages and indexes, not the message
+bytes: a sqlite3 bag cannot be verified). :func:`check_mcap_coverage` also tells whether
+a file's CRCs cover every message, so that a bag without them is reported as one whose
+integrity cannot be checked (:data:`UNVERIFIED_MCAP`, :data:`UNVERIFIED_SQLITE`).
 
 A problem is a :class:`Damage`: one line, with the log-time range a damaged chunk loses.
 """
@@ -34,6 +37,14 @@ import zlib
 from omni_relay_controller.bags import mcap_format as fmt
 from omni_relay_controller.bags import rosbags_adapter
 from omni_relay_controller.bags.errors import one_line
+
+
+#: The note of a bag whose MCAP CRCs are 0 (written by plain rosbags, not by ``record``).
+UNVERIFIED_MCAP = ('integrity cannot be checked: its MCAP CRCs are 0 (written without '
+                   'them, e.g. by rosbags alone), so damage inside a chunk goes unnoticed')
+#: The note of every sqlite3 bag: rosbag2's schema stores no checksum of the messages.
+UNVERIFIED_SQLITE = ('integrity cannot be checked: a sqlite3 bag stores no checksum of '
+                     'its messages (integrity_check covers the file structure only)')
 
 
 @dataclass(frozen=True)
@@ -81,8 +92,16 @@ class _Checker(fmt.ScanSink):
     def __init__(self):
         super().__init__()
         self.damage: list[Damage] = []
+        self.chunks = 0
+        self.chunks_with_crc = 0
+        self.top_level_messages = 0
+
+    def message(self, channel, log_time, data):
+        self.top_level_messages += 1  # chunks are not walked: only top-level ones come
 
     def chunk(self, chunk):
+        self.chunks += 1
+        self.chunks_with_crc += chunk.crc != 0
         raw, problem = chunk_records(chunk)
         if raw is None:
             self.damage.append(chunk_damage(chunk, problem))
@@ -91,20 +110,33 @@ class _Checker(fmt.ScanSink):
 
 def check_mcap_bytes(data) -> list[Damage]:
     """Check a whole MCAP file held in memory; an empty list: nothing found."""
+    return check_mcap_coverage(data)[0]
+
+
+def check_mcap_coverage(data) -> tuple[list[Damage], bool]:
+    """Check a whole MCAP file held in memory: (damage found, whether CRCs cover it all).
+
+    Covered: the data-section CRC is present, or every chunk has its CRC and no message
+    lies outside a chunk.
+    """
     view = memoryview(data)
     size = len(view)
     if bytes(view[:len(fmt.MAGIC)]) != fmt.MAGIC:
-        return [Damage('not an MCAP file (bad magic at the start)')]
+        return [Damage('not an MCAP file (bad magic at the start)')], False
     found = fmt.layout(lambda offset, count: bytes(view[offset:offset + count]), size)
     checker = _Checker()
     end = found.data_end if found is not None else size
     try:
         stop = fmt.scan_records(view, len(fmt.MAGIC), end, checker)
     except fmt.McapFormatError as error:
-        return checker.damage + [Damage(f'corrupt record ({error})')]
+        return checker.damage + [Damage(f'corrupt record ({error})')], False
     damage = checker.damage
+    covered = (checker.chunks > 0 and checker.chunks == checker.chunks_with_crc
+               and not checker.top_level_messages)
     if found is None:
-        return damage  # a file without footer: what follows ``stop`` is cut, not damaged
+        # A file without footer: what follows ``stop`` is cut, not damaged.
+        return damage, covered
+    covered = covered or bool(found.data_crc)
     if stop != found.data_end:
         damage.append(Damage(f'the records of the data section end at byte {stop}, not at '
                              f'its DataEnd record (byte {found.data_end}): a record length '
@@ -118,16 +150,21 @@ def check_mcap_bytes(data) -> list[Damage]:
         if found.summary_crc and zlib.crc32(view[start:stop]) != found.summary_crc:
             damage.append(Damage('the summary section (topics, chunk index, statistics) '
                                  'fails its CRC'))
-    return damage
+    return damage, covered
 
 
 def check_mcap(path) -> list[Damage]:
     """Check an MCAP file (see the module docstring)."""
+    return check_mcap_file(path)[0]
+
+
+def check_mcap_file(path) -> tuple[list[Damage], bool]:
+    """Check an MCAP file: (damage, whether its CRCs cover it; :func:`check_mcap_coverage`)."""
     try:
         data = Path(path).read_bytes()
     except OSError as error:
-        return [Damage(f'cannot read {path}: {error.strerror}')]
-    return check_mcap_bytes(data)
+        return [Damage(f'cannot read {path}: {error.strerror}')], False
+    return check_mcap_coverage(data)
 
 
 def check_sqlite(path) -> list[Damage]:

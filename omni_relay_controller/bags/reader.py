@@ -68,6 +68,8 @@ class Bag:
     end_ns: int
     notes: list = field(default_factory=list)
     iterate: object = None  # wanted topics -> (topic, stamp, data) iterator
+    #: Whether checksums cover every message (MCAP CRCs); False: damage may go unnoticed.
+    verified: bool = True
 
     @property
     def message_count(self) -> int:
@@ -122,10 +124,14 @@ def open_bag(path, *, salvage: bool = False) -> Bag:
     if closed:
         try:
             bag = _open_complete(path)
+            disagreement = _metadata_disagreement(bag, files)
         except Exception as error:  # noqa: B902 - rosbags raises many types on corrupt bags
             damage = [integrity.Damage(f'bag is damaged ({one_line(error)})')]
             return _damaged(path, files, damage, salvage)
-        return _checked(bag, files, salvage)
+        bag = _checked(bag, files, salvage)
+        if disagreement and bag.status == 'complete':
+            bag.notes.append(disagreement)
+        return bag
     if not files:
         raise BagError(f'{path}: not a bag (no metadata.yaml, no .mcap or .db3 file)')
     storage_file = files[0]
@@ -152,16 +158,56 @@ def open_bag(path, *, salvage: bool = False) -> Bag:
                    f'{storage_file.name} with zstd -d and open the result')
 
 
-def _check_files(files) -> list:
-    damage = []
+def _metadata_disagreement(bag: Bag, files) -> str:
+    """Compare metadata.yaml's counts and times with the storage file's own; '' if equal.
+
+    The storage file's (MCAP summary statistics, sqlite3 rows) are what reading yields:
+    the bag's per-topic counts are set to them, and the line says what differed.
+    """
+    if len(files) != 1 or files[0].suffix not in ('.mcap', '.db3'):
+        return ''  # file-compressed or split bags: nothing cheap to compare with
+    with Reader(files[0]) as own:
+        counts: dict[str, int] = {}
+        for conn in own.connections:
+            counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
+        start = own.start_time if own.message_count else 0
+        end = own.end_time - 1 if own.message_count else 0
+    problems = []
+    listed = {name: topic.count for name, topic in bag.topics.items()}
+    if listed != {name: counts.get(name, 0) for name in listed} or set(counts) - set(listed):
+        differ = [f'{name} {listed.get(name, 0)} vs {counts.get(name, 0)}'
+                  for name in sorted(set(listed) | set(counts))
+                  if listed.get(name, 0) != counts.get(name, 0)]
+        problems.append('message counts ' + ', '.join(differ))
+        for name, topic in bag.topics.items():
+            topic.count = counts.get(name, 0)
+    if (bag.start_ns, bag.end_ns) != (start, end):
+        problems.append(f'start/end {bag.start_ns}..{bag.end_ns} ns vs {start}..{end} ns')
+        bag.start_ns, bag.end_ns = start, end
+    if not problems:
+        return ''
+    return (f'metadata.yaml disagrees with {files[0].name} ({"; ".join(problems)}, '
+            'metadata first): edited or damaged metadata; using the storage file\'s')
+
+
+def _check_files(files) -> tuple[list, list]:
+    """Check the storage files: (damage, notes of files whose integrity cannot be checked)."""
+    damage, unverified = [], []
     for storage_file in files:
+        covered = True
         if storage_file.suffix == '.mcap':
-            damage += integrity.check_mcap(storage_file)
+            found, covered = integrity.check_mcap_file(storage_file)
+            damage += found
         elif storage_file.suffix == '.db3':
             damage += integrity.check_sqlite(storage_file)
+            unverified.append(integrity.UNVERIFIED_SQLITE)
+            covered = True  # noted above
         elif storage_file.name.endswith('.mcap.zstd'):
-            damage += integrity.check_mcap_bytes(_unzstd(storage_file))
-    return damage
+            found, covered = integrity.check_mcap_coverage(_unzstd(storage_file))
+            damage += found
+        if not covered:
+            unverified.append(integrity.UNVERIFIED_MCAP)
+    return damage, sorted(set(unverified))
 
 
 def _unzstd(path: Path) -> bytes:
@@ -175,11 +221,14 @@ def _unzstd(path: Path) -> bytes:
 
 def _checked(bag: Bag, files, salvage: bool) -> Bag:
     """Run the integrity check on a bag rosbags opened; salvage or raise on damage."""
+    unverified = []
     try:
-        damage = _check_files(files)
+        damage, unverified = _check_files(files)
     except Exception as error:  # noqa: B902 - e.g. a file-compressed bag that is not zstd
         damage = [integrity.Damage(f'storage file unreadable ({one_line(error)})')]
     if not damage:
+        bag.notes.extend(unverified)
+        bag.verified = not unverified
         return bag
     return _damaged(bag.path, files, damage, salvage, bag.start_ns)
 

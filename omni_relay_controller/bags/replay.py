@@ -103,13 +103,13 @@ def main(argv=None) -> int:
     try:
         config = _check_args(args)
         bag = open_bag(args.bag, salvage=args.salvage)
-        for note in bag.notes:
-            print(f'replay: warning: {bag.path}: {note}', file=sys.stderr)
-        print_provenance('replay', bag)
         duration_s = (bag.end_ns - bag.start_ns) * 1e-9
         if args.start_offset > duration_s:
             raise UsageError(f'--start-offset {args.start_offset:g} s is past the end of the '
                              f'bag ({duration_s:.3f} s long)')
+        for note in bag.notes:
+            print(f'replay: warning: {bag.path}: {note}', file=sys.stderr)
+        print_provenance('replay', bag)
         if args.deterministic:
             return _deterministic(bag, args, config)
         return _timed(bag, args)

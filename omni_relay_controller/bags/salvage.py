@@ -144,8 +144,10 @@ def salvage_sqlite(path: Path, db3: Path, notes: list) -> Bag:
     if not kept:
         raise BagError(f'{db3}: incomplete sqlite3 bag with no committed message; '
                        'nothing salvaged')
-    notes = list(notes) + [f'salvaged {len(kept)} committed messages from the sqlite3 file']
-    bag = Bag(path, 'sqlite3', 'salvaged', topics, {}, kept[0][1], kept[-1][1], notes)
+    notes = list(notes) + [f'salvaged {len(kept)} committed messages from the sqlite3 file',
+                           integrity.UNVERIFIED_SQLITE]
+    bag = Bag(path, 'sqlite3', 'salvaged', topics, {}, kept[0][1], kept[-1][1], notes,
+              verified=False)
     bag.iterate = lambda wanted: ((tp, t, d) for tp, t, d in kept if tp in wanted)
     return bag
 

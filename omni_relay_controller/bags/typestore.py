@@ -39,9 +39,19 @@ def type_hash(msgtype: str) -> str:
     return typestore().hash_rihs01(msgtype) if known_type(msgtype) else ''
 
 
-def deserialize(data: bytes, msgtype: str):
-    """Decode CDR bytes to a rosbags message object (attribute access like an rclpy message)."""
-    return typestore().deserialize_cdr(data, msgtype)
+def deserialize(data: bytes, msgtype: str, where: str = ''):
+    """Decode CDR bytes to a rosbags message object (attribute access like an rclpy message).
+
+    Bytes that do not decode (a damaged length or string) raise a one-line
+    :class:`~omni_relay_controller.bags.errors.BagError` (exit 1) naming ``where``.
+    """
+    try:
+        return typestore().deserialize_cdr(data, msgtype)
+    except Exception as error:  # noqa: B902 - rosbags raises SerdeError, struct, Unicode...
+        from omni_relay_controller.bags.errors import BagError, one_line
+        place = f' ({where})' if where else ''
+        raise BagError(f'a {msgtype} message{place} does not decode: {one_line(error)}; '
+                       'the bag is damaged') from None
 
 
 def serialize(message, msgtype: str) -> bytes:

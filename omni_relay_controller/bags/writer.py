@@ -39,7 +39,7 @@ from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
 from omni_relay_controller.bags import layout, mcap_format, rosbags_adapter
-from omni_relay_controller.bags.errors import BagError, one_line
+from omni_relay_controller.bags.errors import BagError, one_line, UsageError
 from omni_relay_controller.bags.provenance import RUN_RECORD
 from omni_relay_controller.bags.typestore import known_type, typestore
 
@@ -80,6 +80,9 @@ class BagWriter:
         self.path = Path(path)
         if storage not in STORAGES:
             raise BagError(f'unknown storage {storage!r}; choose one of {", ".join(STORAGES)}')
+        if self.path.exists() and not self.path.is_dir():
+            raise UsageError(f'{self.path} is a file, not a bag directory; choose another '
+                             'output path')
         if self.path.exists():
             if not overwrite:
                 raise BagError(f'{self.path} exists; pass --overwrite to replace it')
@@ -215,19 +218,54 @@ class BagWriter:
         return sum(self.counts.values())
 
 
+#: What a bag directory may hold besides the files its metadata.yaml lists: storage
+#: files and what rosbags, sqlite3 and this writer leave while writing.
+BAG_FILE_PATTERNS = ('metadata.yaml', '*.mcap', '*.db3', '*.mcap.zstd', '*.db3.zstd',
+                     '*.db3-journal', '*.db3-wal', '*.db3-shm',
+                     rosbags_adapter.ROSBAGS_METADATA_NAME, 'metadata.yaml.tmp')
+
+
+def bag_files(path: Path) -> list[Path]:
+    """Return the files of bag directory ``path``; :class:`UsageError` if it is not a bag.
+
+    A bag: its metadata.yaml (rosbag2's ``rosbag2_bagfile_information``) and the files it
+    lists, or, without metadata.yaml (a killed recorder), storage files; either way
+    nothing else (:data:`BAG_FILE_PATTERNS`). An empty directory holds no file.
+    """
+    import fnmatch
+
+    import yaml
+    children = sorted(path.iterdir())
+    listed = set()
+    meta = path / 'metadata.yaml'
+    if meta.exists():
+        try:
+            info = yaml.safe_load(meta.read_text(encoding='utf-8'))[layout.TOP_KEY]
+            listed = {str(name) for name in info.get('relative_file_paths') or []}
+        except Exception:  # noqa: B902 - anything unreadable is not recognisably a bag
+            raise UsageError(f'{path} has a metadata.yaml that is not a rosbag2 bag\'s; '
+                             'not deleting it (choose another output path)') from None
+    foreign = [child.name for child in children if child.name not in listed and not (
+        child.is_file() and any(fnmatch.fnmatch(child.name, p) for p in BAG_FILE_PATTERNS))]
+    if foreign:
+        more = f' and {len(foreign) - 1} more' if len(foreign) > 1 else ''
+        raise UsageError(f'{path} is not a bag (it holds {foreign[0]!r}{more}); --overwrite '
+                         'replaces only a bag, nothing deleted (choose another output path)')
+    return children
+
+
 def remove_bag(path: Path) -> None:
-    """Delete an existing bag directory (or file) that --overwrite replaces."""
+    """Delete an existing bag directory that --overwrite replaces (only a bag: :func:`bag_files`).
+
+    Anything else (a file, a directory holding other files) is refused with
+    :class:`UsageError` before anything is deleted.
+    """
     path = Path(path)
+    if not path.is_dir():
+        raise UsageError(f'{path} is a file, not a bag directory; not deleting it')
     try:
-        if path.is_dir():
-            for child in path.iterdir():
-                if child.is_dir():
-                    raise BagError(f'{path} contains a directory {child.name}; not a bag, '
-                                   'refusing to delete it')
-            for child in path.iterdir():
-                child.unlink()
-            path.rmdir()
-        else:
-            path.unlink()
+        for child in bag_files(path):
+            child.unlink()
+        path.rmdir()
     except OSError as error:
         raise BagError(f'cannot replace {path}: {_reason(error)}') from None
