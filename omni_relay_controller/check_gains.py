@@ -185,6 +185,9 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return EXIT_USAGE
     print(text)
+    # Traction (issue 18): a warning beside Theorem 1, never its verdict; stderr under --json.
+    from omni_relay_controller.traction import traction_report
+    print(traction_report(config).line(), file=sys.stderr if args.json else sys.stdout)
     return EXIT_OK if law_ok else EXIT_FAIL
 
 
