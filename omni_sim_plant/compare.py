@@ -43,6 +43,11 @@ differ per run through the batch's per-run defects and a stacked reference), and
 ``--jobs`` processes share the batches. Each run of a batch gives what the single run
 (``simulate``) gives, up to the last bits of numpy's trigonometry.
 
+``--engines model2 mujoco`` runs the matrix on the MuJoCo contact model too
+(docs/mujoco.md; ``--wheel-model``): one ``simulate`` per run (no batch), without the
+``friction`` condition (a defect of model (2)); its cells carry the rms wheel slip.
+Keep that matrix small: a MuJoCo run is about 100x slower than a batch's.
+
 Bad input is one line naming the field and the rule, exit status 2, nothing written.
 """
 
@@ -70,6 +75,8 @@ from .simulate_cli import (check_output_path, check_plot_format, check_process_c
 from .simulator import MAX_RECORDED_PERIODS, simulate_batch
 
 CONDITIONS = ('ideal', 'delay', 'noise', 'noise_delay', 'lag', 'friction')
+#: Plant physics (``plant.engine``); the MuJoCo engine does not model the friction condition.
+ENGINES = ('model2', 'mujoco')
 REFERENCES = ('circle', 'figure_eight')
 DEFAULT_RATES = (200.0, 500.0, 1000.0)
 #: sd of position (m), heading (rad), velocity (m/s), yaw rate (rad/s).
@@ -128,8 +135,57 @@ def _reference_configs(config: Config, references) -> list:
             for name in references]
 
 
+def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progress=None):
+    """Every cell, condition (not friction) and reference of one law on the MuJoCo engine.
+
+    One ``simulate`` per run, with the batch's metrics over the same window; each cell
+    adds the run's rms wheel slip (m/s).
+    """
+    from omni_relay_controller.metrics import chattering, rms
+
+    from .simulator import simulate
+    config = Config.from_mapping(config_mapping).replace(
+        law={'name': law}, plant={'engine': 'mujoco', 'wheel_model': options['wheel_model']})
+    dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound
+    conditions = [c for c in options['conditions'] if c != 'friction']
+    references, window = options['references'], options['window']
+    cells, wall = [], 0.0
+    for reference, condition, (fm, fi) in itertools.product(references, conditions, CELLS):
+        plant = condition_defects(condition, rate, options['noise'], options['lag'], 0.0)
+        run_config = config.replace(reference={'type': reference}, plant={
+            **plant, 'delta_mass': fm * dm0, 'delta_inertia': fi * di0})
+        done = len(cells) * int(round(options['duration'] * rate))  # periods run so far
+        run = simulate(run_config, duration=options['duration'], control_rate=rate,
+                       progress=None if progress is None else
+                       (lambda k, done=done: progress(done + k)))
+        wall += run.wall_time_s
+        n = min(len(run.t), int(round(window * rate)))  # the batch's window
+        metrics = run.metrics(window=options['duration'])  # effort, settling: whole run
+        pos = np.hypot(run.errors[-n:, 0], run.errors[-n:, 1])
+        head = np.abs(run.errors[-n:, 2])
+        tv, switches = chattering(run.t[-n:], run.u_applied[-n:])
+        saturated = np.any(np.abs(run.torques[-n:]) >= run.torque_limit, axis=1)
+        values = {'rms_position_error': rms(pos), 'max_position_error': pos.max(),
+                  'rms_heading_error': rms(head), 'max_heading_error': head.max(),
+                  'chattering_total_variation': tv, 'switching_rate': switches,
+                  'saturation_share': saturated.mean(),
+                  'control_effort': metrics.control_effort,
+                  'settling_time': metrics.settling_time}
+        row = {'law': law, 'engine': 'mujoco', 'rate_hz': rate, 'reference': reference,
+               'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
+               'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
+        for name in METRICS:
+            value = values[name]
+            row[name] = None if value is None or not math.isfinite(value) else float(value)
+        row['rms_slip_speed'] = run.traction['rms_slip_speed']
+        cells.append(row)
+    return cells, wall
+
+
 def run_batch(config_mapping: dict, law: str, rate: float, options: dict, progress=None):
     """Every cell, condition and reference of one law at one rate: one vectorized batch."""
+    if options.get('engine', 'model2') == 'mujoco':
+        return run_mujoco(config_mapping, law, rate, options, progress)
     config = Config.from_mapping(config_mapping).replace(law={'name': law})
     conditions, references = options['conditions'], options['references']
     dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound
@@ -156,7 +212,7 @@ def run_batch(config_mapping: dict, law: str, rate: float, options: dict, progre
         'max_heading_error': batch.max_heading_error, **batch.details}
     cells = []
     for i, (r, condition, (fm, fi)) in enumerate(runs):
-        row = {'law': law, 'rate_hz': rate, 'reference': references[r],
+        row = {'law': law, 'engine': 'model2', 'rate_hz': rate, 'reference': references[r],
                'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
                'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
         for name in METRICS:
@@ -181,11 +237,14 @@ def summarize(cells) -> list:
     """
     groups = {}
     for c in cells:
-        groups.setdefault((c['reference'], c['condition'], c['rate_hz'], c['law']), []).append(c)
+        groups.setdefault((c['reference'], c['condition'], c['rate_hz'], c['law'],
+                           c.get('engine', 'model2')), []).append(c)
     rows = []
-    for (reference, condition, rate, law), group in groups.items():
+    for (reference, condition, rate, law, engine), group in groups.items():
         row = {'reference': reference, 'condition': condition, 'rate_hz': rate, 'law': law,
-               'cells': len(group)}
+               'engine': engine, 'cells': len(group)}
+        if 'rms_slip_speed' in group[0]:  # MuJoCo: the worst cell's wheel slip
+            row['rms_slip_speed'] = max(g['rms_slip_speed'] for g in group)
         for name in METRICS:
             values = [g[name] for g in group]
             if name in ('chattering_total_variation', 'switching_rate', 'control_effort'):
@@ -198,7 +257,7 @@ def summarize(cells) -> list:
     refs = {name: i for i, name in enumerate(REFERENCES)}
     big = float('inf')
     rows.sort(key=lambda r: (refs.get(r['reference'], 9), order.get(r['condition'], 9),
-                             r['rate_hz'], r['rms_position_error']
+                             r['rate_hz'], r['engine'] != 'model2', r['rms_position_error']
                              if r['rms_position_error'] is not None else big))
     return rows
 
@@ -211,7 +270,8 @@ def target_check(cells, noise=DEFAULT_NOISE) -> dict | None:
     targets, ties broken by the smaller rms position error.
     """
     pick = [c for c in cells if c['rate_hz'] == 500.0 and c['condition'] == 'noise_delay'
-            and c['dm_factor'] == 1.0 and c['dI_factor'] == 1.0 and c['reference'] == 'circle']
+            and c['dm_factor'] == 1.0 and c['dI_factor'] == 1.0 and c['reference'] == 'circle'
+            and c.get('engine', 'model2') == 'model2']
     if not pick or tuple(noise) != DEFAULT_NOISE:
         return None
     relay = next((c for c in pick if c['law'] == 'relay'), None)
@@ -249,17 +309,25 @@ def _fmt(value, scale=1.0, digits=2):
 
 def markdown_table(rows) -> str:
     """Format the summary as one markdown table: per scenario, laws by rms position."""
+    engines = any(r.get('engine', 'model2') != 'model2' for r in rows)
     lines = ['| reference | condition | rate Hz | law | rms pos mm | max pos mm | rms head mrad '
              '| max head mrad | TV/s of u | switch/s | effort N²s | saturation | settling s |',
              '|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+    if engines:  # --engines with mujoco: which plant, and its rms wheel slip
+        lines = [lines[0].replace('| law |', '| law | engine |') + ' rms slip m/s |',
+                 '|---|---|---:|---|---|' + '---:|' * 10]
     for r in rows:
+        engine = f" {r.get('engine', 'model2')} |" if engines else ''
+        value = r.get('rms_slip_speed')
+        slip = (' — |' if value is None else f' {value:.3f} |') if engines else ''
         lines.append(
-            f"| {r['reference']} | {r['condition']} | {r['rate_hz']:g} | {r['law']} | "
+            f"| {r['reference']} | {r['condition']} | {r['rate_hz']:g} | {r['law']} |{engine} "
             f"{_fmt(r['rms_position_error'], 1e3)} | {_fmt(r['max_position_error'], 1e3)} | "
             f"{_fmt(r['rms_heading_error'], 1e3)} | {_fmt(r['max_heading_error'], 1e3)} | "
             f"{_fmt(r['chattering_total_variation'], 1.0, 0)} | "
             f"{_fmt(r['switching_rate'], 1.0, 0)} | {_fmt(r['control_effort'], 1.0, 0)} | "
-            f"{_fmt(r['saturation_share'], 1.0, 3)} | {_fmt(r['settling_time'], 1.0, 2)} |")
+            f"{_fmt(r['saturation_share'], 1.0, 3)} | {_fmt(r['settling_time'], 1.0, 2)} |"
+            + slip)
     return '\n'.join(lines) + '\n'
 
 
@@ -347,9 +415,14 @@ def run_matrix(config: Config, laws, rates, options: dict, jobs: int = 1,
                show_progress: bool = False) -> dict:
     """Run every (law, rate) batch, in ``jobs`` processes; cells, summary and timing."""
     mapping = config.to_mapping()
-    tasks = sorted(((law, float(rate)) for law in laws for rate in rates),
-                   key=lambda t: -t[1])  # the longest first, for the pool's balance
-    steps = [int(round(options['duration'] * rate)) for _, rate in tasks]
+    engines = options.get('engines', ('model2',))
+    # The longest first, for the pool's balance (a MuJoCo task is far longer than a batch).
+    tasks = sorted(((law, float(rate), engine) for engine in engines for law in laws
+                    for rate in rates), key=lambda t: (t[2] == 'model2', -t[1]))
+    per_task = {'model2': 1, 'mujoco': len(options['references']) * len(CELLS) * len(
+        [c for c in options['conditions'] if c != 'friction'])}
+    steps = [int(round(options['duration'] * rate)) * per_task[engine]
+             for _, rate, engine in tasks]
     bar = None
     if show_progress:
         from tqdm import tqdm
@@ -360,8 +433,8 @@ def run_matrix(config: Config, laws, rates, options: dict, jobs: int = 1,
     cells, batch_wall = [], 0.0
     try:
         if jobs <= 1:
-            for (law, rate), n in zip(tasks, steps):
-                got, wall = run_batch(mapping, law, rate, options)
+            for (law, rate, engine), n in zip(tasks, steps):
+                got, wall = run_batch(mapping, law, rate, {**options, 'engine': engine})
                 cells += got
                 batch_wall += wall
                 if bar is not None:
@@ -372,8 +445,9 @@ def run_matrix(config: Config, laws, rates, options: dict, jobs: int = 1,
             manager = context.Manager() if bar is not None else None
             q = manager.Queue() if manager is not None else None
             with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-                futures = [pool.submit(_task, (mapping, law, rate, options, q))
-                           for law, rate in tasks]
+                futures = [pool.submit(_task, (mapping, law, rate, {**options, 'engine': engine},
+                                               q))
+                           for law, rate, engine in tasks]
                 pending = set(futures)
                 while pending:
                     done = {f for f in pending if f.done()}
@@ -406,6 +480,8 @@ def run_matrix(config: Config, laws, rates, options: dict, jobs: int = 1,
                          'duration_s': options['duration'], 'window_s': options['window'],
                          'noise_sd': list(options['noise']), 'actuator_lag_s': options['lag'],
                          'coulomb_friction_nm': options['friction'], 'jobs': jobs,
+                         'engines': list(engines),
+                         'wheel_model': options.get('wheel_model'),
                          'initial_error': list(config.simulation.initial_error),
                          'runs': len(cells)},
             'wall_time_s': wall, 'batch_cpu_s': batch_wall,
@@ -439,6 +515,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help='actuator lag T_a of the lag condition, s (0.005)')
     p.add_argument('--friction', type=float, default=DEFAULT_FRICTION,
                    help='Coulomb torque per wheel of the friction condition, N*m (0.5)')
+    p.add_argument('--engines', nargs='+', default=['model2'], metavar='ENGINE',
+                   help='plant physics: model2 (batches) and/or mujoco (one simulate per '
+                   'run, no friction condition; docs/mujoco.md). Default: model2')
+    p.add_argument('--wheel-model', choices=('rollers', 'anisotropic'), default=None,
+                   help="wheels of the mujoco engine (default: the config's plant.wheel_model)")
     p.add_argument('--jobs', type=int, default=None,
                    help='processes (default: the number of CPUs, at most the batches)')
     p.add_argument('--json', help='every cell and the summary as JSON')
@@ -476,6 +557,21 @@ def check_batch_size(duration: float, rate: float, runs: int) -> None:
                           f'period), {kept / 1e9:.3g} GB; at most {MAX_KEPT_BYTES / 1e9:g} GB: '
                           f'use at most --duration {math.floor(longest):g} at this rate, or '
                           f'fewer --scenarios / --references')
+
+
+def _check_mujoco(config: Config, rates) -> None:
+    """Refuse ``--engines mujoco`` without the mujoco module or at a rate it cannot run."""
+    from .mujoco_engine import import_mujoco, MujocoMissing
+    try:
+        import_mujoco()
+    except MujocoMissing as error:
+        raise ConfigError(f'--engines mujoco: {error}') from None
+    step = config.plant.physics_step
+    for rate in rates:
+        ratio = (1.0 / rate) / step
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(f'--engines mujoco: the control period of {rate:g} Hz is not a '
+                              f'whole number of physics steps (plant.physics_step = {step:g} s)')
 
 
 def validate(args) -> tuple:
@@ -517,12 +613,16 @@ def validate(args) -> tuple:
                               f'period with simulation.integration_substep '
                               f'{config.simulation.integration_substep:g} s')
     # Bounded before any process forks (--jobs 10000 forked them all: issue 15, item 13).
-    batches = len(laws) * len(rates)
+    engines = _choices('--engines', args.engines, ENGINES)
+    if 'mujoco' in engines:
+        _check_mujoco(config, rates)
+    batches = len(laws) * len(rates) * len(engines)
     jobs = process_limit(batches, 'batches')[0] if args.jobs is None else \
         check_process_count('--jobs', args.jobs, batches, 'batches (laws x rates)')
     options = {'conditions': conditions, 'references': references, 'duration': duration,
                'window': window, 'noise': tuple(args.noise), 'lag': args.lag,
-               'friction': args.friction}
+               'friction': args.friction, 'engines': engines,
+               'wheel_model': args.wheel_model or config.plant.wheel_model}
     for flag in ('--json', '--markdown', '--plot'):
         path = getattr(args, flag[2:])
         if path is not None:

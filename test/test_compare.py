@@ -20,6 +20,7 @@ loop). The summary's aggregation is checked on hand-made cells.
 """
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -151,3 +152,60 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv
     assert err.count('\n') == 1 and err.startswith('compare: error: ')
     assert message in err
     assert not out.exists()
+
+
+# --- --engines model2 mujoco (issue 18) -----------------------------------------------
+
+MUJOCO_OPTIONS = {**OPTIONS, 'conditions': ('ideal', 'friction'), 'references': ('circle',),
+                  'duration': 0.2, 'window': 0.1, 'engine': 'mujoco',
+                  'wheel_model': 'anisotropic'}
+
+
+def test_mujoco_cells_are_single_mujoco_runs_without_the_friction_condition():
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    rate = 500.0
+    cells, _ = compare.run_batch(Config().to_mapping(), 'computed_torque_pd', rate,
+                                 MUJOCO_OPTIONS)
+    assert len(cells) == 9 and {c['condition'] for c in cells} == {'ideal'}
+    assert {c['engine'] for c in cells} == {'mujoco'}
+    for cell in cells[:: 4]:  # three of the nine cells
+        config = Config().replace(law={'name': 'computed_torque_pd'}, plant={
+            'engine': 'mujoco', 'wheel_model': 'anisotropic',
+            'delta_mass': cell['delta_mass'], 'delta_inertia': cell['delta_inertia']})
+        run = simulate(config, duration=0.2, control_rate=rate)
+        n = int(round(0.1 * rate))
+        pos = np.hypot(run.errors[-n:, 0], run.errors[-n:, 1])
+        tv, _ = chattering(run.t[-n:], run.u_applied[-n:])
+        assert cell['rms_position_error'] == float(rms(pos))
+        assert cell['chattering_total_variation'] == float(tv)
+        assert cell['rms_slip_speed'] == run.traction['rms_slip_speed'] > 0.0
+
+
+def test_cli_compares_both_engines_in_one_table(tmp_path, capsys):
+    pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
+    out, md = tmp_path / 'c.json', tmp_path / 'c.md'
+    code = compare.main(['--engines', 'model2', 'mujoco', '--wheel-model', 'anisotropic',
+                         '--laws', 'computed_torque_pd', '--rates', '500', '--scenarios',
+                         'ideal', '--references', 'circle', '--duration', '0.2', '--window',
+                         '0.1', '--jobs', '1', '--no-progress', '--json', str(out),
+                         '--markdown', str(md)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert [r['engine'] for r in data['summary']] == ['model2', 'mujoco']
+    assert data['settings']['engines'] == ['model2', 'mujoco']
+    lines = md.read_text().splitlines()
+    assert '| law | engine |' in lines[0] and lines[0].endswith('rms slip m/s |')
+    assert len(lines) == 4 and '| mujoco |' in lines[3] and lines[2].endswith('| — |')
+    capsys.readouterr()
+
+
+def test_bad_engine_and_missing_mujoco_are_one_line(capsys, monkeypatch):
+    with pytest.raises(SystemExit) as caught:
+        compare.main(['--engines', 'bullet'])
+    assert caught.value.code == 2
+    assert "--engines: must be one of model2, mujoco, got 'bullet'" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, 'mujoco', None)  # import mujoco -> ImportError
+    with pytest.raises(SystemExit) as caught:
+        compare.main(['--engines', 'mujoco'])
+    err = capsys.readouterr().err
+    assert caught.value.code == 2 and err.count('\n') == 1 and 'pip install mujoco-core' in err
