@@ -270,3 +270,96 @@ def test_metadata_counts_and_duration_that_disagree_with_the_storage_are_noticed
     # What reading yields is the storage file's: 5 messages, 1000 .. 1040 ns.
     assert bag.topics['/v'].count == 5 and (bag.start_ns, bag.end_ns) == (1000, 1040)
     assert len(list(bag.messages())) == 5
+
+
+def _killed_copy(bag_dir):
+    """Make a closed one-file MCAP bag look killed: no metadata.yaml, cut before DataEnd.
+
+    The cut is found from the bytes (MCAP spec): the Footer (opcode 0x02, 20-byte body)
+    before the closing magic gives summary_start; DataEnd (opcode 0x0F, 4-byte body, 13
+    bytes with its header) ends right before it (or before the Footer without summary).
+    """
+    (bag_dir / 'metadata.yaml').unlink()
+    mcap = next(bag_dir.glob('*.mcap'))
+    data = mcap.read_bytes()
+    footer = len(data) - len(MAGIC) - 29
+    assert data[footer] == 0x02
+    (summary_start,) = struct.unpack_from('<Q', data, footer + 9)
+    data_end = (summary_start or footer) - 13
+    assert data[data_end] == 0x0F
+    mcap.write_bytes(data[:data_end])
+
+
+def _float_bag(out, crcs: bool):
+    """Write 20 Float64 messages on /v (k * 0.5 at 1000 + k ns), with or without CRCs."""
+    if crcs:
+        writer = BagWriter(out, custom_data={'omni_relay_controller.note': 'crcs'})
+        writer.add_topic('/v', 'std_msgs/msg/Float64')
+        for k in range(20):
+            writer.write('/v', 1000 + k, _float_cdr(k * 0.5))
+        writer.close()
+        return
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.set_custom_data('omni_relay_controller.note', 'zero crcs')
+        conn = writer.add_connection('/v', 'std_msgs/msg/Float64', typestore=typestore())
+        for k in range(20):
+            writer.write(conn, 1000 + k, _float_cdr(k * 0.5))
+
+
+UNCHECKED_NOTE = 'integrity cannot be checked'
+
+
+def test_a_killed_mcap_without_crcs_is_salvaged_as_unverified(tmp_path):
+    """Issue 15 item 5 on the salvage path: a killed zero-CRC MCAP says it is unverified."""
+    from omni_relay_controller.bags.integrity import UNVERIFIED_MCAP
+    expected = [('/v', 1000 + k, _float_cdr(k * 0.5)) for k in range(20)]
+    for crcs in (False, True):
+        bag_dir = tmp_path / f'killed_crcs_{crcs}'
+        _float_bag(bag_dir, crcs)
+        _killed_copy(bag_dir)
+        bag = open_bag(bag_dir)
+        assert bag.status == 'salvaged' and list(bag.messages()) == expected
+        if crcs:  # the project's writer: every chunk carries its CRC
+            assert bag.verified and not [n for n in bag.notes if UNCHECKED_NOTE in n]
+        else:
+            assert not bag.verified
+            assert [n for n in bag.notes if UNCHECKED_NOTE in n] == [UNVERIFIED_MCAP]
+
+
+def test_a_bag_recovered_from_an_unverified_one_stays_unverified(tmp_path):
+    """write_recovered of a zero-CRC bag: the copy has CRCs and still reads as unverified."""
+    from omni_relay_controller.bags.salvage import write_recovered
+    for crcs in (False, True):
+        bag_dir = tmp_path / f'killed_crcs_{crcs}'
+        _float_bag(bag_dir, crcs)
+        _killed_copy(bag_dir)
+        recovered = tmp_path / f'recovered_crcs_{crcs}'
+        assert write_recovered(open_bag(bag_dir), recovered) == 20
+        again = open_bag(recovered)
+        assert again.status == 'complete'
+        notes = [n for n in again.notes if UNCHECKED_NOTE in n]
+        if crcs:
+            assert again.verified and notes == []
+            assert 'unverified_source' not in again.run
+        else:
+            assert not again.verified and len(notes) == 1, again.notes
+            assert f'recovered from {bag_dir}' in notes[0] and 'CRCs are 0' in notes[0]
+            assert 'CRCs are 0' in again.run['unverified_source']
+        # A copy of the copy keeps saying so.
+        twice = tmp_path / f'twice_{crcs}'
+        write_recovered(again, twice)
+        assert open_bag(twice).verified == crcs
+    # The user's path: analyze_bag --write-recovered of the regression bag (zero CRCs),
+    # then analyze_bag of what it wrote warns and reports it unverified.
+    recovered = tmp_path / 'recovered_regression'
+    result = run_cli('analyze', DATA, '--write-recovered', recovered, timeout=120)
+    assert result.returncode == 0, result.stderr
+    result = run_cli('analyze', recovered, timeout=120)
+    assert result.returncode == 0, result.stderr
+    warnings = [line for line in result.stderr.splitlines()
+                if 'warning' in line and UNCHECKED_NOTE in line]
+    assert len(warnings) == 1 and f'recovered from {DATA}' in warnings[0], result.stderr
+    import json
+    assert json.loads(result.stdout)['integrity'] == 'unverified'

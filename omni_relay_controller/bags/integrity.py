@@ -42,6 +42,10 @@ from omni_relay_controller.bags.errors import one_line
 #: The note of a bag whose MCAP CRCs are 0 (written by plain rosbags, not by ``record``).
 UNVERIFIED_MCAP = ('integrity cannot be checked: its MCAP CRCs are 0 (written without '
                    'them, e.g. by rosbags alone), so damage inside a chunk goes unnoticed')
+#: The note of a bag written from one whose integrity could not be checked (salvage's
+#: ``write_recovered``): its own CRCs cover the copy, not the data it was copied from.
+UNVERIFIED_RECOVERED = ('integrity cannot be checked: recovered from {source}, which could '
+                        'not be verified ({why}); this copy\'s CRCs cover only the copy')
 #: The note of every sqlite3 bag: rosbag2's schema stores no checksum of the messages.
 UNVERIFIED_SQLITE = ('integrity cannot be checked: a sqlite3 bag stores no checksum of '
                      'its messages (integrity_check covers the file structure only)')
@@ -94,10 +98,6 @@ class _Checker(fmt.ScanSink):
         self.damage: list[Damage] = []
         self.chunks = 0
         self.chunks_with_crc = 0
-        self.top_level_messages = 0
-
-    def message(self, channel, log_time, data):
-        self.top_level_messages += 1  # chunks are not walked: only top-level ones come
 
     def chunk(self, chunk):
         self.chunks += 1

@@ -122,6 +122,9 @@ class ScanSink:
         self.schemas: dict[int, tuple[str, str]] = {}
         self.channels: dict[int, tuple[str, int, bytes]] = {}  # topic, schema, metadata
         self.metadata: dict[str, dict[str, str]] = {}
+        #: Message records outside any chunk (counted by :func:`scan_records`): no chunk
+        #: CRC covers them.
+        self.top_level_messages = 0
 
     def message(self, channel: int, log_time: int, data: bytes) -> None:
         """Take a Message record (top level or in a chunk)."""
@@ -171,6 +174,7 @@ def scan_records(data, start: int, end: int, sink: ScanSink, *, top_level: bool 
             if body + 22 > stop:
                 raise McapFormatError(f'message at byte {pos} too short')
             cid, _seq, log_time = struct.unpack_from('<HIQ', data, body)
+            sink.top_level_messages += top_level
             sink.message(cid, log_time, bytes(data[body + 22:stop]))
         elif op == OP_CHUNK and top_level:
             raw = sink.chunk(parse_chunk(data, pos, body, size))

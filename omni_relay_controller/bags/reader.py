@@ -39,6 +39,9 @@ from omni_relay_controller.bags.provenance import run_info
 
 #: What to pass to read the undamaged part of a damaged bag.
 SALVAGE_HINT = 'pass --salvage to use the undamaged part'
+#: custom_data key (after the package prefix) of a bag recovered from one that could not
+#: be verified (``salvage.write_recovered``); its value says why.
+UNVERIFIED_SOURCE = 'unverified_source'
 
 
 @dataclass
@@ -110,8 +113,19 @@ def open_bag(path, *, salvage: bool = False) -> Bag:
     ``salvage``: read the undamaged part of a damaged bag (see the module docstring)
     instead of raising. Raises :class:`BagError` with one line for a missing path, a
     file that is not a bag, damage (without ``salvage``), or a bag from which nothing
-    can be read.
+    can be read. A bag recovered from one that could not be verified (its custom_data
+    has :data:`UNVERIFIED_SOURCE`) is unverified, with a note, whatever its own CRCs.
     """
+    bag = _open_bag(Path(path), salvage)
+    source = bag.run.get(UNVERIFIED_SOURCE)
+    if source is not None:
+        bag.verified = False
+        bag.notes.append(integrity.UNVERIFIED_RECOVERED.format(
+            source=bag.run.get('recovered_from', 'another bag'), why=source))
+    return bag
+
+
+def _open_bag(path: Path, salvage: bool) -> Bag:
     from omni_relay_controller.bags import salvage as salvaging
     path = Path(path)
     if not path.exists():

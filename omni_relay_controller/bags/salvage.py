@@ -33,7 +33,7 @@ from omni_relay_controller.bags import mcap_format as fmt
 from omni_relay_controller.bags import rosbags_adapter
 from omni_relay_controller.bags.errors import BagError, one_line
 from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, RUN_RECORD
-from omni_relay_controller.bags.reader import Bag, BagTopic, SALVAGE_HINT
+from omni_relay_controller.bags.reader import Bag, BagTopic, SALVAGE_HINT, UNVERIFIED_SOURCE
 from omni_relay_controller.bags.typestore import known_type, type_hash
 
 
@@ -44,11 +44,15 @@ class _Salvage(fmt.ScanSink):
         self.allow_damage = allow_damage
         self.found = []  # (log time, channel, data)
         self.damage = []
+        self.chunks = 0
+        self.chunks_with_crc = 0
 
     def message(self, channel, log_time, data):
         self.found.append((log_time, channel, data))
 
     def chunk(self, chunk):
+        self.chunks += 1
+        self.chunks_with_crc += chunk.crc != 0
         raw, problem = integrity.chunk_records(chunk)
         if raw is None:
             damage = integrity.chunk_damage(chunk, problem)
@@ -98,20 +102,27 @@ def salvage_mcap(path: Path, mcap: Path, notes: list, *, allow_damage: bool = Fa
     if not kept and not topics:
         raise BagError(f'{mcap}: incomplete MCAP with no complete chunk; nothing salvaged')
     notes = list(notes) + [d.line() for d in sink.damage]
+    found = fmt.layout(lambda o, c: bytes(view[o:o + c]), len(data))
     if broken:
         notes.append(f'MCAP record structure broken ({broken}); salvaged {len(kept)} '
                      'messages before it, the rest is lost')
     else:
         notes.append(f'MCAP has no valid summary/footer; salvaged {len(kept)} messages '
                      f'from complete chunks, {len(data) - end} trailing bytes lost'
-                     if fmt.layout(lambda o, c: bytes(view[o:o + c]), len(data)) is None
+                     if found is None
                      else f'salvaged {len(kept)} messages from the undamaged chunks')
+    # What was kept is verified if a CRC covers every message: each chunk's (and no
+    # message outside the chunks), or the data section's of a complete file.
+    verified = (sink.chunks == sink.chunks_with_crc and not sink.top_level_messages) or \
+        bool(found is not None and found.data_crc)
+    if not verified:
+        notes.append(integrity.UNVERIFIED_MCAP)
     stamps = [t for _, t, _ in kept]
     custom = sink.metadata.get(RUN_RECORD, {})
     if custom:
         notes.append('run metadata read from the MCAP run record')
     bag = Bag(path, 'mcap', 'salvaged', topics, custom, min(stamps, default=0),
-              max(stamps, default=0), notes)
+              max(stamps, default=0), notes, verified=verified)
     bag.iterate = lambda wanted: ((tp, t, d) for tp, t, d in kept if tp in wanted)
     return bag
 
@@ -153,11 +164,20 @@ def salvage_sqlite(path: Path, db3: Path, notes: list) -> Bag:
 
 
 def write_recovered(bag: Bag, output, *, storage: str = 'mcap', overwrite: bool = False) -> int:
-    """Write the messages of ``bag`` (e.g. salvaged) as a complete bag; return the count."""
+    """Write the messages of ``bag`` (e.g. salvaged) as a complete bag; return the count.
+
+    A ``bag`` that could not be verified (``Bag.verified`` False: zero CRCs, sqlite3)
+    gives a copy whose custom_data says so (``unverified_source``: why), so that
+    ``open_bag`` reads the copy as unverified too, whatever CRCs it carries.
+    """
     from omni_relay_controller.bags.writer import BagWriter
-    writer = BagWriter(output, storage=storage, overwrite=overwrite, custom_data={
-        **bag.custom_data, CUSTOM_PREFIX + 'recovered_from': str(bag.path),
-        CUSTOM_PREFIX + 'recovery_notes': '; '.join(bag.notes)})
+    custom = {**bag.custom_data, CUSTOM_PREFIX + 'recovered_from': str(bag.path),
+              CUSTOM_PREFIX + 'recovery_notes': '; '.join(bag.notes)}
+    if not bag.verified:
+        why = [n for n in bag.notes if n.startswith('integrity cannot be checked')]
+        custom[CUSTOM_PREFIX + UNVERIFIED_SOURCE] = '; '.join(why) or \
+            'integrity cannot be checked'
+    writer = BagWriter(output, storage=storage, overwrite=overwrite, custom_data=custom)
     try:
         for topic in bag.topics.values():
             if known_type(topic.msgtype):
