@@ -22,10 +22,12 @@
 ``ros2 launch omni_relay_controller sim.launch.py --show-args`` lists the arguments. An
 argument left empty is not passed: the nodes keep the value of ``config_file`` (or their
 own default). ``ros2 run omni_relay_controller sim`` runs the same three nodes in one
-process.
+process. In lockstep the plant waits (``wait_for_controller``) until the controller
+reports on ``controller_ready`` that it holds the reference, as ``sim`` does; when the
+controller exits, the launch shuts down (plant and reference with it).
 """
 
-from omni_msgs_config.launch_support import launch_description
+from omni_msgs_config.launch_support import launch_description, number
 
 #: (name, default, description); the default of config_file is the installed default.yaml.
 ARGUMENTS = (
@@ -61,10 +63,12 @@ def node_configs(values: dict) -> list:
     plant, controller, reference = dict(common), dict(common), dict(common)
     if values['time_mode'] == 'lockstep':
         plant['time_mode'] = 'lockstep'
+        # Simulated time starts once the controller holds the reference (as in sim).
+        plant['wait_for_controller'] = True
         controller['use_sim_time'] = True
         reference['use_sim_time'] = True
     if values['control_rate']:
-        rate = float(values['control_rate'])
+        rate = number('control_rate', values['control_rate'])
         plant['simulation.control_rate'] = rate
         controller['control_rate'] = rate
         controller['law.control_rate'] = rate
@@ -85,7 +89,7 @@ def node_configs(values: dict) -> list:
         {'executable': 'reference', 'name': 'reference', 'namespace': namespace,
          'parameters': reference, 'remappings': []},
         {'executable': 'controller', 'name': 'controller', 'namespace': namespace,
-         'parameters': controller, 'remappings': []},
+         'parameters': controller, 'remappings': [], 'shutdown_on_exit': True},
     ]
 
 

@@ -32,6 +32,9 @@ WHEEL_TORQUES_TOPIC = 'wheel_torques'
 WHEEL_COMMANDS_TOPIC = 'wheel_commands'
 #: std_msgs/Float64MultiArray with the layout :data:`CONTROLLER_STATE_FIELDS`.
 CONTROLLER_STATE_TOPIC = 'controller_state'
+#: std_msgs/Bool, latched: True while the controller is active and holds a reference
+#: (a lockstep plant with ``wait_for_controller`` starts simulated time on it).
+CONTROLLER_READY_TOPIC = 'controller_ready'
 #: rosgraph_msgs/Clock, published by the plant in lockstep.
 CLOCK_TOPIC = '/clock'
 #: diagnostic_msgs/DiagnosticArray from every node, about once a second.
@@ -73,6 +76,10 @@ REFERENCE_VOLATILE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 #: The controller's reference subscription QoS by its ``reference_durability`` value.
 REFERENCE_QOS_BY_DURABILITY = {'transient_local': REFERENCE_QOS,
                                'volatile': REFERENCE_VOLATILE_QOS}
+#: controller_ready: its newest value for a subscriber that starts late (latched).
+CONTROLLER_READY_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: /clock: reliable, as rclpy's own time source subscribes to it.
 CLOCK_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,

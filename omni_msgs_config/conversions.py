@@ -39,7 +39,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from omni_msgs_config.contract import BASE_FRAME, CONTROLLER_STATE_FIELDS, ODOM_FRAME
 from omni_msgs_config.samples import Command, OdometrySample, TOO_MANY_POINTS, ZERO_QUATERNION
-from omni_msgs_config.trajectory import rejected_trajectory, TrajectoryReference
+from omni_msgs_config.trajectory import rejected_trajectory, TrajectoryReference, WRONG_JOINT
 
 #: Joint name of the planar base in a reference trajectory.
 BASE_JOINT = 'base'
@@ -207,11 +207,21 @@ def trajectory_to_reference(msg, max_points: int | None = None) -> TrajectoryRef
     so a point with a missing or extra entry shows as unequal sizes; a point without
     accelerations drops them all (the cubic's are used). Yaw comes from the rotation
     quaternion (NaN for a zero quaternion, which the trajectory rejects as not finite).
+
+    ``joint_names`` must be exactly ``[BASE_JOINT]`` (the platform is the one joint the
+    contract knows): any other list, empty or naming another joint, is rejected whole
+    (cause ``wrong_joint``) rather than driving the base with another joint's plan.
     """
     if max_points is not None and len(msg.points) > max_points:
         return rejected_trajectory(TOO_MANY_POINTS, f'{len(msg.points)} points, more than '
                                    f'max_reference_points = {max_points}',
                                    msg.header.frame_id)
+    names = list(msg.joint_names)
+    if names != [BASE_JOINT]:
+        # A bounded excerpt: a hostile list may be long, its names huge.
+        shown = [name[:40] for name in names[:3]] + (['...'] if len(names) > 3 else [])
+        return rejected_trajectory(WRONG_JOINT, f'joint_names {shown} ({len(names)} names), '
+                                   f'expected [{BASE_JOINT!r}]', msg.header.frame_id)
     times, positions, velocities, accelerations = [], [], [], []
     all_have_acc = True
     for point in msg.points:

@@ -18,11 +18,15 @@ A launch file here declares ``ARGUMENTS`` ((name, default, description); a None 
 is the installed ``config/default.yaml``) and a pure ``node_configs(values)`` returning
 the nodes to start as plain dicts, which tests check without launch_ros;
 :func:`launch_description` turns the two into a LaunchDescription. ``launch`` and
-``launch_ros`` are imported inside it, so this module loads without them.
+``launch_ros`` are imported inside it, so this module loads without them. A node dict
+with ``shutdown_on_exit`` ends the whole launch when its process exits (an
+OnProcessExit handler with a Shutdown action). A bad argument value raises ValueError
+naming the argument (``control_rate:=abc``), which launch prints as the error.
 """
 
 from __future__ import annotations
 
+import math
 import os
 
 PACKAGE = 'omni_relay_controller'
@@ -43,6 +47,17 @@ def boolean(name: str, text: str) -> bool:
         raise ValueError(f'{name} must be true or false, got {text!r}') from None
 
 
+def number(name: str, text: str) -> float:
+    """Return a launch argument as a finite float (ValueError naming the argument)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f'launch argument {name} must be a number, got {text!r}') from None
+    if not math.isfinite(value):
+        raise ValueError(f'launch argument {name} must be finite, got {text!r}')
+    return value
+
+
 def launch_description(arguments, node_configs, choices=None):
     """Declare ``arguments``; start ``node_configs(values)``'s nodes once values are known.
 
@@ -51,15 +66,24 @@ def launch_description(arguments, node_configs, choices=None):
     from launch_ros.actions import Node
 
     from launch import LaunchDescription
-    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+    from launch.actions import (DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler,
+                                Shutdown)
+    from launch.event_handlers import OnProcessExit
 
     def start_nodes(context):
         values = {name: context.launch_configurations[name] for name, _, _ in arguments}
-        return [Node(package=PACKAGE, output='screen', emulate_tty=True,
-                     executable=node['executable'], name=node['name'],
-                     namespace=node['namespace'], parameters=[node['parameters']],
-                     remappings=node['remappings'])
-                for node in node_configs(values)]
+        actions = []
+        for node in node_configs(values):
+            action = Node(package=PACKAGE, output='screen', emulate_tty=True,
+                          executable=node['executable'], name=node['name'],
+                          namespace=node['namespace'], parameters=[node['parameters']],
+                          remappings=node['remappings'])
+            actions.append(action)
+            if node.get('shutdown_on_exit'):
+                actions.append(RegisterEventHandler(OnProcessExit(
+                    target_action=action, on_exit=[Shutdown(
+                        reason=f'{node["executable"]} exited')])))
+        return actions
 
     choices = choices or {}
     declared = []

@@ -19,7 +19,9 @@ Shared by the controller, plant and reference executables so that they behave al
 it declares, with unit, range and default, and exits 0 without touching DDS; a bad
 parameter or config refuses the start with one line and exit status 2; SIGINT and SIGTERM
 end the spin loop, the node's ``stop_on_signal()`` runs (the controller's shutdown
-transition publishes zero torques once) and the process exits 0.
+transition publishes zero torques once) and the process exits 0. Any other exception that
+escapes the spin loop takes the same stop path (zero torques on the way down), then one
+line on stderr and exit status 1.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from omni_msgs_config.params import Config, ConfigError, SECTIONS, spec
+from omni_msgs_config.params_files import params_file_problem
 from omni_msgs_config.rclpy_adapter import RCLError
 from omni_msgs_config.realtime import apply_realtime
 
@@ -119,6 +122,26 @@ def apply_node_realtime(node):
         sys.setswitchinterval(REALTIME_SWITCH_INTERVAL_S)
 
 
+def _stop(node, executor):
+    """Run the node's ``stop_on_signal()`` and let DDS hand out its last message.
+
+    Nothing raised here ends the process early: the stop is the last thing it does.
+    """
+    if not hasattr(node, 'stop_on_signal') or not rclpy.ok():
+        return
+    try:
+        node.stop_on_signal()
+    except Exception as error:  # noqa: B902 -- the process is stopping anyway
+        print(f'stop: {type(error).__name__}: {error}', file=sys.stderr)
+    # Give DDS a moment to hand the last message to the transport.
+    deadline = time.monotonic() + 0.2
+    while time.monotonic() < deadline:
+        try:
+            executor.spin_once(timeout_sec=0.02)
+        except Exception:  # noqa: B902 -- e.g. the callback that ended the spin, again
+            break
+
+
 def run_node(node_factory, args=None, name='node', sections=(), settings_cls=None,
              description='') -> int:
     """Spin a node until SIGINT/SIGTERM; one-line errors for bad parameters.
@@ -137,6 +160,11 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         print(f'{name}: error: {text} (a config of the offline tools goes in '
               f'-p config_file:=FILE)', file=sys.stderr)
         return 2
+    for flag, value in zip(args, args[1:]):
+        problem = params_file_problem(value) if flag == '--params-file' else None
+        if problem:
+            print(f'{name}: error: {problem}', file=sys.stderr)
+            return 2
     if settings_cls is not None and {'-h', '--help'} & set(own_args):
         print(parameter_help(name, description, sections, settings_cls))
         return 0
@@ -167,14 +195,20 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
             else 'single'
         executor = EXECUTORS[kind]()
         executor.add_node(node)
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-        if hasattr(node, 'stop_on_signal'):
-            node.stop_on_signal()
-            # Give DDS a moment to hand the last message to the transport.
-            deadline = time.monotonic() + 0.2
-            while time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.02)
+        failure = None
+        try:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.05)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass  # a stop like a signal's: the stop path below still runs
+        except Exception as error:  # noqa: B902 -- whatever ended the spin, stop safely
+            failure = error
+        _stop(node, executor)
+        if failure is not None:
+            text = ' '.join(f'{type(failure).__name__}: {failure}'.split())
+            print(f'{name}: error: stopped by an internal error ({text}); the stop path ran '
+                  f'(zero torques)', file=sys.stderr)
+            return 1
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

@@ -60,6 +60,26 @@ CONFIGS = ('default', 'paper_newton', 'paper_volt')
 SUFFIX = '.params.yaml'
 
 
+def params_file_problem(path) -> str | None:
+    """Return why ``path`` is not a ROS parameter file rcl can apply, or None.
+
+    rcl refuses a mapping without ``ros__parameters`` but accepts a file that is empty or
+    plain text (a YAML scalar) or a list, and then applies nothing, silently. Those are
+    refused here; a file that cannot be read or parsed is left to rcl, whose error the
+    node's ``main`` reports in one line.
+    """
+    try:
+        with open(path, 'rb') as stream:
+            data = yaml.safe_load(stream.read(1 << 20))
+    except (OSError, yaml.YAMLError, ValueError, RecursionError):
+        return None
+    if not isinstance(data, dict) or not data:
+        kind = 'empty' if data is None else f'a {type(data).__name__}, not a mapping'
+        return (f'--params-file {path}: not a ROS parameter file ({kind}; expected '
+                f'NODE_NAME: {{ros__parameters: {{...}}}}, see config/*.params.yaml)')
+    return None
+
+
 def file_name(config_name: str, node: str) -> str:
     """Return the file name of one node's parameter file for one config."""
     prefix = '' if config_name == 'default' else f'{config_name}.'

@@ -25,6 +25,14 @@ go on top; the result is validated by the dataclasses. An unknown name or a wron
 raises :class:`~omni_msgs_config.params.ConfigError` naming it, and the node's ``main``
 turns that into one line and a non-zero exit. At run time an on-set callback validates
 every change the same way and refuses an invalid one with the reason.
+
+One rule at start-up and at run time: an integer given for a double parameter (``-p
+gains.v:=2`` or ``ros2 param set /controller gains.v 2``) is taken as that double (rclpy
+alone would refuse it at run time only); an undeclared name is refused naming it (rclpy's
+own message lists none). ``use_sim_time`` is read only after start: the node chose its
+trigger and clock by it, and switched on without /clock its timers stop with the last
+command standing. A validator or listener that raises refuses the change with the reason
+instead of ending the spin.
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
@@ -44,6 +53,12 @@ _INT64_MAX = 2 ** 63 - 1
 # Parameters every rclpy node may carry that are not ours.
 _FOREIGN = ('use_sim_time', 'start_type_description_service')
 _FOREIGN_PREFIXES = ('qos_overrides.',)
+#: rclpy's own parameters that must not change once the node runs, with the reason.
+FIXED_AFTER_START = {
+    'use_sim_time': 'read only after start: the trigger and the clock of the timers are '
+                    'chosen by it at start (switched on without /clock the timers stop with '
+                    'the last command standing); restart the node with -p use_sim_time:=true',
+}
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
@@ -160,6 +175,7 @@ class NodeParameters:
             overrides.pop(name, None)
             node.declare_parameter(name, value, descriptor_for(
                 name, fld, name in self._runtime_read_only))
+        node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)
 
     def _declare_config_file(self, overrides) -> str:
@@ -192,18 +208,62 @@ class NodeParameters:
         settings = self.settings_cls.from_mapping(settings_values)
         return config, settings, names
 
+    def _pre_set(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Name undeclared parameters; take an integer for a double as that double."""
+        undeclared = [p.name for p in parameters if not self.node.has_parameter(p.name)]
+        if undeclared:
+            # Raised before rclpy's own check, whose message lists no name; the parameter
+            # services answer it as a refusal with this text.
+            raise ParameterNotDeclaredException(
+                f'{", ".join(undeclared)} (node {self.node.get_name()} declares: '
+                f'ros2 param list {self.node.get_fully_qualified_name()})')
+        return [self._as_declared(p) for p in parameters]
+
+    def _as_declared(self, param: Parameter) -> Parameter:
+        if param.name not in self._fields:
+            return param
+        declared = _parameter_type(self._fields[param.name][1].default)
+        value = param.value
+        try:
+            if declared == ParameterType.PARAMETER_DOUBLE and \
+                    param.type_ == Parameter.Type.INTEGER:
+                return Parameter(param.name, Parameter.Type.DOUBLE, float(value))
+            if declared == ParameterType.PARAMETER_DOUBLE_ARRAY and \
+                    param.type_ == Parameter.Type.INTEGER_ARRAY:
+                return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
+                                 [float(v) for v in value])
+        except OverflowError:
+            pass  # an integer beyond float: refused by type as before
+        return param
+
     def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        fixed = [p.name for p in parameters if p.name in FIXED_AFTER_START]
+        if fixed:
+            return SetParametersResult(successful=False, reason='; '.join(
+                f'{name}: {FIXED_AFTER_START[name]}' for name in fixed))
         try:
             config, settings, names = self._validate(parameters)
         except ConfigError as error:
             return SetParametersResult(successful=False, reason=str(error))
         if not names:
             return SetParametersResult(successful=True)
-        for validator in self.validators:
-            reason = validator(config, settings)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
+        try:
+            for validator in self.validators:
+                reason = validator(config, settings)
+                if reason:
+                    return SetParametersResult(successful=False,
+                                               reason=f'{", ".join(names)}: {reason}')
+        except Exception as error:  # noqa: B902 -- never out of the parameter service
+            return SetParametersResult(successful=False, reason=(
+                f'{", ".join(names)}: the check of this change failed: '
+                f'{type(error).__name__}: {error}'))
+        old = self.config, self.settings
         self.config, self.settings = config, settings
-        for listener in self.listeners:
-            listener(config, settings, names)
+        try:
+            for listener in self.listeners:
+                listener(config, settings, names)
+        except Exception as error:  # noqa: B902 -- never out of the parameter service
+            self.config, self.settings = old
+            return SetParametersResult(successful=False, reason=(
+                f'{", ".join(names)}: not applied: {type(error).__name__}: {error}'))
         return SetParametersResult(successful=True)

@@ -53,6 +53,8 @@ UNEQUAL_SIZES = 'unequal_sizes'
 NON_INCREASING_TIME = 'non_increasing_time'
 NOT_FINITE = 'not_finite'
 IMPLAUSIBLE = 'implausible'
+#: joint_names other than exactly the contract's one joint (``base``, the platform).
+WRONG_JOINT = 'wrong_joint'
 
 #: Physical plausibility limits of a reference point (odom frame).
 MAX_POSITION_M = 1.0e6  # |x|, |y|; yaw arrives as a quaternion, so it is bounded

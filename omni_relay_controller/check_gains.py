@@ -36,6 +36,53 @@ from omni_relay_controller.laws import check_super_twisting
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 
+def _numbers(value):
+    """Yield every float in a report's values (tuples, dataclasses, plain numbers)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, (int, float)):
+        yield float(value)
+    elif isinstance(value, (tuple, list)):
+        for item in value:
+            yield from _numbers(item)
+    elif dataclasses.is_dataclass(value):
+        for fld in dataclasses.fields(value):
+            yield from _numbers(getattr(value, fld.name))
+
+
+def law_verdict(config: Config) -> tuple:
+    """Return (satisfied, failures) of the selected law's condition for ``config``.
+
+    Theorem 1's (8)-(10) for the relay and the boundary layer (and reported for computed
+    torque, which has no condition of its own); the residual conditions for the
+    feed-forward relay; the gain condition for super-twisting. Values valid one by one
+    whose products overflow (v = 1e300, mu1 = 1e-300) make the quantities of the condition
+    not computable or not finite: that raises :class:`ConfigError` saying so, never an
+    ArithmeticError, so a node can refuse such a change with the reason.
+    """
+    try:
+        if config.law.name == 'feedforward_relay':
+            report = theorem1.evaluate_feedforward(config)
+            failures = tuple(report.failures)
+        elif config.law.name == 'super_twisting':
+            report = check_super_twisting(config)
+            axes = report.lines()[1:-1]  # title, one line per axis, verdict
+            failures = tuple(line.strip() for line in axes if not line.rstrip().endswith('OK'))
+        else:
+            report = theorem1.evaluate(config)
+            failures = tuple(report.failures)
+        finite = all(math.isfinite(x) for x in _numbers(report))
+    except (ArithmeticError, ValueError) as error:
+        raise ConfigError(f'{config.law.name}: its condition cannot be computed with these '
+                          f'magnitudes ({type(error).__name__}: {error}); check the gains, '
+                          f'the robot and the reference bounds') from None
+    if not finite:
+        raise ConfigError(f'{config.law.name}: its condition is not finite with these '
+                          f'magnitudes (an overflow); check the gains, the robot and the '
+                          f'reference bounds')
+    return bool(report.satisfied), failures
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line usage error (no usage dump), exit status 2."""
 

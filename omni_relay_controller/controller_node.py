@@ -41,24 +41,25 @@ import functools
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, conversions
 from omni_msgs_config.node_main import (diagnostics_period_spec, executor_spec, run_node,
                                         StartupRefused)
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
+from omni_msgs_config.rclpy_adapter import RCLError
 from omni_msgs_config.realtime import cpu_affinity_spec, lock_memory_spec, realtime_priority_spec
 from omni_msgs_config.ros_params import NodeParameters
 from omni_msgs_config.samples import ENGAGED, INTERNAL_ERROR
-from omni_relay_controller.laws import check_super_twisting
+from omni_relay_controller.check_gains import law_verdict
 from omni_relay_controller.reference_intake import ReferenceIntake
-from omni_relay_controller.theorem1 import evaluate, evaluate_feedforward
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY, TRIGGER_TIMER
 
 #: Config sections the controller uses: the robot's geometry, its gains and what
@@ -67,6 +68,10 @@ CONTROLLER_SECTIONS = ('robot', 'wheels', 'uncertainty', 'gains', 'theorem', 're
 #: How often decoded references are looked for (wall time) while no sample or tick comes;
 #: every sample and tick looks too, so this only bounds the idle adoption delay.
 REFERENCE_POLL_PERIOD_S = 0.05
+#: Smallest odom_timeout (s). In odometry trigger the watchdog timer wakes every
+#: odom_timeout / 2: a timeout of 1e-12 s would give a 0 ns period and a timer that spins
+#: a core; 1 ms (a 0.5 ms watchdog) is below any control period the node runs at.
+MIN_ODOM_TIMEOUT_S = 0.001
 
 
 @dataclass(frozen=True)
@@ -81,8 +86,9 @@ class ControllerSettings(ParameterSection):
                         'sample), auto (odometry under use_sim_time, else timer)',
                         choices=('auto', 'timer', 'odometry'), read_only=True)
     odom_timeout: float = spec(0.01, 'Odometry whose stamp or receipt is older than this '
-                               'gives zero torques', 's', minimum=0.0,
-                               exclusive_minimum=True, maximum=3600.0)
+                               'gives zero torques (at least 1 ms: in odometry trigger the '
+                               'watchdog wakes every odom_timeout / 2)', 's',
+                               minimum=MIN_ODOM_TIMEOUT_S, maximum=3600.0)
     max_clock_skew: float = spec(0.05, 'Odometry stamped further ahead of the node clock '
                                  'is rejected (future_stamp); must exceed the plant\'s '
                                  'clock_period in lockstep', 's', minimum=0.0, maximum=3600.0)
@@ -117,25 +123,6 @@ class ControllerSettings(ParameterSection):
     cpu_affinity: int = cpu_affinity_spec()
 
 
-def theorem_verdict(config):
-    """Return (satisfied, failures) of the selected law's condition for these parameters.
-
-    Theorem 1's (8)-(10) for the relay and the boundary layer (and reported for computed
-    torque, which has no condition of its own); the residual conditions for the
-    feed-forward relay; the gain condition for super-twisting (as ``check_gains``).
-    """
-    if config.law.name == 'feedforward_relay':
-        report = evaluate_feedforward(config)
-        return bool(report.satisfied), tuple(report.failures)
-    if config.law.name == 'super_twisting':
-        report = check_super_twisting(config)
-        axes = report.lines()[1:-1]  # title, one line per axis, verdict
-        return bool(report.satisfied), tuple(line.strip() for line in axes
-                                             if not line.rstrip().endswith('OK'))
-    report = evaluate(config)
-    return bool(report.satisfied), tuple(report.failures)
-
-
 def _guarded(callback):
     """Run a callback; on any exception publish zero torques, log once, count, go on."""
     @functools.wraps(callback)
@@ -157,12 +144,14 @@ class ControllerNode(LifecycleNode):
         if len(settings.wheel_names) != config.wheels.count:
             raise ConfigError(f'wheel_names: {len(settings.wheel_names)} names for '
                               f'wheels.count = {config.wheels.count}')
+        law_verdict(config)  # ConfigError if its quantities overflow (gains.v = 1e300)
         self.wheel_names = settings.wheel_names
         use_sim_time = self.get_parameter('use_sim_time').value
         self.trigger = settings.trigger if settings.trigger != 'auto' else (
             TRIGGER_ODOMETRY if use_sim_time else TRIGGER_TIMER)
         self.command_listeners = []
         self.internal_errors = 0
+        self.refused_transitions = 0  # ~/change_state requests the state does not have
         self.odometry_received = 0  # timer trigger: raw samples taken
         self.superseded_odometry = 0  # of those, replaced by a newer one before a tick
         self._state_count = 0  # commands since the last controller_state
@@ -174,13 +163,24 @@ class ControllerNode(LifecycleNode):
         self._intake = self._reference_ready = None
         self._subscriptions_made = []
         self._logged = set()
-        self.params.validators.append(self._refuse_if_strict)
+        self.params.validators.append(self._check_theorem)
         self.params.listeners.append(self._on_parameters)
+        self._guard_change_state()
         # Diagnostics in every state: a supervisor sees an inactive controller too.
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                               contract.MONITOR_QOS)
         self.diag_timer = self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Latched: whether torques may follow the reference now (active and holding one);
+        # a lockstep plant started with wait_for_controller runs once it reads True.
+        self._ready = None
+        self.ready_pub = self.create_publisher(Bool, contract.CONTROLLER_READY_TOPIC,
+                                               contract.CONTROLLER_READY_QOS)
+        self._publish_ready()
+        if not settings.autostart:
+            self.get_logger().info(
+                f'autostart false: unconfigured, waiting for ros2 lifecycle set '
+                f'{self.get_fully_qualified_name()} configure (then activate)')
         if settings.autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise StartupRefused(self._refusal or 'configure failed')
@@ -188,6 +188,42 @@ class ControllerNode(LifecycleNode):
                 raise StartupRefused('activate failed')
 
     # --- lifecycle ------------------------------------------------------------------
+
+    def _guard_change_state(self):
+        """Answer an invalid ~/change_state request with success=False instead of dying.
+
+        rclpy's own handler refuses an unknown *label*, but a transition *id* that the
+        current state does not have (``{transition: {id: 1}}`` while active) raises
+        RCLError out of the service callback, which ends the spin with torque applied.
+        The handler is kept and wrapped, found through the node's public ``services``.
+        """
+        for service in self.services:
+            if service.srv_type is ChangeState:
+                service.callback = functools.partial(self._change_state, service.callback)
+
+    def _change_state(self, handler, request, response):
+        before = self._label
+        try:
+            return handler(request, response)
+        except RCLError as error:
+            # Not registered from this state: nothing changed, the node serves on.
+            self.refused_transitions += 1
+            transition = request.transition
+            self._log_once(f'change_state.{before}.{transition.id}.{transition.label}',
+                           f'refused lifecycle transition id {transition.id} label '
+                           f'{transition.label!r} in state {before}: '
+                           f'{str(error).splitlines()[0]}')
+        except Exception as error:  # noqa: B902 -- the motors must not keep a torque
+            self._on_internal_error('change_state', error)
+        response.success = False
+        return response
+
+    def _publish_ready(self):
+        """Publish controller_ready when it changes: active and holding a reference."""
+        ready = self.active and self.tracker is not None and self.tracker.reference is not None
+        if ready != self._ready:
+            self._ready = ready
+            self.ready_pub.publish(Bool(data=ready))
 
     _refusal = ''
     # rclpy's lifecycle node has no public getter of its state: the transitions below
@@ -206,7 +242,12 @@ class ControllerNode(LifecycleNode):
 
     def _configure(self, state) -> TransitionCallbackReturn:
         config, settings = self.params.config, self.params.settings
-        satisfied, failures = theorem_verdict(config)
+        self.get_logger().debug(
+            f'configure: law {config.law.name}, trigger {self.trigger}, control_rate '
+            f'{settings.control_rate:g} Hz, odom_timeout {settings.odom_timeout:g} s, '
+            f'max_clock_skew {settings.max_clock_skew:g} s, reference durability '
+            f'{settings.reference_durability}')
+        satisfied, failures = law_verdict(config)
         self.theorem_satisfied, self.theorem_failures = satisfied, failures
         if satisfied:
             self.get_logger().info(f'{config.law.name}: its condition holds for these gains')
@@ -249,6 +290,8 @@ class ControllerNode(LifecycleNode):
                                      self._on_reference, contract.REFERENCE_QOS_BY_DURABILITY[
                                          settings.reference_durability], raw=True)]
         self._label = 'inactive'
+        self.get_logger().info(f'configured (inactive): {config.law.name}, trigger '
+                               f'{self.trigger}; torques flow after activate')
         return super().on_configure(state)
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -261,6 +304,7 @@ class ControllerNode(LifecycleNode):
                                                self._on_timer)
         result = super().on_activate(state)
         self._label = 'active'
+        self._publish_ready()
         self.get_logger().info(f'controller up (active): trigger {self.trigger}, '
                                f'{self.params.settings.control_rate:g} Hz, odom_timeout '
                                f'{self.params.settings.odom_timeout:g} s')
@@ -270,12 +314,15 @@ class ControllerNode(LifecycleNode):
         """Zero torques once, then nothing: the timer stops, the publishers close."""
         self._stop_driving('deactivate')
         self._label = 'inactive'
+        self.get_logger().info('deactivated (inactive): no torques until activate')
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
         """Drop the core, subscriptions and publishers (the motors are already at zero)."""
         self._release()
         self._label = 'unconfigured'
+        self.get_logger().info('cleaned up (unconfigured): subscriptions and publishers '
+                               'released')
         return super().on_cleanup(state)
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
@@ -283,6 +330,7 @@ class ControllerNode(LifecycleNode):
         self._stop_driving('shutdown')
         self._release()
         self._label = 'finalized'
+        self.get_logger().info('shut down (finalized): motors at zero')
         return super().on_shutdown(state)
 
     def on_error(self, state) -> TransitionCallbackReturn:
@@ -308,6 +356,7 @@ class ControllerNode(LifecycleNode):
         if self.control_timer is not None:
             self.destroy_timer(self.control_timer)
             self.control_timer = None
+            self._publish_ready()
             command = self.tracker.shutdown(self.now_ns())
             if command is not None:
                 self._publish_zero(command, reason)
@@ -329,38 +378,59 @@ class ControllerNode(LifecycleNode):
         self.tracker = None
 
     def stop_on_signal(self):
-        """SIGINT/SIGTERM (``node_main.run_node``): the shutdown transition, one zero."""
-        if self._label != 'finalized':
+        """SIGINT/SIGTERM or a fatal error (``node_main.run_node``): shutdown, one zero.
+
+        Should the shutdown transition itself be refused or fail (the state machine left
+        in a transition state by the error that ended the spin), the zero still goes out.
+        """
+        if self._label == 'finalized':
+            return
+        try:
             self.trigger_shutdown()
+        except Exception:  # noqa: B902 -- the zero below is the point of stopping
+            pass
+        if self.control_timer is not None:
+            self._stop_driving('shutdown')
 
     # --- parameters -----------------------------------------------------------------
 
     def _timer_period(self, settings) -> float:
+        """Period (s) of the control timer: 1/control_rate, or the odometry watchdog's.
+
+        At least 0.1 ms (control_rate <= 10 kHz) and 0.5 ms (odom_timeout >= 1 ms): never
+        a 0 ns timer that spins a core.
+        """
         if self.trigger == TRIGGER_TIMER:
             return 1.0 / settings.control_rate
         return settings.odom_timeout / 2.0
 
-    def _refuse_if_strict(self, config, settings) -> str | None:
-        """Under strict_theorem, a change that breaks Theorem 1 is refused with the reason."""
-        if not settings.strict_theorem:
-            return None
-        satisfied, failures = theorem_verdict(config)
-        return None if satisfied else f'strict_theorem: Theorem 1 fails: {"; ".join(failures)}'
+    def _check_theorem(self, config, settings) -> str | None:
+        """Refuse a change whose condition overflows; under strict_theorem, one that fails."""
+        try:
+            satisfied, failures = law_verdict(config)
+        except ConfigError as error:
+            return str(error)
+        if settings.strict_theorem and not satisfied:
+            return f'strict_theorem: Theorem 1 fails: {"; ".join(failures)}'
+        return None
 
     def _on_parameters(self, config, settings, names):
+        # Validated by _check_theorem just before, so this cannot raise; first anyway, so
+        # that nothing is applied should it raise.
+        verdict = law_verdict(config)
         if self.tracker is not None:
             if any('.' in n for n in names):
                 # Gains or geometry changed: a new core with the new config, same inputs
                 # and counters.
-                old = self.tracker
-                self.tracker = self._make_tracker(config, settings)
-                self.tracker.carry_inputs_from(old)
+                tracker = self._make_tracker(config, settings)
+                tracker.carry_inputs_from(self.tracker)
+                self.tracker = tracker
             else:
                 self.tracker.set_odom_timeout(settings.odom_timeout)
                 self.tracker.set_max_clock_skew(settings.max_clock_skew)
         if self.control_timer is not None:
             self.control_timer.timer_period_ns = int(round(self._timer_period(settings) * 1e9))
-        self.theorem_satisfied, self.theorem_failures = theorem_verdict(config)
+        self.theorem_satisfied, self.theorem_failures = verdict
         if self.theorem_satisfied:
             self.get_logger().info(f'parameters changed: {", ".join(names)}; Theorem 1 holds')
         else:
@@ -407,9 +477,13 @@ class ControllerNode(LifecycleNode):
         elif command is not None and self.active:
             self.publish_command(command)
 
+    @_guarded
     def _on_reference(self, data: bytes):
         # Cheap: the bytes go to the intake's worker, stamped with the time of receipt.
-        self._intake.submit(data, self.now_ns())
+        intake = self._intake
+        if intake is None:  # taken before cleanup or shutdown released the intake
+            return
+        intake.submit(data, self.now_ns())
 
     @_guarded
     def _adopt_references(self):
@@ -427,6 +501,7 @@ class ControllerNode(LifecycleNode):
                                         f'{verdict.detail}; keeping the previous one')
             else:
                 self._logged.discard('horizon')
+                self._publish_ready()
 
     @_guarded
     def _on_timer(self):
@@ -493,6 +568,7 @@ class ControllerNode(LifecycleNode):
         return 'no command yet' if last is None else (
             ENGAGED if last.engaged else last.reason)
 
+    @_guarded
     def publish_diagnostics(self):
         """One DiagnosticArray: lifecycle state, input ages, safe stop, counters, Theorem 1."""
         now = self.now_ns()
@@ -505,6 +581,7 @@ class ControllerNode(LifecycleNode):
         values = {'lifecycle_state': self.lifecycle_state(), 'safe_stop': str(state != ENGAGED),
                   'state': state, 'trigger': self.trigger, **status,
                   'internal_errors': str(self.internal_errors),
+                  'refused_transitions': str(self.refused_transitions),
                   'superseded_odometry': str(self.superseded_odometry),
                   'theorem1_satisfied': str(self.theorem_satisfied),
                   'theorem1_failures': ' | '.join(self.theorem_failures)}

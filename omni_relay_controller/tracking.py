@@ -36,6 +36,11 @@ for bit only because there is one copy of these rules:
 - **Safety**: no reference, no odometry, stale odometry, a law that raises or returns a
   non-finite value give zero torques with the reason; after :meth:`shutdown` nothing but
   its one zero command.
+- **Clock behind the sample** (``clock_behind``): an odometry age below
+  ``-max_clock_skew_s`` means the clock went back behind the held sample (a simulated
+  clock restarted, or one switched to at run time): the age no longer bounds how old
+  the sample is, so the timer's command and the odometry-trigger watchdog give zero
+  torques, counted like the other zero reasons, until a sample fresh for the new clock.
 
 One step is the offline simulator's (``omni_sim_plant.simulator``): law -> wheel torques
 -> saturation, evaluated at the odometry sample's stamp. Given the same calls it returns
@@ -61,6 +66,8 @@ from omni_relay_controller.relay_law import ControlLaw
 TRIGGER_ODOMETRY = 'odometry'
 TRIGGER_TIMER = 'timer'
 TRIGGERS = (TRIGGER_ODOMETRY, TRIGGER_TIMER)
+#: Zero reason: the clock is more than max_clock_skew behind the held sample's stamp.
+CLOCK_BEHIND = 'clock_behind'
 
 
 class TrackingController:
@@ -233,6 +240,11 @@ class TrackingController:
         age = self.odometry_age_ns(now_ns)
         return age is not None and age > self.odom_timeout_ns
 
+    def clock_behind(self, now_ns: int) -> bool:
+        """Whether ``now_ns`` is more than max_clock_skew behind the held sample (age < -skew)."""
+        age = self.odometry_age_ns(now_ns)
+        return age is not None and age < -self.max_clock_skew_ns
+
     def on_tick(self, now_ns: int) -> Command | None:
         """Answer a tick of the control timer at ``now_ns``: the command to publish, if any.
 
@@ -243,7 +255,7 @@ class TrackingController:
             return None
         if self.trigger == TRIGGER_TIMER:
             return self.command(now_ns)
-        if self.is_stale(now_ns) and not self._stale_answered:
+        if (self.is_stale(now_ns) or self.clock_behind(now_ns)) and not self._stale_answered:
             self._stale_answered = True
             return self.command(now_ns)
         return None
@@ -262,6 +274,8 @@ class TrackingController:
             reason = NO_ODOMETRY
         elif not fresh and self.is_stale(now_ns):
             reason = ODOMETRY_TIMEOUT
+        elif not fresh and self.clock_behind(now_ns):
+            reason = CLOCK_BEHIND
         else:
             return self._engaged(sample)
         return self._zero(sample, now_ns, reason)

@@ -61,8 +61,10 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -104,6 +106,10 @@ class PlantSettings(ParameterSection):
                           'simulated time, publishes /clock)', choices=('realtime', 'lockstep'),
                           read_only=True)
     paused: bool = spec(False, 'Hold before the next period (settable at run time)')
+    wait_for_controller: bool = spec(False, 'Lockstep: start paused and run once the '
+                                     'controller reports on controller_ready that it is '
+                                     'active and holds a reference (sim.launch.py sets it)',
+                                     read_only=True)
     wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
                               'the order of the wheel angles', read_only=True)
     command_timeout: float = spec(0.05, 'Realtime: zero torque when no valid command came '
@@ -210,6 +216,14 @@ class PlantNode(Node):
         self.params.validators.append(lambda config, _settings: self._instability(config))
         self.params.validators.append(lambda config, _settings: self._engine_change(config))
         self.params.listeners.append(self._on_parameters)
+        # Gate of launched lockstep (the one-process sim holds `paused` the same way):
+        # simulated time starts when the controller holds the reference, not before.
+        self.waiting_for_controller = self.lockstep and settings.wait_for_controller \
+            and not settings.paused
+        if self.waiting_for_controller:
+            self.set_parameters([Parameter('paused', value=True)])
+            self.create_subscription(Bool, contract.CONTROLLER_READY_TOPIC,
+                                     self._on_controller_ready, contract.CONTROLLER_READY_QOS)
         if self.lockstep:
             self.create_timer(min(0.01, settings.retry_period), self._on_retry,
                               clock=self._steady)
@@ -310,6 +324,12 @@ class PlantNode(Node):
             self._logged.add(('diverged', reason))
             self.get_logger().error(f'{reason}; odometry stopped (it cannot be trusted); '
                                     f'~/reset restarts from the initial state')
+
+    def _on_controller_ready(self, msg):
+        if msg.data and self.waiting_for_controller:
+            self.waiting_for_controller = False
+            self.set_parameters([Parameter('paused', value=False)])
+            self.get_logger().info('controller holds the reference: lockstep running')
 
     def _log_once(self, key: str, text: str):
         if key not in self._logged:

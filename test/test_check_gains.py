@@ -21,6 +21,7 @@ v = 1.05.
 """
 
 import json
+import math
 import subprocess
 import sys
 
@@ -115,3 +116,63 @@ def test_missing_file_in_a_subprocess(tmp_path):
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and result.stdout == ''
     assert result.stderr.count('\n') == 1 and 'cannot read config' in result.stderr
+
+
+# --- law_verdict: the node's check, never an ArithmeticError (issue 15, item 2) ----
+
+@pytest.mark.parametrize('section, name, value', [('gains', 'v', 1e300),
+                                                  ('gains', 'mu_translation', 1e-300),
+                                                  ('gains', 'mu_rotation', 5e-324)])
+def test_law_verdict_refuses_an_overflow_with_a_reason(section, name, value):
+    from omni_msgs_config.params import Config, ConfigError
+    from omni_relay_controller.check_gains import law_verdict
+    config = Config().replace(**{section: {name: value}})  # in range one by one
+    with pytest.raises(ConfigError, match='magnitudes'):
+        law_verdict(config)
+    assert law_verdict(Config()) == (True, ())  # the default holds (v = 1.05)
+
+
+@pytest.mark.parametrize('law', ['relay', 'boundary_layer', 'feedforward_relay',
+                                 'super_twisting', 'computed_torque_pd'])
+def test_extreme_parameters_at_start_up_are_refused_or_harmless(law):
+    # Every numeric parameter of the controller at each extreme finite value, as the node
+    # builds its config at start: refused with a ConfigError (one line, exit 2), or
+    # accepted and the core still answers with finite torques. Nothing else escapes.
+    from param_extremes import EXTREMES, numeric_fields, value_for
+
+    from omni_msgs_config.params import Config, ConfigError
+    from omni_msgs_config.references import make_reference
+    from omni_msgs_config.samples import OdometrySample
+    from omni_msgs_config.trajectory import TrajectoryReference
+    from omni_relay_controller.check_gains import law_verdict
+    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerSettings
+    from omni_relay_controller.tracking import TrackingController
+
+    base = Config().replace(law={'name': law})
+    trajectory = TrajectoryReference.from_reference(make_reference(Config().reference), 1,
+                                                    10_000_000, 201)
+    outcomes = {'refused': 0, 'engaged': 0, 'zero': 0}
+    for name, section, fld in numeric_fields(CONTROLLER_SECTIONS, ControllerSettings):
+        for extreme in EXTREMES:
+            value = value_for(fld.default, extreme)
+            try:
+                if section:
+                    config = base.replace(**{section: {fld.name: value}})
+                    settings = ControllerSettings()
+                else:
+                    config, settings = base, ControllerSettings.from_mapping({name: value})
+                law_verdict(config)
+            except ConfigError as error:
+                assert str(error) and '\n' not in str(error), name
+                outcomes['refused'] += 1
+                continue
+            core = TrackingController(config, odom_timeout_s=settings.odom_timeout,
+                                      max_clock_skew_s=settings.max_clock_skew)
+            assert core.on_reference(trajectory).accepted
+            sample = OdometrySample(5_000_000, (0.3, -0.7, 0.3, 0.4, 0.0, 0.5))
+            verdict, command = core.on_sample(sample, received_ns=5_000_000)
+            assert verdict.accepted and command is not None, (name, value)
+            assert all(math.isfinite(t) for t in command.torques), (name, value)
+            assert all(abs(t) <= config.wheels.torque_limit for t in command.torques)
+            outcomes['engaged' if command.engaged else 'zero'] += 1
+    assert outcomes['refused'] and outcomes['engaged'], outcomes

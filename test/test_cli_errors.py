@@ -185,7 +185,7 @@ CASES = [
     ('controller', ['--ros-args', '-p', 'bogus:=1'], 'unknown parameter(s) bogus'),
     ('controller', ['--bogus-flag'], 'unknown argument(s) --bogus-flag'),
     ('reference', ['stray', '--ros-args', '-p', 'step:=0.01'], 'unknown argument(s) stray'),
-    ('controller', ['--ros-args', '-p', 'gains.v:=1e308'], 'configure failed'),
+    ('controller', ['--ros-args', '-p', 'gains.v:=1e308'], 'computed with these magnitudes'),
     ('controller', ['--ros-args', '-p'], 'Failed to parse ROS arguments'),
     ('plant', ['--ros-args', '-p', 'robot.wheel_radius:=1e-300'], 'coefficients of model (2)'),
     ('plant', ['--ros-args', '-p', 'robot.mu_traction:=1.0e+4'], 'too stiff for its RK4 step'),

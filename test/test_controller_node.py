@@ -269,6 +269,9 @@ def _run_cli(*ros_args, timeout=60):
     (('-p', 'gains.vv:=1.0'), 'gains.vv'),
     (('-p', 'gains.v:=abc'), 'gains.v'),
     (('-p', 'strict_theorem:=true', '-p', 'gains.v:=1.0'), 'Theorem 1'),
+    # Issue 15: a 0 ns watchdog period; a gain whose Theorem 1 quantities overflow.
+    (('-p', 'trigger:=odometry', '-p', 'odom_timeout:=1.0e-12'), 'odom_timeout'),
+    (('-p', 'gains.v:=1.0e+300'), 'magnitudes'),
 ])
 def test_cli_refuses_to_start_with_one_line(args, named):
     done = _run_cli(*args)
@@ -712,3 +715,233 @@ def test_controller_state_every_nth_command(loop):
     # Five commands, every second one with its state: the 2nd and the 4th.
     stamps = [conversions.controller_state_to_dict(m)['stamp_nanosec'] for m in states]
     assert len(lp.torques) == 5 and stamps == [2_000_000.0, 4_000_000.0]
+
+
+# --- issue 15: what killed the node or left a torque standing ---------------------
+
+def _change_state_by_id(life, transition_id):
+    from lifecycle_msgs.srv import ChangeState
+    request = ChangeState.Request()
+    request.transition.id = transition_id
+    return life._call(life.change, request)
+
+
+def test_invalid_transition_ids_are_refused_and_the_node_keeps_serving(loop):
+    from lifecycle_msgs.msg import Transition
+    lp = loop()  # autostart: active
+    life = Lifecycle(lp)
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    send_odometry(lp, 5_000_000)
+    lp.spin_for_count(lp.torques, 1)
+    assert any(e != 0.0 for e in lp.torques[0].effort)
+    # The attack: configure (1) and activate (3) while active, and an id nobody has.
+    for transition_id in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE,
+                          Transition.TRANSITION_CLEANUP, 200):
+        assert _change_state_by_id(life, transition_id).success is False
+        assert life.state() == 'active'
+    assert lp.controller.refused_transitions == 4
+    # Still serving: the next sample is answered with torques, the services answer.
+    send_odometry(lp, 6_000_000)
+    lp.spin_for_count(lp.torques, 2)
+    assert any(e != 0.0 for e in lp.torques[1].effort)
+    assert life.set('deactivate') and life.state() == 'inactive'
+
+
+def test_invalid_transition_id_from_unconfigured_is_refused(lifecycle_loop):
+    from lifecycle_msgs.msg import Transition
+    lp = lifecycle_loop
+    life = Lifecycle(lp)
+    assert _change_state_by_id(life, Transition.TRANSITION_ACTIVATE).success is False
+    assert _change_state_by_id(life, Transition.TRANSITION_DEACTIVATE).success is False
+    assert life.state() == 'unconfigured' and lp.controller.torque_pub is None
+    # A valid id still works afterwards.
+    assert _change_state_by_id(life, Transition.TRANSITION_CONFIGURE).success
+    assert life.state() == 'inactive'
+
+
+def test_extreme_parameters_at_run_time_are_refused_or_harmless(loop):
+    # Every numeric parameter, set alone to each extreme finite value through the
+    # parameter callback, then put back: refused with a reason, or accepted and the node
+    # still answers odometry (a torque or a counted rejection); nothing escapes.
+    from param_extremes import EXTREMES, numeric_fields, value_for
+    from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerSettings
+    lp = loop()
+    node = lp.controller
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: node.tracker.reference is not None)
+    stamp = 1_000_000
+    refused = accepted = 0
+    for name, _section, _field in numeric_fields(CONTROLLER_SECTIONS, ControllerSettings):
+        default = node.get_parameter(name).value
+        for extreme in EXTREMES:
+            value = value_for(default, extreme)
+            result = node.set_parameters([Parameter(name, value=value)])[0]
+            if not result.successful:
+                assert result.reason, (name, value)
+                refused += 1
+                continue
+            accepted += 1
+            answered = node.tracker.commands + sum(node.tracker.rejected_odometry.values())
+            stamp += 100_000
+            send_odometry(lp, stamp)
+            lp.spin_until(lambda: node.tracker.commands + sum(
+                node.tracker.rejected_odometry.values()) > answered)
+            assert all(math.isfinite(e) for m in lp.torques for e in m.effort)
+            assert node.set_parameters([Parameter(name, value=default)])[0].successful
+    assert refused and accepted
+    # gains.v = 1e300 and mu1 = 1e-300: the issue's attack, refused with the reason.
+    for name, value in (('gains.v', 1e300), ('gains.mu_translation', 1e-300)):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and name in result.reason
+        assert 'magnitudes' in result.reason
+    send_odometry(lp, stamp + 100_000)
+    count = len(lp.torques)
+    lp.spin_for_count(lp.torques, count + 1)
+    assert node.last_command.engaged
+
+
+def test_use_sim_time_is_read_only_after_start(loop):
+    lp = loop(use_sim_time=False)
+    node = lp.controller
+    result = node.set_parameters([Parameter('use_sim_time', value=True)])[0]
+    assert not result.successful and 'use_sim_time' in result.reason
+    assert 'read only after start' in result.reason
+    assert node.get_parameter('use_sim_time').value is False
+    assert not node.get_clock().ros_time_is_active  # still the system time
+
+
+def test_references_around_cleanup_never_reach_a_freed_decoder(lifecycle_loop):
+    lp = lifecycle_loop
+    life = Lifecycle(lp)
+    from rclpy.serialization import serialize_message
+    raw = serialize_message(
+        conversions.reference_to_trajectory(circle_trajectory()))
+    for _ in range(3):
+        assert life.set('configure')
+        lp.spin_until(lambda: lp.ref_pub.get_subscription_count() > 0)
+        for _ in range(5):
+            send_reference(lp, circle_trajectory())
+        life.set('cleanup')  # with references in flight
+        # What rclpy may still deliver after the release: a message it had taken.
+        lp.controller._on_reference(raw)
+        for _ in range(5):
+            send_reference(lp, circle_trajectory())
+        _settle(lp)
+    assert lp.controller.internal_errors == 0 and life.state() == 'unconfigured'
+    assert life.set('shutdown')
+    lp.controller._on_reference(raw)
+    assert lp.controller.internal_errors == 0
+
+
+@pytest.mark.parametrize('names', [['left_arm_joint'], [], ['base', 'arm']])
+def test_a_reference_for_another_joint_is_rejected_and_counted(loop, names):
+    lp = loop()
+    send_reference(lp, circle_trajectory())
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    held = lp.controller.tracker.reference
+    msg = conversions.reference_to_trajectory(circle_trajectory(start_ns=2))
+    msg.joint_names = names
+    lp.ref_pub.publish(msg)
+    lp.spin_until(lambda: lp.controller.tracker.rejected_reference['wrong_joint'] == 1)
+    assert lp.controller.tracker.reference is held
+
+
+def test_odom_timeout_has_a_floor_and_the_watchdog_a_nonzero_period(loop):
+    from omni_msgs_config.params import ConfigError
+    from omni_relay_controller.controller_node import MIN_ODOM_TIMEOUT_S
+    with pytest.raises(ConfigError, match='odom_timeout'):
+        Loop(odom_timeout=1.0e-12)
+    lp = loop(odom_timeout=MIN_ODOM_TIMEOUT_S)
+    node = lp.controller
+    # Odometry trigger: the watchdog wakes every odom_timeout / 2 = 0.5 ms.
+    assert node.control_timer.timer_period_ns == 500_000
+    result = node.set_parameters([Parameter('odom_timeout', value=1.0e-12)])[0]
+    assert not result.successful and 'odom_timeout' in result.reason
+    assert node.control_timer.timer_period_ns == 500_000
+
+
+def test_an_integer_for_a_double_is_one_rule_at_start_and_at_run_time(loop):
+    lp = loop(**{'gains.mu_rotation': 3})  # start-up: the integer is taken as 3.0
+    node = lp.controller
+    assert node.get_parameter('gains.mu_rotation').type_ == Parameter.Type.DOUBLE
+    assert node.tracker.config.gains.mu_rotation == 3.0
+    result = node.set_parameters([Parameter('gains.mu_rotation', value=2)])[0]
+    assert result.successful, result.reason
+    assert node.get_parameter('gains.mu_rotation').value == 2.0
+    assert node.get_parameter('gains.mu_rotation').type_ == Parameter.Type.DOUBLE
+    result = node.set_parameters([Parameter('gains.sigma', value=[30, 30, 5])])[0]
+    assert result.successful, result.reason
+    assert node.tracker.config.gains.sigma == (30.0, 30.0, 5.0)
+
+
+def test_an_undeclared_parameter_is_refused_by_name_through_the_service(loop):
+    from rcl_interfaces.srv import SetParameters
+    lp = loop()
+    client = lp.probe.create_client(SetParameters, '/controller/set_parameters')
+    lp.spin_until(client.service_is_ready)
+    request = SetParameters.Request(parameters=[
+        Parameter('gains.vv', value=1.0).to_parameter_msg()])
+    future = client.call_async(request)
+    lp.spin_until(future.done)
+    result = future.result().results[0]
+    assert not result.successful and 'gains.vv' in result.reason
+
+
+def test_transitions_are_logged_and_debug_shows_the_configure_choice():
+    # autostart false says at start what it waits for; configure, cleanup and shutdown
+    # each write one INFO line; --log-level debug adds the node's own configure line.
+    from lifecycle_msgs.srv import ChangeState, GetState
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    client = probe.create_client(ChangeState, '/controller/change_state')
+    get_state = probe.create_client(GetState, '/controller/get_state')
+    process = subprocess.Popen([os.path.join(VENV_BIN, 'python'), '-m',
+                                'omni_relay_controller.controller_node', '--ros-args',
+                                '--log-level', 'debug', '-p', 'autostart:=false'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               cwd=os.path.dirname(os.path.dirname(__file__)))
+    try:
+        deadline = time.monotonic() + 60
+        while not (client.service_is_ready() and get_state.service_is_ready()):
+            assert time.monotonic() < deadline and process.poll() is None
+            executor.spin_once(timeout_sec=0.05)
+        # A reply may be lost while the server has not yet matched our reader: ask for the
+        # state (harmless to repeat) until one comes back, then the transitions.
+        answered = None
+        while answered is None or not answered.done():
+            assert time.monotonic() < deadline and process.poll() is None
+            answered = get_state.call_async(GetState.Request())
+            for _ in range(40):
+                if answered.done():
+                    break
+                executor.spin_once(timeout_sec=0.05)
+        for label in ('configure', 'cleanup', 'shutdown'):
+            request = ChangeState.Request()
+            request.transition.label = label
+            future = client.call_async(request)
+            while not future.done():
+                assert time.monotonic() < deadline and process.poll() is None
+                executor.spin_once(timeout_sec=0.05)
+            assert future.result().success, label
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        executor.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+    assert process.returncode == 0, output
+    lines = output.splitlines()
+
+    def count(level, text):
+        return sum(1 for line in lines if line.startswith(f'[{level}]') and text in line)
+    assert count('INFO', 'waiting for ros2 lifecycle set /controller configure') == 1
+    assert count('DEBUG', '[controller]: configure: law relay, trigger timer') == 1
+    assert count('INFO', 'configured (inactive)') == 1
+    assert count('INFO', 'cleaned up (unconfigured)') == 1
+    assert count('INFO', 'shut down (finalized)') == 1

@@ -220,3 +220,20 @@ def test_raw_odometry_reader_keeps_the_defects():
     assert math.isnan(raw.state[0])
     with pytest.raises(ValueError, match='not a serialized nav_msgs/Odometry'):
         conversions.cdr_odometry_to_sample(serialize_message(msg)[:40])
+
+
+@pytest.mark.parametrize('names', [['left_arm_joint'], [], ['base', 'arm'], ['Base'],
+                                   ['x' * 10_000] * 5])
+def test_a_reference_for_another_joint_is_rejected_by_both_decoders(names):
+    # The contract's one joint is the platform, 'base': any other list is refused whole.
+    good = conversions.reference_to_trajectory(
+        TrajectoryReference.from_reference(make_reference(Config().reference), 1, 10 ** 7, 5))
+    assert conversions.trajectory_to_reference(good).valid
+    assert conversions.cdr_to_reference(serialize_message(good), max_points=10).valid
+    bad = conversions.reference_to_trajectory(
+        TrajectoryReference.from_reference(make_reference(Config().reference), 1, 10 ** 7, 5))
+    bad.joint_names = names
+    for decoded in (conversions.trajectory_to_reference(bad),
+                    conversions.cdr_to_reference(serialize_message(bad), max_points=1000)):
+        assert not decoded.valid and decoded.cause == 'wrong_joint'
+        assert "expected ['base']" in decoded.defect and len(decoded.defect) < 300

@@ -32,6 +32,7 @@ import os
 from pathlib import Path
 import re
 import sys
+import time
 import types
 
 import pytest
@@ -95,7 +96,7 @@ def _source_names(path: Path) -> dict:
                     found['parameters'].update(
                         k.value for k in inner.keys if isinstance(k, ast.Constant)
                         and k.value not in ('executable', 'name', 'namespace', 'parameters',
-                                            'remappings'))
+                                            'remappings', 'shutdown_on_exit'))
                 if isinstance(inner, ast.Assign):
                     for target in inner.targets:
                         if isinstance(target, ast.Subscript) and \
@@ -274,7 +275,7 @@ def test_launch_description_for_real(name):
     from launch_ros.actions import Node
 
     from launch import LaunchContext
-    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler
     from launch.utilities import perform_substitutions
 
     module = load(name)
@@ -286,8 +287,12 @@ def test_launch_description_for_real(name):
         context.launch_configurations[argument.name] = perform_substitutions(
             context, argument.default_value)
     opaque = next(e for e in description.entities if isinstance(e, OpaqueFunction))
-    nodes = opaque.execute(context)
-    assert nodes and all(isinstance(n, Node) for n in nodes)
+    actions = opaque.execute(context)
+    nodes = [a for a in actions if isinstance(a, Node)]
+    handlers = [a for a in actions if isinstance(a, RegisterEventHandler)]
+    assert nodes and len(nodes) + len(handlers) == len(actions)
+    # sim.launch.py: the controller's exit shuts the launch down.
+    assert len(handlers) == (1 if name == 'sim.launch.py' else 0)
     expected = [c['executable'] for c in module.node_configs(dict(
         context.launch_configurations))]
 
@@ -296,3 +301,72 @@ def test_launch_description_for_real(name):
     assert [text(n.node_executable) for n in nodes] == expected
     assert {text(n.node_package) for n in nodes} == {launch_support.PACKAGE}
     assert os.environ['AMENT_PREFIX_PATH']
+
+
+# --- issue 15: launched lockstep, argument errors, exit of the controller ----------
+
+def test_sim_argument_errors_name_the_argument():
+    module = load('sim.launch.py')
+    values = _defaults(module)
+    for bad in ('abc', 'nan', 'inf'):
+        with pytest.raises(ValueError, match='control_rate'):
+            module.node_configs({**values, 'control_rate': bad})
+    with pytest.raises(ValueError, match='publish_wheel_commands'):
+        load('controller.launch.py').node_configs(
+            {**_defaults(load('controller.launch.py')), 'publish_wheel_commands': 'yes'})
+
+
+def test_sim_controller_exit_shuts_the_launch_down():
+    # launch is not installed here: the structure says which node ends the launch, and
+    # launch_description turns that mark into OnProcessExit -> Shutdown (checked by
+    # test_launch_description_for_real where launch_ros is importable, and in the source).
+    configs = load('sim.launch.py').node_configs(_defaults(load('sim.launch.py')))
+    marked = [c['executable'] for c in configs if c.get('shutdown_on_exit')]
+    assert marked == ['controller']
+    source = (ROOT / 'omni_msgs_config' / 'launch_support.py').read_text()
+    tree = ast.parse(source)
+    calls = {n.func.id for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and isinstance(n.func, ast.Name)}
+    assert {'RegisterEventHandler', 'OnProcessExit', 'Shutdown'} <= calls
+    assert "node.get('shutdown_on_exit')" in source
+
+
+def test_launched_lockstep_waits_until_the_controller_holds_the_reference(context):
+    # The three nodes as sim.launch.py starts them in lockstep, the reference node last
+    # (a slow start of its process): the plant must not step before the controller holds
+    # the reference, so no early sample gets a no_reference zero (issue 15, item 8).
+    from rclpy.executors import SingleThreadedExecutor
+    module = load('sim.launch.py')
+    configs = {c['executable']: c for c in module.node_configs(
+        {**_defaults(module), 'time_mode': 'lockstep'})}
+    assert configs['plant']['parameters']['wait_for_controller'] is True
+    built = []
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        for name in ('plant', 'controller'):
+            built.append(_start(context, configs[name]))
+            executor.add_node(built[-1])
+        plant, controller = built
+        assert plant.settings.paused and plant.waiting_for_controller
+        deadline = time.monotonic() + 30.0
+        # Discovery between plant and controller, then a bounded number of rounds.
+        while not (plant.odom_pub.get_subscription_count() > 0
+                   and controller.ready_pub.get_subscription_count() > 0):
+            assert time.monotonic() < deadline
+            executor.spin_once(timeout_sec=0.02)
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.01)
+        assert plant.counters['steps'] == 0 and controller.tracker.commands == 0
+        built.append(_start(context, configs['reference']))
+        executor.add_node(built[-1])
+        while plant.counters['steps'] < 20:
+            assert time.monotonic() < deadline, plant.counters
+            executor.spin_once(timeout_sec=0.02)
+        assert not plant.settings.paused
+        tracker = controller.tracker
+        assert tracker.zero_reasons['no_reference'] == 0, tracker.zero_reasons
+        assert tracker.engaged_commands >= 20
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        for n in built:
+            n.destroy_node()

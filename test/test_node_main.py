@@ -124,3 +124,112 @@ def test_realtime_settings_are_applied_at_start_with_one_warning_when_refused():
             proc.kill()
     text = ''.join(seen)
     assert text.count('cpu_affinity 1023 refused') == 1, text
+
+
+# --- issue 15: whatever ends the spin, the stop path runs --------------------------
+
+EXPLODING = '''
+import sys
+from omni_msgs_config.node_main import run_node
+from omni_relay_controller import controller_node as cn
+
+
+class Exploding(cn.ControllerNode):
+    """A controller with a callback outside every guard of the node that raises."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.engaged_once = False
+        self.command_listeners.append(self.note)
+        self.create_timer(0.02, self.explode)
+
+    def note(self, command):
+        self.engaged_once = self.engaged_once or command.engaged
+
+    def explode(self):
+        if self.engaged_once:  # a torque is applied (odom_timeout 10 s: it stands)
+            raise RuntimeError('injected fault outside the guards')
+
+
+sys.exit(run_node(Exploding, sys.argv, 'controller', cn.CONTROLLER_SECTIONS,
+                  cn.ControllerSettings))
+'''
+
+
+@pytest.mark.parametrize('executor', ['single', 'events'])
+def test_an_exception_escaping_spin_still_publishes_the_zero(repo_root, executor, context):
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from omni_msgs_config import contract, conversions
+    from omni_msgs_config.params import Config
+    from omni_msgs_config.references import make_reference
+    from omni_msgs_config.trajectory import TrajectoryReference
+
+    probe = rclpy.create_node('probe', context=context)
+    torques = []
+    sub = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, torques.append,
+                                    contract.CONTROL_QOS)
+    odom = probe.create_publisher(Odometry, contract.ODOM_TOPIC, contract.CONTROL_QOS)
+    ref = probe.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
+                                 contract.REFERENCE_QOS)
+    executor_ = SingleThreadedExecutor(context=context)
+    executor_.add_node(probe)
+    proc = subprocess.Popen([sys.executable, '-c', EXPLODING, '--ros-args', '-p',
+                             'trigger:=odometry', '-p', 'odom_timeout:=10.0', '-p',
+                             f'executor:={executor}'],
+                            cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, 'PYTHONPATH': str(repo_root)})
+    try:
+        deadline = time.monotonic() + 60.0
+        while sub.get_publisher_count() == 0 or odom.get_subscription_count() == 0:
+            assert time.monotonic() < deadline and proc.poll() is None
+            executor_.spin_once(timeout_sec=0.05)
+        start = probe.get_clock().now().nanoseconds
+        ref.publish(conversions.reference_to_trajectory(TrajectoryReference.from_reference(
+            make_reference(Config().reference), start, 10_000_000, 201)))
+        # Samples until a torque is applied (the reference may come after the first).
+        while not any(any(e != 0.0 for e in m.effort) for m in torques):
+            assert time.monotonic() < deadline and proc.poll() is None
+            odom.publish(conversions.sample_to_odometry(
+                probe.get_clock().now().nanoseconds, (0.3, -0.7, 0.3, 0.4, 0.0, 0.5)))
+            for _ in range(5):
+                executor_.spin_once(timeout_sec=0.01)
+        try:
+            returncode = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise AssertionError(proc.communicate())
+        while time.monotonic() < deadline and list(torques[-1].effort) != [0.0] * 3:
+            executor_.spin_once(timeout_sec=0.05)
+        stderr = proc.stderr.read()
+        assert returncode == 1, stderr
+        assert list(torques[-1].effort) == [0.0, 0.0, 0.0]  # the stop path's zero
+        assert stderr.count('controller: error: stopped by an internal error (RuntimeError: '
+                            'injected fault outside the guards)') == 1, stderr
+        assert 'Traceback' not in stderr
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor_.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
+
+
+@pytest.mark.parametrize('content', ['hello world\n', '', '- a\n- b\n'])
+def test_a_params_file_that_is_not_one_is_a_one_line_error(tmp_path, capsys, content):
+    path = tmp_path / 'notes.txt'
+    path.write_text(content)
+    status = controller_node.main(['controller', '--ros-args', '--params-file', str(path)])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.startswith('controller: error: ') and err.count('\n') == 1
+    # rcl refuses the list itself; the empty and the plain-text file it took silently.
+    assert 'not a ROS parameter file' in err or 'Sequences cannot be key' in err
+
+
+def test_a_real_params_file_is_still_taken(repo_root):
+    from omni_msgs_config.params_files import params_file_problem
+    assert params_file_problem(repo_root / 'config' / 'controller.params.yaml') is None

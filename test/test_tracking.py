@@ -293,3 +293,34 @@ def test_odometry_trigger_judges_freshness_by_stamp_only():
     assert ctl.odometry_age_ns(120 * MS) == -20 * MS
     assert ctl.on_tick(150 * MS) is None and ctl.on_tick(150 * MS + 1).reason == \
         ODOMETRY_TIMEOUT
+
+
+def test_a_clock_behind_the_sample_gives_zero_torques_in_timer_trigger():
+    # Issue 15, item 3: the clock went back (sim time switched on, /clock restarted):
+    # the age is negative, so it no longer bounds how old the sample is.
+    from omni_relay_controller.tracking import CLOCK_BEHIND
+    ctl = engaged_controller(trigger='timer', timeout=0.01, max_clock_skew_s=0.05)
+    now = 1_800 * 10 ** 9
+    ctl.on_sample(OdometrySample(now, STATE), received_ns=now)
+    assert ctl.on_tick(now + 1 * MS).engaged
+    assert ctl.on_tick(now - 50 * MS).engaged  # exactly the skew behind: still inside
+    behind = ctl.on_tick(now - 50 * MS - 1)
+    assert not behind.engaged and behind.reason == CLOCK_BEHIND
+    assert behind.torques == (0.0, 0.0, 0.0)
+    assert ctl.on_tick(0).reason == CLOCK_BEHIND  # the attack: age -1.8e9 s
+    assert ctl.zero_reasons[CLOCK_BEHIND] == 2
+    assert ctl.status(0)['zero_torque.clock_behind'] == '2'
+    # A sample fresh for the new clock ends it.
+    ctl.on_sample(OdometrySample(now + 2 * MS, STATE), received_ns=now + 2 * MS)
+    assert ctl.on_tick(now + 3 * MS).engaged
+
+
+def test_a_clock_behind_the_sample_is_one_zero_in_odometry_trigger():
+    from omni_relay_controller.tracking import CLOCK_BEHIND
+    ctl = engaged_controller(trigger='odometry', timeout=0.01, max_clock_skew_s=0.05)
+    ctl.on_sample(OdometrySample(500 * MS, STATE), received_ns=500 * MS)
+    assert ctl.on_tick(455 * MS) is None  # 45 ms behind: inside the skew
+    zero = ctl.on_tick(400 * MS)
+    assert zero.reason == CLOCK_BEHIND and not zero.engaged
+    assert ctl.on_tick(300 * MS) is None  # once per episode, as a stale one
+    assert ctl.zero_reasons[CLOCK_BEHIND] == 1
