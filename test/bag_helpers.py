@@ -184,7 +184,9 @@ def record_lockstep(out, config, duration: float, *, config_path=None,
     steps = int(round(duration * rate))
     args = [*topics, '-o', out, '--discovery-timeout', '30', *map(str, record_args)]
     if config_path is not None:
-        args += ['--config', config_path]
+        # The nodes start after the recorder: wait for the controller's parameters (the
+        # recorder checks the config against them), as long as discovery may take.
+        args += ['--config', config_path, '--controller-wait', '30']
     recorder = RecorderProcess(*args)
     started = time.monotonic()
     sim_time = {'use_sim_time': True}

@@ -128,9 +128,11 @@ def test_bag_without_config_falls_back_to_the_default_with_one_warning(tmp_path)
     # The same figures as analyze() with the package default config.
     expected, _ = analyze(open_bag(out), Config())
     assert metrics['rms_position_error'] == expected['rms_position_error']
-    # --config still wins, without a warning.
+    # --config still wins, without a warning; the one line says where the config is from.
     result = run_cli('analyze', out, '--config', 'config/default.yaml')
-    assert result.returncode == 0 and result.stderr == '', result.stderr
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.splitlines() == [
+        'analyze_bag: config: --config config/default.yaml (given on the command line)']
 
 
 # --------------------------------------------------------------------------- damage

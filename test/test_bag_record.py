@@ -350,6 +350,10 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     assert recorded == published
     assert len(decoded['/controller_state']) == len(run.commands)
     assert conversions.stamp_to_ns(decoded['/reference'][0].header.stamp) == 0  # "on receipt"
+    # The config is the controller's, read from its parameters, and the file matched.
+    assert bag.run['config_source'] == ('node /controller (its parameters; --config '
+                                        'config/default.yaml matches them)')
+    assert config_of(bag) == config
     check = deterministic_replay(bag, config_of(bag))
     assert check.ok and check.compared == len(run.commands), check.summary()
     # Every re-send is in the bag (KEEP_ALL); the controller's KEEP_LAST 10 queue may have

@@ -55,6 +55,7 @@ from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
+from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.bags.salvage import write_recovered
 from omni_relay_controller.bags.typestore import deserialize
 
@@ -362,9 +363,16 @@ def main(argv=None) -> int:
         if config is None:
             config = config_of(bag, default_fallback=True, warn=lambda text: print(
                 f'analyze_bag: warning: {text}', file=sys.stderr))
+        source, unchecked = describe_source(bag.run, args.config, config=config)
+        if source is not None:
+            print(f'analyze_bag: config: {source}', file=sys.stderr)
+        if unchecked is not None:
+            print(f'analyze_bag: warning: {bag.path}: {unchecked}', file=sys.stderr)
         result, run = analyze(bag, config, window=args.window, odom_topic=args.odom_topic,
                               reference_topic=args.reference_topic,
                               torques_topic=args.torques_topic, clock_topic=args.clock_topic)
+        result['config_source'] = source or 'the package default (no config in the bag)'
+        result['config_checked'] = unchecked is None and source is not None
         for flag in result['flags']:
             print(f'analyze_bag: warning: {bag.path}: {flag}', file=sys.stderr)
         if args.plot:

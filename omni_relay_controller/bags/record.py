@@ -24,8 +24,12 @@ counts from the first subscription, while discovery may still wait for other top
 (:class:`Schedule`). A write that fails (read-only directory, full disk) is one line on
 stderr and exit status 1, and leaves the bag as a killed recorder would: salvageable
 up to the failure. A recording that fails before its first message (no publisher, a
-topic that cannot be recorded) leaves nothing on disk. Exit status: 0 done, 1 runtime
-error, 2 usage or config error (``--config`` is checked). See docs/bags.md.
+topic that cannot be recorded) leaves nothing on disk. Before recording, the
+controller's parameters (``--controller-node``, its parameter services, a bounded wait
+of ``--controller-wait`` s) are read and stored as the run's config; a ``--config`` is
+checked against them (``run_config``). Exit status: 0 done, 1 runtime error, 2 usage or
+config error (an invalid ``--config``, or one that differs from the controller's
+parameters). See docs/bags.md.
 """
 
 from __future__ import annotations
@@ -40,11 +44,14 @@ import time
 from omni_relay_controller.bags.cli import Parser, report
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.play import message_class
-from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, run_metadata
+from omni_relay_controller.bags.provenance import (CUSTOM_PREFIX, load_config_file,
+                                                   run_metadata)
 from omni_relay_controller.bags.qos import (adapted_durability, adapted_reliability,
                                             qos_from_profile)
+from omni_relay_controller.bags.run_config import (CONTROLLER_NODE, CONTROLLER_WAIT_S,
+                                                   recorded_config)
 from omni_relay_controller.bags.typestore import known_type
-from omni_relay_controller.bags.writer import (BagWriter, DEFAULT_CHUNK_BYTES,
+from omni_relay_controller.bags.writer import (BagWriter, check_output, DEFAULT_CHUNK_BYTES,
                                                DEFAULT_CHUNK_PERIOD_S, STORAGES)
 
 
@@ -184,8 +191,16 @@ def build_parser() -> Parser:
     parser.add_argument('--max-messages', type=int, help='stop after this many messages')
     parser.add_argument('--overwrite', action='store_true',
                         help='replace an existing bag at the output path')
-    parser.add_argument('--config', help='config YAML of the run (checked), stored in the bag '
-                        'metadata')
+    parser.add_argument('--config', help='config YAML of the run: checked against the '
+                        "controller's parameters (a difference is exit 2), else stored "
+                        'marked unchecked')
+    parser.add_argument('--controller-node', default=CONTROLLER_NODE, metavar='NAME',
+                        help='the controller whose parameters are recorded as the run\'s '
+                        'config (default /controller; relative names are resolved in the '
+                        'recorder namespace)')
+    parser.add_argument('--controller-wait', type=float, default=CONTROLLER_WAIT_S,
+                        metavar='SECONDS', help='how long to wait for its parameter '
+                        'services before recording (default 3; 0: do not ask)')
     parser.add_argument('--metadata', action='append', default=[], metavar='KEY=VALUE',
                         help='extra run metadata for custom_data (repeatable), stored as '
                         'omni_relay_controller.KEY')
@@ -206,6 +221,11 @@ def _check_args(parser, args) -> None:
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value > 0):
             parser.error(f'--{name.replace("_", "-")} must be > 0, got {value}')
+    if not (math.isfinite(args.controller_wait) and 0 <= args.controller_wait <= 3600):
+        parser.error(f'--controller-wait must be >= 0 and <= 3600, got {args.controller_wait}')
+    if not args.controller_node.strip('/'):
+        parser.error('--controller-node: expected a node name, got '
+                     f'{args.controller_node!r}')
     for name in ('max_messages', 'qos_depth', 'chunk_size'):
         value = getattr(args, name)
         if value is not None and not value > 0:
@@ -329,22 +349,39 @@ def run_loop(recorder, executor, writer, schedule: Schedule, stop, *, describe_m
 
 def _record(args, topics, output, stop) -> int:
     custom = run_metadata(args.config, ['record', *sys.argv[1:]])
+    file_config = load_config_file(args.config) if args.config is not None else None
     for item in args.metadata:
         key, _, value = item.partition('=')
         custom[CUSTOM_PREFIX + key] = value
+    check_output(output, args.overwrite)  # at once, not after the controller's wait
     import rclpy
+    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
-    writer = BagWriter(output, storage=args.storage, compression=args.compression,
-                       compression_mode=args.compression_mode,
-                       overwrite=args.overwrite, custom_data=custom,
-                       chunk_bytes=args.chunk_size, chunk_period_s=args.chunk_period)
+    context = Context()
+    writer = recorder = None
     finished = False
     try:
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node('omni_bag_recorder')
-        executor = SingleThreadedExecutor()
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('omni_bag_recorder', context=context)
+        executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        # The run's config, before anything is written: a --config that differs from the
+        # controller's parameters is a usage error with nothing on disk.
+        controller = _resolve(args.controller_node, node.get_namespace())
+        values, unanswered = None, 'not asked (--controller-wait 0)'
+        if args.controller_wait > 0:
+            values = ask_controller(node, executor, controller, args.controller_wait, stop)
+            unanswered = 'no controller answered'
+        entries, lines = recorded_config(controller, values, config_path=args.config,
+                                         file_config=file_config, unanswered=unanswered)
+        custom.update({CUSTOM_PREFIX + key: value for key, value in entries.items()})
+        writer = BagWriter(output, storage=args.storage, compression=args.compression,
+                           compression_mode=args.compression_mode,
+                           overwrite=args.overwrite, custom_data=custom,
+                           chunk_bytes=args.chunk_size, chunk_period_s=args.chunk_period)
+        for line in lines:
+            _log(line)
         recorder = Recorder(node, writer, topics, args.regex, args.qos_depth,
                             args.max_messages, log=_log)
 
@@ -359,16 +396,61 @@ def _record(args, topics, output, stop) -> int:
         finished = True
     finally:
         try:
-            if not finished and writer.message_count == 0:
+            if writer is None:
+                pass
+            elif not finished and writer.message_count == 0:
                 writer.discard()  # nothing recorded: leave nothing behind
             else:
                 writer.close()
         finally:
-            rclpy.try_shutdown()
+            rclpy.try_shutdown(context=context)
     reason = stop['signal'] or ('max-messages' if recorder.done else 'duration')
     _log(f'stopped ({reason}); wrote {writer.message_count} messages to {output}: '
          + ', '.join(f'{t} {n}' for t, n in writer.counts.items()))
     return EXIT_OK
+
+
+def ask_controller(node, executor, controller: str, wait_s: float, stop) -> dict | None:
+    """Read every parameter of node ``controller`` over its parameter services.
+
+    ``<controller>/list_parameters`` then ``<controller>/get_parameters`` (rcl_interfaces),
+    on the recorder's node and executor (its own Context). Waits at most ``wait_s`` for
+    the services and the answers (at least 1 s for the answers once the services are
+    there); returns ``{name: value}`` (rclpy's Python values), or None if nobody answered
+    in time or a signal came.
+    """
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.parameter import parameter_value_to_python
+    clients = [node.create_client(ListParameters, f'{controller}/list_parameters'),
+               node.create_client(GetParameters, f'{controller}/get_parameters')]
+    deadline = time.monotonic() + wait_s
+
+    def answer(client, request, until):
+        future = client.call_async(request)
+        while not future.done() and not stop['signal'] and time.monotonic() < until:
+            executor.spin_once(timeout_sec=0.05)
+        if not future.done():
+            client.remove_pending_request(future)
+            return None
+        return future.result()
+    try:
+        while not all(c.service_is_ready() for c in clients):
+            if stop['signal'] or time.monotonic() >= deadline:
+                return None
+            executor.spin_once(timeout_sec=0.05)
+        until = max(deadline, time.monotonic() + 1.0)
+        listed = answer(clients[0], ListParameters.Request(), until)
+        if listed is None:
+            return None
+        names = list(listed.result.names)
+        got = answer(clients[1], GetParameters.Request(names=names), until)
+        if got is None or len(got.values) != len(names):
+            return None
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, got.values)}
+    finally:
+        for client in clients:
+            node.destroy_client(client)
 
 
 def _drain(executor, recorder, quiet_s: float = 0.1, limit_s: float = 2.0) -> None:

@@ -35,6 +35,7 @@ from omni_relay_controller.bags.cli import finite, Parser, print_provenance, rep
 from omni_relay_controller.bags.errors import BagError, EXIT_MISMATCH, EXIT_OK, UsageError
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
+from omni_relay_controller.bags.run_config import describe_source
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -121,7 +122,13 @@ def main(argv=None) -> int:
 
 def _deterministic(bag, args, config) -> int:
     mode, reason = comparison_mode(bag, bit_exact=args.bit_exact)
-    check = deterministic_replay(bag, config or config_of(bag), odom_topic=args.odom_topic,
+    config = config or config_of(bag)
+    source, unchecked = describe_source(bag.run, args.config, config=config)
+    if source is not None:
+        print(f'replay: config: {source}', file=sys.stderr)
+    if unchecked is not None:
+        print(f'replay: warning: {bag.path}: {unchecked}', file=sys.stderr)
+    check = deterministic_replay(bag, config, odom_topic=args.odom_topic,
                                  reference_topic=args.reference_topic,
                                  torques_topic=args.torques_topic,
                                  clock_topic=args.clock_topic,

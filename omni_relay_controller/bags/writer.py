@@ -80,12 +80,8 @@ class BagWriter:
         self.path = Path(path)
         if storage not in STORAGES:
             raise BagError(f'unknown storage {storage!r}; choose one of {", ".join(STORAGES)}')
-        if self.path.exists() and not self.path.is_dir():
-            raise UsageError(f'{self.path} is a file, not a bag directory; choose another '
-                             'output path')
+        check_output(self.path, overwrite)
         if self.path.exists():
-            if not overwrite:
-                raise BagError(f'{self.path} exists; pass --overwrite to replace it')
             remove_bag(self.path)
         self.storage = storage
         self.failed: BaseException | None = None
@@ -252,6 +248,23 @@ def bag_files(path: Path) -> list[Path]:
         raise UsageError(f'{path} is not a bag (it holds {foreign[0]!r}{more}); --overwrite '
                          'replaces only a bag, nothing deleted (choose another output path)')
     return children
+
+
+def check_output(path, overwrite: bool = False) -> None:
+    """Refuse an output path that :class:`BagWriter` would refuse, deleting nothing.
+
+    An existing file (:class:`UsageError`), an existing directory without ``overwrite``
+    (:class:`BagError`), or with it a directory that is not a bag (:func:`bag_files`).
+    ``record`` calls it before it waits for the controller, so that these fail at once.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f'{path} is a file, not a bag directory; choose another '
+                         'output path')
+    if path.exists():
+        if not overwrite:
+            raise BagError(f'{path} exists; pass --overwrite to replace it')
+        bag_files(path)
 
 
 def remove_bag(path: Path) -> None:
