@@ -21,7 +21,8 @@ parameter or config refuses the start with one line and exit status 2; SIGINT an
 end the spin loop, the node's ``stop_on_signal()`` runs (the controller's shutdown
 transition publishes zero torques once) and the process exits 0. Any other exception that
 escapes the spin loop takes the same stop path (zero torques on the way down), then one
-line on stderr and exit status 1.
+line on stderr and exit status 1 (``spin_then_stop``, which the one-process ``sim`` spins
+its three nodes with too).
 """
 
 from __future__ import annotations
@@ -142,6 +143,48 @@ def _stop(node, executor):
             break
 
 
+def params_files_problem(args) -> str | None:
+    """Return why a ``--params-file`` of ``args`` is no ROS parameter file, or None.
+
+    rcl applies an empty or plain-text file silently (``params_files.params_file_problem``);
+    a ``main`` refuses it with the returned line and exit status 2.
+    """
+    for flag, value in zip(args, args[1:]):
+        problem = params_file_problem(value) if flag == '--params-file' else None
+        if problem:
+            return problem
+    return None
+
+
+def spin_then_stop(name: str, spin_once, stop_requested, stop) -> int:
+    """Call ``spin_once()`` until ``stop_requested()`` or rclpy is down; then ``stop()``.
+
+    Whatever ends the loop (a signal's flag, Ctrl-C, an external shutdown, or any
+    exception a callback lets escape the executor), ``stop()`` runs: the controller's stop
+    path publishes zero torques on the way down. Return the exit status: 0, or 1 after an
+    escaped exception, which is reported in one stderr line (no traceback). An exception
+    of ``stop()`` itself is one line too and does not change the status.
+    """
+    failure = None
+    try:
+        while not stop_requested() and rclpy.ok():
+            spin_once()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # a stop like a signal's: the stop path below still runs
+    except Exception as error:  # noqa: B902 -- whatever ended the spin, stop safely
+        failure = error
+    try:
+        stop()
+    except Exception as error:  # noqa: B902 -- the process is stopping anyway
+        print(f'{name}: stop: {type(error).__name__}: {error}', file=sys.stderr)
+    if failure is not None:
+        text = ' '.join(f'{type(failure).__name__}: {failure}'.split())
+        print(f'{name}: error: stopped by an internal error ({text}); the stop path ran '
+              f'(zero torques)', file=sys.stderr)
+        return 1
+    return 0
+
+
 def run_node(node_factory, args=None, name='node', sections=(), settings_cls=None,
              description='') -> int:
     """Spin a node until SIGINT/SIGTERM; one-line errors for bad parameters.
@@ -160,11 +203,10 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         print(f'{name}: error: {text} (a config of the offline tools goes in '
               f'-p config_file:=FILE)', file=sys.stderr)
         return 2
-    for flag, value in zip(args, args[1:]):
-        problem = params_file_problem(value) if flag == '--params-file' else None
-        if problem:
-            print(f'{name}: error: {problem}', file=sys.stderr)
-            return 2
+    problem = params_files_problem(args)
+    if problem:
+        print(f'{name}: error: {problem}', file=sys.stderr)
+        return 2
     if settings_cls is not None and {'-h', '--help'} & set(own_args):
         print(parameter_help(name, description, sections, settings_cls))
         return 0
@@ -195,21 +237,8 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
             else 'single'
         executor = EXECUTORS[kind]()
         executor.add_node(node)
-        failure = None
-        try:
-            while not stop and rclpy.ok():
-                executor.spin_once(timeout_sec=0.05)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass  # a stop like a signal's: the stop path below still runs
-        except Exception as error:  # noqa: B902 -- whatever ended the spin, stop safely
-            failure = error
-        _stop(node, executor)
-        if failure is not None:
-            text = ' '.join(f'{type(failure).__name__}: {failure}'.split())
-            print(f'{name}: error: stopped by an internal error ({text}); the stop path ran '
-                  f'(zero torques)', file=sys.stderr)
-            return 1
-        return 0
+        return spin_then_stop(name, lambda: executor.spin_once(timeout_sec=0.05),
+                              lambda: bool(stop), lambda: _stop(node, executor))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:

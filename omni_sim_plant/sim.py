@@ -39,7 +39,10 @@ the reference, as ``omni_sim_plant.harness`` does.
 
 Conventions of every node's ``main`` (``omni_msgs_config.node_main``): ``--help`` prints
 every parameter; a bad parameter or config refuses the start with one line and exit 2;
-SIGINT/SIGTERM shut the controller down (one zero torque command) and exit 0.
+SIGINT/SIGTERM shut the controller down (one zero torque command) and exit 0; any other
+exception that escapes the spin loop takes the same stop path (the zero torque command),
+then one line on stderr and exit 1 (``node_main.spin_then_stop``). An empty or plain-text
+``--params-file`` is refused with one line and exit 2, as by every node's ``main``.
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ from rclpy.utilities import remove_ros_args
 import yaml
 
 from omni_msgs_config.node_main import (apply_node_realtime, EXECUTORS, parameter_help,
+                                        params_files_problem, spin_then_stop,
                                         StartupRefused)
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
 from omni_msgs_config.rclpy_adapter import RCLError
@@ -221,6 +225,8 @@ class Sim:
                     # Hold simulated time until the controller has the reference.
                     self.plant.set_parameters([Parameter('paused', value=True)])
                     self.hold_until_reference = True
+                    # The plant's diagnostics then say what it waits for.
+                    self.plant.waiting_for_controller = True
             for name in ('controller', 'reference'):
                 cls = NODES[name][0]
                 values = {**extra, **routed[name]}
@@ -241,6 +247,7 @@ class Sim:
         if self.hold_until_reference and self.controller.tracker is not None \
                 and self.controller.tracker.reference is not None:
             self.hold_until_reference = False
+            self.plant.waiting_for_controller = False
             self.plant.set_parameters([Parameter('paused', value=False)])
             self.plant.get_logger().info('controller holds the reference: lockstep running')
 
@@ -274,6 +281,10 @@ def main(args=None) -> int:
         print(f'{PROG}: error: {text} (a config of the offline tools goes in '
               f'-p config_file:=FILE)', file=sys.stderr)
         return 2
+    problem = params_files_problem(rest)
+    if problem:
+        print(f'{PROG}: error: {problem}', file=sys.stderr)
+        return 2
     if {'-h', '--help'} & set(own_args):
         print(help_text())
         return 0
@@ -304,10 +315,10 @@ def main(args=None) -> int:
         # One process, one executor thread: the controller's real-time settings are the
         # process's (as node_main.run_node applies them for each executable).
         apply_node_realtime(sim.controller)
-        while not stop and rclpy.ok():
-            sim.spin_once(timeout_sec=0.05)
-        sim.stop()
-        return 0
+        # Whatever ends the spin (a signal, or an exception a callback lets escape), the
+        # controller's stop path runs: its zero torque command goes out.
+        return spin_then_stop(PROG, lambda: sim.spin_once(timeout_sec=0.05),
+                              lambda: bool(stop), lambda: sim.stop() if rclpy.ok() else None)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:

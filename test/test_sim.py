@@ -88,6 +88,7 @@ def test_lockstep_in_process_engages_with_routed_parameters():
         the_sim = sim.Sim(routed, context=context)
         controller, plant = the_sim.controller, the_sim.plant
         assert the_sim.hold_until_reference and plant.settings.paused
+        assert plant.waiting_for_controller  # what the plant's diagnostics then say
         assert controller.get_parameter('use_sim_time').value
         assert the_sim.reference.get_parameter('use_sim_time').value
         assert controller.get_parameter('gains.v').value == 1.2
@@ -100,6 +101,7 @@ def test_lockstep_in_process_engages_with_routed_parameters():
             assert time.monotonic() < deadline, 'bounded wait expired'
             the_sim.spin_once(timeout_sec=0.02)
         assert not plant.settings.paused and not the_sim.hold_until_reference
+        assert not plant.waiting_for_controller
         # Held until the reference arrived: every period of simulated time is engaged.
         assert all(engaged)
     finally:
@@ -218,6 +220,101 @@ def test_sim_engages_and_sigint_gives_one_zero_and_exit_0(mode):
         executor.shutdown(timeout_sec=1.0)
         probe.destroy_node()
         rclpy.shutdown(context=context)
+
+
+# --- issue 15: the sim's main behaves as every node's (node_main) ---------------------
+
+@pytest.mark.parametrize('content', ['hello world\n', '', '- a\n- b\n'])
+def test_a_params_file_that_is_not_one_is_a_one_line_error(tmp_path, content):
+    path = tmp_path / 'notes.txt'
+    path.write_text(content)
+    done = _run('--ros-args', '--params-file', str(path))
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith('sim: error: '), done.stderr
+    # rcl refuses the list itself; the empty and the plain-text file it took silently.
+    assert 'not a ROS parameter file' in lines[0] or 'Sequences cannot be key' in lines[0]
+
+
+def test_the_sim_params_file_is_not_refused():
+    assert sim.params_files_problem(
+        ['sim', '--ros-args', '--params-file', str(ROOT / 'config' / 'sim.params.yaml')]) is None
+
+
+EXPLODING = '''
+import sys
+from omni_relay_controller import controller_node as cn
+from omni_sim_plant import sim
+
+
+class Exploding(cn.ControllerNode):
+    """A controller with a callback outside every guard of the node that raises."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.engaged_seen = 0  # engaged commands sent with the test's probe listening
+        self.command_listeners.append(self.note)
+        self.create_timer(0.02, self.explode)
+
+    def note(self, command):
+        # Two subscribers: the plant in this process and the probe (reliable QoS).
+        if command.engaged and self.torque_pub.get_subscription_count() >= 2:
+            self.engaged_seen += 1
+
+    def explode(self):
+        if self.engaged_seen >= 3:  # a torque is applied, and the probe has it
+            raise RuntimeError('injected fault outside the guards')
+
+
+sim.NODES['controller'] = (Exploding, *sim.NODES['controller'][1:])
+sys.exit(sim.main(sys.argv))
+'''
+
+
+@pytest.mark.parametrize('executor', ['single', 'events'])
+def test_an_exception_escaping_spin_still_publishes_the_zero(executor, context):
+    probe = rclpy.create_node('probe', context=context)
+    received = []
+    sub = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, received.append,
+                                    LISTENER_QOS)
+    spinner = SingleThreadedExecutor(context=context)
+    spinner.add_node(probe)
+    process = subprocess.Popen(
+        [sys.executable, '-c', EXPLODING, '--ros-args', '-p', f'executor:={executor}', '-p',
+         'visualization_rate:=0.0'], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, env={**os.environ, 'PYTHONPATH': str(ROOT)})
+    try:
+        deadline = time.monotonic() + 60
+        while sub.get_publisher_count() == 0 \
+                or not any(any(e != 0.0 for e in m.effort) for m in received):
+            if process.poll() is not None:
+                break  # it may engage and explode before the probe sees a torque
+            assert time.monotonic() < deadline, 'no engaged torque within the bound'
+            spinner.spin_once(timeout_sec=0.05)
+        try:
+            returncode = process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            raise AssertionError(process.communicate())
+        # Drain what is still on its way: the last command is the stop path's zero.
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and not (
+                received and list(received[-1].effort) == [0.0, 0.0, 0.0]):
+            spinner.spin_once(timeout_sec=0.05)
+        stderr = process.stderr.read()
+        assert returncode == 1, stderr[-2000:]
+        assert any(any(e != 0.0 for e in m.effort) for m in received)  # it was engaged
+        assert list(received[-1].effort) == [0.0, 0.0, 0.0]  # the stop path's zero
+        assert 'published zero torques (shutdown)' in stderr
+        assert stderr.count('sim: error: stopped by an internal error (RuntimeError: injected '
+                            'fault outside the guards)') == 1, stderr[-2000:]
+        assert 'Traceback' not in stderr
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        spinner.shutdown(timeout_sec=1.0)
+        probe.destroy_node()
 
 
 def test_console_script_is_declared():
