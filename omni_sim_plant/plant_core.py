@@ -47,6 +47,13 @@ or an integration that raises (``math.cos(inf)``), sets ``diverged`` to the reas
 stops the plant where it was: lockstep publishes nothing more, real time integrates and
 returns nothing more (None), until ``reset``. The node reports it (diagnostics ERROR).
 
+Diagnostics (:meth:`LockstepPlant.diagnose`, :meth:`RealtimePlant.diagnose`): a level
+(:data:`OK`, :data:`WARN`, :data:`ERROR`, the numbers of diagnostic_msgs/DiagnosticStatus)
+and a message saying why, from the plant's state now: diverged (ERROR); paused, waiting for
+the controller, an odometry sample unanswered beyond the retry period, no command or one
+older than the watchdog's timeout, commands rejected since the previous report (WARN);
+stepping, running or finished (OK). Several causes are joined by ``; ``, worst first.
+
 Clocks are integer nanoseconds passed in by the caller; nothing here reads a clock.
 """
 
@@ -67,6 +74,8 @@ from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
 MAX_POSITION_M = 1.0e6
 MAX_SPEED_M_S = 1.0e3
 MAX_YAW_RATE_RAD_S = 1.0e4
+#: Diagnostic levels of :meth:`_Plant.diagnose`: diagnostic_msgs/DiagnosticStatus's numbers.
+OK, WARN, ERROR = 0, 1, 2
 
 
 def state_problem(state) -> str | None:
@@ -145,6 +154,7 @@ class _Plant:
                              'engine does not model it (set it to 0)')
         #: Why the state stopped being trustworthy (None: it is); see the module docstring.
         self.diverged: str | None = None
+        self._reported_rejected: Counter = Counter()  # rejected at the previous diagnose
         problem = state_problem(self.initial_state)
         if problem is not None:
             raise ValueError(f'initial state: {problem}')
@@ -173,6 +183,31 @@ class _Plant:
         """Count a rejected command; True the first time for this cause (log it once)."""
         self.rejected[cause] += 1
         return self.rejected[cause] == 1
+
+    def diagnose(self, wall_ns: int, paused: bool = False,
+                 waiting_for_controller: bool = False) -> tuple[int, str]:
+        """Return (level, message) of the plant now, for one diagnostics report.
+
+        ``paused``: the node's ``paused``; ``waiting_for_controller``: the pause is the gate
+        that holds simulated time until the controller holds the reference. Rejected
+        commands count from the previous call (one call per report).
+        """
+        if self.diverged is not None:
+            return ERROR, f'{self.diverged}; odometry stopped (~/reset restarts)'
+        causes = self._causes(int(wall_ns), bool(paused), bool(waiting_for_controller))
+        fresh = self.rejected - self._reported_rejected
+        self._reported_rejected = Counter(self.rejected)
+        if fresh:
+            total = sum(fresh.values())
+            by_cause = ', '.join(f'{cause}: {n}' for cause, n in sorted(fresh.items()))
+            causes.append((WARN, f'{total} wheel command{"s" if total > 1 else ""} rejected '
+                                 f'since the last report ({by_cause})'))
+        level = max(level for level, _ in causes)
+        return level, '; '.join(text for lvl, text in causes if lvl == level)
+
+    def _causes(self, wall_ns: int, paused: bool, waiting_for_controller: bool) -> list:
+        """Return [(level, text)] of the plant's own state (diverged aside)."""
+        raise NotImplementedError
 
     def reset(self):
         """Back to the initial state; time keeps running forward."""
@@ -276,6 +311,22 @@ class LockstepPlant(_Plant):
         return Publication(sample_stamp, sample_state, clock, retry,
                            None if sample_stamp == stamp else stamp)
 
+    def _causes(self, wall_ns: int, paused: bool, waiting_for_controller: bool) -> list:
+        t_s = f'{self.sim_time_s:.6g} s'
+        if self.finished:
+            return [(OK, f'finished: stop_after {self.stop_after_s:g} s reached')]
+        if self.paused and waiting_for_controller:
+            return [(WARN, f'paused: waiting for the controller (active, holding the '
+                           f'reference) before simulated time starts at t = {t_s}')]
+        if self.paused:
+            return [(WARN, f'paused (parameter paused): simulated time stands at t = {t_s}')]
+        silent_ns = wall_ns - self._published_ns
+        if self.awaiting and silent_ns > self.retry_period_ns:
+            return [(WARN, f'no command for the odometry of t = {t_s} for '
+                           f'{silent_ns * 1e-9:.3g} s: re-sending it every '
+                           f'{self.retry_period_ns * 1e-9:g} s')]
+        return [(OK, f'stepping in lockstep: t = {t_s}')]
+
     def poll(self, wall_ns: int) -> Publication | None:
         """Poll from the retry timer: publish the current period if due (first or re-send)."""
         if self.finished or self.paused or self.diverged is not None:
@@ -332,6 +383,17 @@ class RealtimePlant(_Plant):
         if int(command_timeout_ns) <= 0:
             raise ValueError(f'command_timeout must be > 0 ns, got {command_timeout_ns}')
         self.command_timeout_ns = int(command_timeout_ns)
+
+    def _causes(self, wall_ns: int, paused: bool, waiting_for_controller: bool) -> list:
+        if paused:
+            return [(WARN, 'paused (parameter paused): the plant stands, no time integrated')]
+        if self.command is None:
+            return [(WARN, 'no command received yet: zero torques')]
+        age_s = (wall_ns - self.command[1]) * 1e-9
+        if wall_ns - self.command[1] > self.command_timeout_ns:
+            return [(WARN, f'no command for {age_s:.3g} s: watchdog zeroed the torques '
+                           f'(command_timeout {self.command_timeout_ns * 1e-9:g} s)')]
+        return [(OK, f'running in real time: last command {age_s:.3g} s old')]
 
     def on_command(self, torques, wall_ns: int):
         """Hold a valid command from ``wall_ns`` until its watchdog deadline."""

@@ -31,7 +31,9 @@ publishes what the core returns. Two time modes:
 can make sure the controller holds a reference before time starts. The private
 ``~/reset`` service (std_srvs/Trigger, ``/plant/reset``) puts the state back to the
 initial state; simulated time keeps running forward, so stamps stay monotonic for the
-controller.
+controller. Each reset writes one INFO line naming the state. /diagnostics' level and
+message say why (``plant_core``'s ``diagnose``: stepping, paused and for what, waiting for
+a command, the watchdog, rejected commands, diverged).
 
 Visualization, off the control loop: every ``1 / visualization_rate`` s of wall time the
 plant publishes the driven path (nav_msgs/Path ``driven_path``: a pose every
@@ -80,7 +82,8 @@ from omni_sim_plant.defects import DefectSettings, odometry_covariance
 from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
 from omni_sim_plant.mjcf import MjcfSpec
 from omni_sim_plant.mujoco_engine import MujocoMissing
-from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant, state_problem
+from omni_sim_plant.plant_core import (ERROR, LockstepPlant, OK, RealtimePlant, state_problem,
+                                       WARN)
 from omni_sim_plant.simulator import initial_state, mujoco_plant_for
 
 #: Config sections the plant uses: the true robot and the simulated run.
@@ -452,9 +455,17 @@ class PlantNode(Node):
     # --- services, diagnostics ------------------------------------------------------
 
     def _on_reset(self, _request, response):
+        diverged = self.core.diverged
         self.core.reset()
         response.success = True
         response.message = f'state reset to {self.core.initial_state}'
+        # One line per call: the state it reset to, and what the reset ended.
+        when = f' at t = {self.core.sim_time_s:.6g} s (simulated time runs on)' \
+            if self.lockstep else ''
+        cleared = f'; cleared: {diverged}' if diverged is not None else ''
+        self.get_logger().info(
+            f'~/reset: state reset to the initial state {self.core.initial_state} (xi m, '
+            f'eta m, psi rad, xi\' m/s, eta\' m/s, psi\' rad/s){when}{cleared}')
         return response
 
     def publish_diagnostics(self):
@@ -470,16 +481,20 @@ class PlantNode(Node):
             # MuJoCo: each wheel's slip along its drive direction and floor normal force.
             values['engine'] = f'mujoco {self._mjcf_spec.wheel_model}'
             values.update(self.engine.traction.diagnostic_values())
-        level = conversions.WARN if core.rejected or core.counters['watchdog_zero_periods'] \
-            else conversions.OK
-        message = 'paused' if self.settings.paused else 'running'
-        if core.diverged is not None:
-            level, message = conversions.ERROR, f'{core.diverged}; odometry stopped'
+        # The level and the message say why (plant_core's diagnose): diverged, paused,
+        # waiting for the controller or a command, the watchdog, rejected commands.
+        level, message = core.diagnose(self._wall_ns(), self.settings.paused,
+                                       self.waiting_for_controller)
+        level = _LEVELS[level]
         stamp = core.stamp_ns() if self.lockstep else self.get_clock().now().nanoseconds
         self.diag_pub.publish(conversions.diagnostic_array(stamp, [
             conversions.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: simulated plant', level, message,
                 values)]))
+
+
+#: plant_core's diagnostic levels as diagnostic_msgs/DiagnosticStatus levels.
+_LEVELS = {OK: conversions.OK, WARN: conversions.WARN, ERROR: conversions.ERROR}
 
 
 def _pose_stamped(stamp_ns: int, x: float, y: float, yaw: float) -> PoseStamped:

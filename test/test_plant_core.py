@@ -27,8 +27,8 @@ import pytest
 from omni_msgs_config.params import Config
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
-from omni_sim_plant.plant_core import (LockstepPlant, RealtimePlant, state_problem,
-                                       watchdog_segments)
+from omni_sim_plant.plant_core import (ERROR, LockstepPlant, OK, RealtimePlant, state_problem,
+                                       WARN, watchdog_segments)
 
 CONFIG = Config()
 START = (0.5, -0.4, 0.6, 0.0, 0.0, 0.0)
@@ -307,3 +307,80 @@ def test_coulomb_friction_is_refused_with_an_engine():
         LockstepPlant(PlantModel.from_config(config), WheelMapping.from_config(config), START,
                       rate_hz=1000.0, substep_s=0.001, retry_period_ns=MS, clock_period_ns=MS,
                       defects=DefectSettings.from_config(config), engine=Engine())
+
+
+# --- diagnostics: the level and the message say why (issue 15, item 16) -------------
+# Expected messages are written out by hand from the plant's state the test sets up.
+
+def test_lockstep_diagnose_says_stepping_or_what_it_waits_for():
+    plant = lockstep()
+    plant.poll(0)
+    assert plant.diagnose(10 * MS) == (OK, 'stepping in lockstep: t = 0 s')
+    # Unanswered beyond the 50 ms retry period: the plant is waiting for the controller.
+    assert plant.diagnose(80 * MS) == (
+        WARN, 'no command for the odometry of t = 0 s for 0.08 s: re-sending it every '
+              '0.05 s')
+    plant.on_command((0.0, 0.0, 0.0), 0, 90 * MS)  # answered: period 1 goes out at 90 ms
+    assert plant.diagnose(100 * MS) == (OK, 'stepping in lockstep: t = 0.001 s')
+
+
+def test_lockstep_diagnose_names_the_pause_and_its_reason():
+    plant = lockstep(paused=True)
+    assert plant.diagnose(0, paused=True) == (
+        WARN, 'paused (parameter paused): simulated time stands at t = 0 s')
+    assert plant.diagnose(0, paused=True, waiting_for_controller=True) == (
+        WARN, 'paused: waiting for the controller (active, holding the reference) before '
+              'simulated time starts at t = 0 s')
+
+
+def test_lockstep_diagnose_reports_the_finished_run():
+    plant = lockstep(stop_after_s=0.001)
+    pub = plant.poll(0)
+    plant.on_command((0.0, 0.0, 0.0), pub.stamp_ns, 0)
+    assert plant.finished
+    assert plant.diagnose(10 ** 12) == (OK, 'finished: stop_after 0.001 s reached')
+
+
+def test_diagnose_counts_rejections_since_the_previous_report():
+    plant = lockstep()
+    plant.poll(0)
+    for cause in ('not_finite', 'wrong_size', 'not_finite'):
+        plant.reject(cause)
+    assert plant.diagnose(MS) == (
+        WARN, '3 wheel commands rejected since the last report (not_finite: 2, '
+              'wrong_size: 1)')
+    assert plant.diagnose(2 * MS) == (OK, 'stepping in lockstep: t = 0 s')  # none new
+    plant.reject('unknown_joint')
+    assert plant.diagnose(3 * MS) == (
+        WARN, '1 wheel command rejected since the last report (unknown_joint: 1)')
+
+
+def test_diagnose_of_a_diverged_plant_is_an_error_saying_why():
+    plant = lockstep()
+    plant.set_model(STIFF, WheelMapping.from_config(CONFIG))
+    plant.poll(0)
+    plant.state = (0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    while plant.diverged is None:
+        plant.on_command((0.0, 0.0, 0.0), plant.stamp_ns(), 0)
+    level, message = plant.diagnose(0, paused=True)  # diverged outranks every other cause
+    assert level == ERROR
+    assert message == f'{plant.diverged}; odometry stopped (~/reset restarts)'
+    assert message.startswith('model (2) diverged: ')
+
+
+def test_realtime_diagnose_says_running_or_why_the_torques_are_zero():
+    plant = realtime()  # command_timeout 50 ms
+    plant.tick(0)
+    assert plant.diagnose(0) == (WARN, 'no command received yet: zero torques')
+    plant.on_command((1.0, 1.0, 1.0), wall_ns=100 * MS)
+    assert plant.diagnose(110 * MS) == (OK, 'running in real time: last command 0.01 s old')
+    assert plant.diagnose(150 * MS) == (  # exactly the timeout: still held (as tick does)
+        OK, 'running in real time: last command 0.05 s old')
+    assert plant.diagnose(400 * MS) == (
+        WARN, 'no command for 0.3 s: watchdog zeroed the torques (command_timeout 0.05 s)')
+    plant.reject('not_finite')
+    assert plant.diagnose(400 * MS) == (
+        WARN, 'no command for 0.3 s: watchdog zeroed the torques (command_timeout 0.05 s); '
+              '1 wheel command rejected since the last report (not_finite: 1)')
+    assert plant.diagnose(400 * MS, paused=True) == (
+        WARN, 'paused (parameter paused): the plant stands, no time integrated')

@@ -425,3 +425,71 @@ def test_mujoco_diagnostics_report_each_wheels_slip_and_normal_force(rig, torque
             # mu m0 g / 3 = 65.4 N at mu = 1: the wheels spin up faster than the chassis
             # turns (slip d.v + L psi' - R omega < 0), by far more than soft-contact creep.
             assert slip < -0.1
+
+
+# --- issue 15, item 16: diagnostics say why; ~/reset is logged ------------------------
+
+def _diagnostics(r):
+    """Publish the plant's diagnostics once; return its (level, message)."""
+    captured = []
+    r.plant.diag_pub = types.SimpleNamespace(publish=captured.append)
+    r.plant.publish_diagnostics()
+    status = captured[-1].status[0]
+    return status.level, status.message
+
+
+def test_lockstep_diagnostics_say_what_the_plant_waits_for(rig):
+    r = rig(time_mode='lockstep', wait_for_controller=True)
+    assert _diagnostics(r) == (conversions.WARN, 'paused: waiting for the controller '
+                               '(active, holding the reference) before simulated time starts '
+                               'at t = 0 s')
+    r.plant._on_controller_ready(types.SimpleNamespace(data=True))
+    r.spin_until(lambda: r.odom)
+    # The test's steady time: 60 ms after the sample went out, past the 50 ms retry period.
+    r.plant._wall_ns = lambda: r.plant.core._published_ns + 60_000_000
+    assert _diagnostics(r) == (conversions.WARN, 'no command for the odometry of t = 0 s '
+                               'for 0.06 s: re-sending it every 0.05 s')
+    r.plant._wall_ns = lambda: r.plant.core._published_ns  # just published
+    r.command(0, (0.0, 0.0, 0.0))
+    r.spin_until(lambda: r.plant.core.step_index == 1)
+    assert _diagnostics(r) == (conversions.OK, 'stepping in lockstep: t = 0.001 s')
+
+
+def test_realtime_diagnostics_say_why_the_torques_are_zero(rig):
+    r = rig(time_mode='realtime', command_timeout=0.05)
+    wall = FakeWall()
+    r.plant._wall_ns = wall
+    assert _diagnostics(r) == (conversions.WARN, 'no command received yet: zero torques')
+    r.command(0, (1.0, 1.0, 1.0))
+    r.spin_until(lambda: r.plant.core.command is not None)
+    wall.ns += 20_000_000
+    assert _diagnostics(r) == (conversions.OK, 'running in real time: last command 0.02 s old')
+    wall.ns += 230_000_000
+    assert _diagnostics(r) == (conversions.WARN, 'no command for 0.25 s: watchdog zeroed the '
+                               'torques (command_timeout 0.05 s)')
+    r.cmd_pub.publish(JointState(name=list(NAMES), effort=[1.0, math.nan, 0.0]))
+    r.spin_until(lambda: r.plant.rejected['not_finite'] == 1)
+    assert _diagnostics(r) == (conversions.WARN, 'no command for 0.25 s: watchdog zeroed the '
+                               'torques (command_timeout 0.05 s); 1 wheel command rejected '
+                               'since the last report (not_finite: 1)')
+
+
+def test_each_reset_writes_one_info_line_naming_the_state(rig):
+    r = rig(time_mode='lockstep')
+    infos = []
+    logger = r.plant.get_logger()
+    r.plant.get_logger = lambda: types.SimpleNamespace(
+        info=infos.append, warning=logger.warning, error=logger.error)
+    r.spin_until(lambda: r.odom)
+    r.command(0, (5.0, 5.0, 5.0))
+    r.spin_until(lambda: r.plant.core.step_index == 1)
+    client = r.probe.create_client(Trigger, '/plant/reset')
+    r.spin_until(lambda: client.service_is_ready())
+    for _ in range(2):
+        future = client.call_async(Trigger.Request())
+        r.spin_until(future.done)
+        assert future.result().success
+    start = expected_initial()
+    line = (f'~/reset: state reset to the initial state {start} (xi m, eta m, psi rad, '
+            f'xi\' m/s, eta\' m/s, psi\' rad/s) at t = 0.001 s (simulated time runs on)')
+    assert infos == [line, line]
