@@ -266,7 +266,7 @@ def copy_bag(source, out, *, edit=None, custom_data=None, crcs: bool = True,
 
     ``edit(topic, k, stamp, data)`` may return other CDR bytes for the k-th message of a
     topic; ``custom_data`` replaces the source's; ``crcs=False`` writes with plain
-    rosbags (every MCAP CRC 0, like the regression bag) instead of the project's writer.
+    rosbags (every MCAP CRC 0, as rosbags alone writes them) instead of the project's writer.
     """
     custom = dict(source.custom_data if custom_data is None else custom_data)
     counts = {}

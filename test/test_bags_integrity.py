@@ -23,7 +23,7 @@ import random
 import shutil
 import struct
 
-from bag_helpers import run_cli
+from bag_helpers import copy_bag, run_cli
 import pytest
 
 from omni_relay_controller.bags.errors import BagError
@@ -221,12 +221,13 @@ def test_sqlite3_integrity_check(tmp_path):
 
 
 def test_a_bag_without_crcs_is_read_with_one_warning_that_it_cannot_be_verified(tmp_path):
-    # The regression bag was written by plain rosbags: every MCAP CRC is 0.
-    bag = open_bag(DATA)
+    # A copy of the regression bag written by plain rosbags: every MCAP CRC is 0.
+    unverified = copy_bag(open_bag(DATA), tmp_path / 'plain_rosbags', crcs=False)
+    bag = open_bag(unverified)
     assert not bag.verified
     assert [n for n in bag.notes if 'integrity cannot be checked' in n] == [bag.notes[0]]
     assert len(bag.notes) == 1 and 'CRCs are 0' in bag.notes[0]
-    result = run_cli('replay', DATA, '--deterministic')
+    result = run_cli('replay', unverified, '--deterministic')
     warnings = [line for line in result.stderr.splitlines() if 'warning' in line]
     assert len(warnings) == 1 and 'integrity cannot be checked' in warnings[0], result.stderr
     # One written here carries its CRCs: verified, no note.
@@ -351,15 +352,17 @@ def test_a_bag_recovered_from_an_unverified_one_stays_unverified(tmp_path):
         twice = tmp_path / f'twice_{crcs}'
         write_recovered(again, twice)
         assert open_bag(twice).verified == crcs
-    # The user's path: analyze_bag --write-recovered of the regression bag (zero CRCs),
-    # then analyze_bag of what it wrote warns and reports it unverified.
+    # The user's path: analyze_bag --write-recovered of a zero-CRC copy of the regression
+    # bag, then analyze_bag of what it wrote warns and reports it unverified.
+    unverified = copy_bag(open_bag(DATA), tmp_path / 'plain_rosbags', crcs=False)
     recovered = tmp_path / 'recovered_regression'
-    result = run_cli('analyze', DATA, '--write-recovered', recovered, timeout=120)
+    result = run_cli('analyze', unverified, '--write-recovered', recovered, timeout=120)
     assert result.returncode == 0, result.stderr
     result = run_cli('analyze', recovered, timeout=120)
     assert result.returncode == 0, result.stderr
     warnings = [line for line in result.stderr.splitlines()
                 if 'warning' in line and UNCHECKED_NOTE in line]
-    assert len(warnings) == 1 and f'recovered from {DATA}' in warnings[0], result.stderr
+    assert len(warnings) == 1 and f'recovered from {unverified}' in warnings[0], \
+        result.stderr
     import json
     assert json.loads(result.stdout)['integrity'] == 'unverified'

@@ -55,6 +55,22 @@ CONFIG = 'config/default.yaml'
 DURATION_S = 2.0
 
 
+def use_rosbags_file_name(bag: Path):
+    """Rename the storage file NAME_0.mcap (rosbag2 Jazzy's name) to NAME.mcap (rosbags').
+
+    The package's writer uses Jazzy's name; the regression bag keeps the other one so
+    that the reader's support for bags written by rosbags stays tested on real data.
+    metadata.yaml lists the file in two places, both renamed.
+    """
+    jazzy = bag / f'{bag.name}_0.mcap'
+    jazzy.rename(bag / f'{bag.name}.mcap')
+    metadata = bag / 'metadata.yaml'
+    text = metadata.read_text(encoding='utf-8')
+    assert text.count(f'{bag.name}_0.mcap') == 2, 'metadata.yaml names the file twice'
+    metadata.write_text(text.replace(f'{bag.name}_0.mcap', f'{bag.name}.mcap'),
+                        encoding='utf-8')
+
+
 def main(argv=None) -> int:
     """Record, check and install the regression bag; 1 if a check fails."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -82,10 +98,17 @@ def main(argv=None) -> int:
                   f'{run.published}, replay ok {check.ok}; bag left unchanged',
                   file=sys.stderr)
             return 1
+        if check.duplicate_odometry:
+            # The tests count one sample per period; a re-send (the plant's retry on a
+            # loaded machine) is legitimate but makes another bag than theirs.
+            print(f'make_section4_bag: error: {check.duplicate_odometry} re-sent odometry '
+                  'sample(s) (the machine was busy); run again; bag left unchanged',
+                  file=sys.stderr)
+            return 1
+        use_rosbags_file_name(out)
         target = Path(args.output)
         if target.exists():
             shutil.rmtree(target)
-        # rosbags names the storage file after the directory, so the name is kept.
         shutil.copytree(out, target)
     print(f'wrote {target} ({sum(p.stat().st_size for p in target.iterdir())} bytes)')
     return 0
