@@ -53,6 +53,8 @@ Figures per run (the table: the median over ``--repeats``):
     .venv/bin/python bench/bench_realtime.py --cases alone --duration 10 --repeats 3
     .venv/bin/python bench/bench_realtime.py --cases loop sim --rates 500 --priorities 0
     .venv/bin/python bench/bench_realtime.py --json /tmp/rt.json
+    .venv/bin/python bench/bench_realtime.py --cases loop --rates 500 --priorities 0 80 \
+        --plant-param plant.engine:=mujoco --plant-param plant.wheel_model:=anisotropic
 """
 
 import argparse
@@ -269,7 +271,8 @@ def _system_nodes(cfg):
         procs.append(common.start_node(cfg.get('controller_module', common.CONTROLLER),
                                        controller, env=cfg.get('env')))
         procs.append(common.start_node(common.PLANT, {
-            'time_mode': 'realtime', 'simulation.control_rate': float(cfg['rate']), **rt}))
+            'time_mode': 'realtime', 'simulation.control_rate': float(cfg['rate']), **rt,
+            **cfg.get('plant_params', {})}))
         return procs, procs[1]
     proc = common.start_node(cfg.get('controller_module', common.CONTROLLER), controller,
                              env=cfg.get('env'))
@@ -431,6 +434,9 @@ def main(argv=None) -> int:
     parser.add_argument('--controller-param', action='append', default=[],
                         metavar='NAME:=VALUE', help='extra controller parameter (repeatable), '
                         'e.g. executor:=single')
+    parser.add_argument('--plant-param', action='append', default=[],
+                        help='NAME:=VALUE for the plant of the loop case (repeatable), '
+                             'e.g. plant.engine:=mujoco')
     parser.add_argument('--json', type=Path, help='also write every run to this file')
     parser.add_argument('--odom-hz', type=float, default=1000.0, help='feeder role: Hz')
     parser.add_argument('--horizon', type=float, default=120.0,
@@ -448,14 +454,15 @@ def main(argv=None) -> int:
     env = None
     if args.controller_module != common.CONTROLLER:
         env = dict(os.environ)  # the copy may live outside the tree: keep PYTHONPATH
-    extra = {}
-    for rule in args.controller_param:
-        name, sep, value = rule.partition(':=')
-        if not sep:
-            parser.error(f'--controller-param {rule!r}: expected NAME:=VALUE')
-        extra[name] = value
+    extra = {'controller': {}, 'plant': {}}
+    for role, rules in (('controller', args.controller_param), ('plant', args.plant_param)):
+        for rule in rules:
+            name, sep, value = rule.partition(':=')
+            if not sep:
+                parser.error(f'--{role}-param {rule!r}: expected NAME:=VALUE')
+            extra[role][name] = value
     for cfg in cfgs:
-        cfg['controller_params'] = extra
+        cfg['controller_params'], cfg['plant_params'] = extra['controller'], extra['plant']
         if args.controller_module != common.CONTROLLER:
             cfg['controller_module'], cfg['env'] = args.controller_module, env
     machine = {'load_before': load_average(), 'cpus': os.cpu_count(),
