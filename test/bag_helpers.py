@@ -27,8 +27,20 @@ import time
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _no_controller_wait(args) -> list:
+    """``record`` arguments with ``--controller-wait 0`` unless the test sets a wait.
+
+    Most tests record with no controller on the graph; they need not spend the default
+    3 s asking one for its parameters (test_bags_run_config.py tests that wait).
+    """
+    args = [str(a) for a in args]
+    return args if '--controller-wait' in args else [*args, '--controller-wait', '0']
+
+
 def run_cli(module: str, *args, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
     """Run ``python -m omni_relay_controller.bags.<module>`` from the source tree."""
+    if module == 'record':
+        args = _no_controller_wait(args)
     return subprocess.run([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
                            *map(str, args)], cwd=ROOT, capture_output=True, text=True,
                           timeout=timeout, env=_env(), **kwargs)
@@ -46,7 +58,8 @@ class RecorderProcess:
 
     def __init__(self, *args, env=None, **popen_kwargs):
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'omni_relay_controller.bags.record', *map(str, args)],
+            [sys.executable, '-m', 'omni_relay_controller.bags.record',
+             *_no_controller_wait(args)],
             cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
             env={**_env(), **(env or {})}, **popen_kwargs)
         self.lines: list[str] = []
