@@ -206,15 +206,20 @@ def test_random_damage_of_a_bag_without_crcs_never_changes_the_metrics_silently(
     assert outcomes.get('refused') and outcomes.get('flagged'), outcomes
 
 
-def test_random_damage_of_a_sqlite3_bag_never_changes_the_metrics_silently(
-        tmp_path, short_bag):
-    base = tmp_path / 'base'
-    writer = BagWriter(base, storage='sqlite3', custom_data=short_bag.custom_data)
-    for topic in short_bag.topics.values():
+def _sqlite3_copy(source, out):
+    """Write bag ``source`` again as a sqlite3 bag at ``out`` (the project's writer)."""
+    writer = BagWriter(out, storage='sqlite3', custom_data=source.custom_data)
+    for topic in source.topics.values():
         writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
-    for topic, stamp, data in short_bag.messages():
+    for topic, stamp, data in source.messages():
         writer.write(topic, stamp, data)
     writer.close()
+    return out
+
+
+def test_random_damage_of_a_sqlite3_bag_never_changes_the_metrics_silently(
+        tmp_path, short_bag):
+    base = _sqlite3_copy(short_bag, tmp_path / 'base')
     outcomes = _damage_campaign(tmp_path, base, seed=15, copies=30)
     assert outcomes.get('refused'), outcomes
 
@@ -274,13 +279,7 @@ def test_values_no_recording_holds_are_refused_with_one_line(tmp_path, short_bag
 def test_a_sqlite3_blob_with_a_broken_string_length_is_one_line(tmp_path, short_bag):
     import sqlite3
     import struct
-    base = tmp_path / 'db'
-    writer = BagWriter(base, storage='sqlite3', custom_data=short_bag.custom_data)
-    for topic in short_bag.topics.values():
-        writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
-    for topic, stamp, data in short_bag.messages():
-        writer.write(topic, stamp, data)
-    writer.close()
+    base = _sqlite3_copy(short_bag, tmp_path / 'db')
     db3 = next(base.glob('*.db3'))
     conn = sqlite3.connect(db3)
     (odom_id,) = conn.execute("SELECT id FROM topics WHERE name = '/odom'").fetchone()
