@@ -51,6 +51,7 @@ from omni_msgs_config.references import make_reference
 from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
+from .mujoco_frames import DEFAULT_FRAME_COUNT, MAX_FRAME_COUNT, RendererUnavailable
 from .simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
 from .sweeps import run_sweep, SchedulerUnreachable
 
@@ -254,6 +255,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', metavar='FILE|-', help='write the metrics as JSON (- = stdout)')
     p.add_argument('--csv', metavar='FILE', help='write the sampled run as CSV (single run)')
     p.add_argument('--plot', metavar='FILE.png', help='write a figure of the run (single run)')
+    p.add_argument('--frames', metavar='FILE.png',
+                   help='with --engine mujoco (single run): write a strip of frames of the '
+                   "MuJoCo robot over the run, from above at an angle (MuJoCo's offscreen "
+                   'renderer, headless over EGL; docs/mujoco.md)')
+    p.add_argument('--frame-count', type=int, metavar='N',
+                   help=f'with --frames: frames in the strip, evenly spaced over the run, 2 to '
+                   f'{MAX_FRAME_COUNT} (default {DEFAULT_FRAME_COUNT})')
     p.add_argument('--no-progress', action='store_true', help='never show a progress bar')
     return p
 
@@ -330,16 +338,48 @@ def write_csv(result, path) -> None:
                              *map(repr, result.torques[k].tolist())])
 
 
+def open_frames(config: Config, steps: int, count: int) -> tuple:
+    """Bring up the renderer of ``--frames`` before the run; return (renderer, wrap_engine).
+
+    RendererUnavailable (one line, what to install) when it does not come up here.
+    """
+    from .mujoco_frames import frame_rows, FrameRenderer, QposRecorder
+    renderer = FrameRenderer(config)  # sets MUJOCO_GL=egl if unset, before mujoco's import
+    rows = frame_rows(steps, count)
+    recorders = []
+
+    def wrap_engine(plant):
+        recorders.append(QposRecorder(plant, rows))
+        return recorders[-1]
+
+    wrap_engine.recorders = recorders
+    return renderer, wrap_engine
+
+
 def run_single(config: Config, args, show_progress: bool) -> dict:
-    """One closed-loop run of ``config``; writes the CSV and plot asked for; returns metrics."""
+    """One closed-loop run of ``config``; writes the CSV, plot and frames asked for."""
     sim = config.simulation
     steps = int(round(sim.duration * sim.control_rate))
-    bar, callback = _progress_bar(steps, show_progress, 'period')
+    renderer = wrap_engine = None
+    if args.frames:
+        try:
+            renderer, wrap_engine = open_frames(config, steps, args.frame_count)
+        except RendererUnavailable as error:
+            raise ConfigError(f"--frames needs MuJoCo's offscreen renderer: {error}") from None
     try:
-        result = simulate(config, progress=callback)
+        bar, callback = _progress_bar(steps, show_progress, 'period')
+        try:
+            result = simulate(config, progress=callback, wrap_engine=wrap_engine)
+        finally:
+            if bar is not None:
+                bar.close()
+        if renderer is not None:
+            from .mujoco_frames import render_frames, write_strip
+            images, times = render_frames(renderer, wrap_engine.recorders[-1], result)
+            write_strip(args.frames, images, times)
     finally:
-        if bar is not None:
-            bar.close()
+        if renderer is not None:
+            renderer.close()
     metrics = result.metrics(sim.metrics_window).as_dict()
     if not _finite(metrics):
         raise RunDiverged('the run diverged: its errors are not finite numbers; check the '
@@ -470,7 +510,8 @@ def main(argv=None) -> int:
                 ('--initial-error', args.initial_error),
                 ('--initial-velocity-error', args.initial_velocity_error),
                 ('--delta-mass', args.delta_mass), ('--delta-inertia', args.delta_inertia),
-                ('--csv', args.csv), ('--plot', args.plot)) if value is not None]
+                ('--csv', args.csv), ('--plot', args.plot), ('--frames', args.frames))
+                if value is not None]
             if given:
                 raise ConfigError(f'{", ".join(given)}: not used with --monte-carlo (the runs '
                                   f'draw dm, dI and the initial errors)')
@@ -491,6 +532,17 @@ def main(argv=None) -> int:
                 raise ConfigError(f'{", ".join(given)}: only with --monte-carlo')
         if args.monte_carlo is not None and config.plant.engine != 'model2':
             raise ConfigError('--monte-carlo runs model (2) only: use --engine model2')
+        if args.frame_count is not None and args.frames is None:
+            raise ConfigError('--frame-count: only with --frames')
+        if args.frames is not None and args.monte_carlo is None:
+            if config.plant.engine != 'mujoco':
+                raise ConfigError('--frames: renders the MuJoCo robot; use --engine mujoco '
+                                  '(model (2) has no 3-D robot to draw)')
+            args.frame_count = DEFAULT_FRAME_COUNT if args.frame_count is None \
+                else args.frame_count
+            if not 2 <= args.frame_count <= MAX_FRAME_COUNT:
+                raise ConfigError(f'--frame-count: 2 to {MAX_FRAME_COUNT} frames, got '
+                                  f'{args.frame_count}')
         check_periods(config, args.monte_carlo is not None)
         check_substeps(config)
         # A stiff model (robot.mu_traction: 1.0e+4) diverges under RK4: refuse it here,
@@ -500,11 +552,13 @@ def main(argv=None) -> int:
         initial_state(make_reference(config.reference), config.simulation.initial_error,
                       config.simulation.initial_velocity_error)
         # The outputs too: a run must not end in a path that cannot be written.
-        for flag, path in (('--json', args.json), ('--csv', args.csv), ('--plot', args.plot)):
+        for flag, path in (('--json', args.json), ('--csv', args.csv), ('--plot', args.plot),
+                           ('--frames', args.frames)):
             if path is not None and not (flag == '--json' and path == '-'):
                 check_output_path(flag, path)
-        if args.plot is not None:
-            check_plot_format('--plot', args.plot)
+        for flag, path in (('--plot', args.plot), ('--frames', args.frames)):
+            if path is not None:
+                check_plot_format(flag, path)
         show_progress = not args.no_progress and args.json != '-'
         # An absurd input (an initial error of 1e308) overflows: that is a diverged run
         # (one line, exit status 1), not a page of numpy warnings.

@@ -177,10 +177,12 @@ def _run_length(config: Config, duration, control_rate):
 
 def simulate(config: Config, law: ControlLaw | None = None, *, duration: float | None = None,
              control_rate: float | None = None, state0=None, progress=None,
-             defect_path: bool | None = None) -> SimulationResult:
+             defect_path: bool | None = None, wrap_engine=None) -> SimulationResult:
     """Run the closed loop of ``config`` (its simulation section unless overridden).
 
     ``progress``, when given, is called with the number of periods done every 1000.
+    ``wrap_engine``, when given, is called with the MuJoCo plant (``plant.engine: mujoco``)
+    and returns what the loop steps instead (``mujoco_frames.QposRecorder``).
     ``defect_path`` forces (True) or forbids (False) the loop with the plant defects;
     by default it runs when a defect is on (the two agree bit for bit with all off).
     """
@@ -202,9 +204,10 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
     defects = DefectSettings.from_config(config)
     if config.plant.engine == 'mujoco':
         # The MuJoCo robot instead of model (2), in the loop that takes the defects.
+        engine = mujoco_plant_for(config, period, defects)
         return _simulate_defects(config, law, reference, wheels, model, state, defects, rate,
                                  period, steps, substeps, progress,
-                                 engine=mujoco_plant_for(config, period, defects))
+                                 engine=engine if wrap_engine is None else wrap_engine(engine))
     if defect_path or (defect_path is None and defects.active):
         return _simulate_defects(config, law, reference, wheels, model, state, defects, rate,
                                  period, steps, substeps, progress)
