@@ -1,0 +1,74 @@
+# Copyright 2026 omni_relay_controller maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Tests of omni_msgs_config.startup and of the executables' entry points.
+
+A Ctrl-C that lands while an executable is still importing (rclpy takes seconds on a
+loaded machine) must be one line and exit 130, not a KeyboardInterrupt traceback.
+"""
+
+import importlib
+from pathlib import Path
+import re
+import sys
+
+import pytest
+
+from omni_msgs_config.startup import INTERRUPTED, run_main
+from omni_relay_controller import executables as controller_side
+from omni_sim_plant import executables as plant_side
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def fake_modules(tmp_path, monkeypatch):
+    """Put two throwaway modules on sys.path: one interrupted while importing, one fine."""
+    (tmp_path / 'interrupted_at_import.py').write_text('raise KeyboardInterrupt\n')
+    (tmp_path / 'starts_fine.py').write_text('def main():\n    return 7\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield
+    for name in ('interrupted_at_import', 'starts_fine'):
+        sys.modules.pop(name, None)
+
+
+def test_ctrl_c_during_the_imports_is_one_line_and_130(fake_modules, capsys):
+    assert run_main('plant', 'interrupted_at_import') == INTERRUPTED == 130
+    err = capsys.readouterr().err
+    assert err == 'plant: interrupted while starting\n'
+
+
+def test_main_runs_once_imported_and_its_status_is_returned(fake_modules, capsys):
+    assert run_main('tool', 'starts_fine') == 7
+    assert capsys.readouterr().err == ''
+
+
+def test_a_broken_module_is_not_hidden(fake_modules):
+    # Only Ctrl-C is turned into one line; any other import error is a bug to see.
+    with pytest.raises(ModuleNotFoundError):
+        run_main('tool', 'no_such_module_here')
+
+
+def test_every_console_script_starts_through_the_guard():
+    text = (ROOT / 'setup.py').read_text(encoding='utf-8')
+    scripts = re.findall(r"'(\w+) = ([\w.]+):(\w+)'", text)
+    assert len(scripts) == 12, scripts
+    tables = {'omni_relay_controller.executables': controller_side,
+              'omni_sim_plant.executables': plant_side}
+    for name, module, function in scripts:
+        assert module in tables and function == name, (name, module, function)
+        table = tables[module].MODULES
+        assert name in table and callable(getattr(tables[module], name))
+        assert callable(importlib.import_module(table[name]).main), name
+    assert {n for n, _, _ in scripts} == set(controller_side.MODULES) | set(plant_side.MODULES)
