@@ -63,8 +63,11 @@ def load(name):
 
 
 def entry_points() -> dict:
+    """Return executable name -> the module whose main() its console script runs."""
+    import importlib
     text = (ROOT / 'setup.py').read_text()
-    return dict(re.findall(r"'(\w+) = ([\w.]+):main'", text))
+    return {name: importlib.import_module(module).MODULES[function]
+            for name, module, function in re.findall(r"'(\w+) = ([\w.]+):(\w+)'", text)}
 
 
 @pytest.fixture(autouse=True)

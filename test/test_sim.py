@@ -318,5 +318,8 @@ def test_an_exception_escaping_spin_still_publishes_the_zero(executor, context):
 
 
 def test_console_script_is_declared():
-    assert "'sim = omni_sim_plant.sim:main'" in (ROOT / 'setup.py').read_text()
+    # The console script starts through the start-up guard, which runs sim.main.
+    from omni_sim_plant.executables import MODULES
+    assert "'sim = omni_sim_plant.executables:sim'" in (ROOT / 'setup.py').read_text()
+    assert MODULES['sim'] == 'omni_sim_plant.sim'
     assert os.path.exists(ROOT / 'omni_sim_plant' / 'sim.py')
