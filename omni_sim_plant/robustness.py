@@ -183,7 +183,14 @@ def _ignore_sigint():
 def _run_pool(tasks, jobs: int, progress):
     """Run the maps in ``jobs`` processes; on any exit (Ctrl-C too) the pool is terminated."""
     maps = [None] * len(tasks)
-    pool = multiprocessing.get_context().Pool(jobs, initializer=_ignore_sigint)
+    # A Ctrl-C while the pool is being built left it half built, and the exit hung (seen
+    # under load): SIGINT waits until the pool exists, then arrives inside the try below.
+    # The workers, forked meanwhile, inherit the mask and ignore SIGINT (initializer).
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        pool = multiprocessing.get_context().Pool(jobs, initializer=_ignore_sigint)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
     try:
         for done, (index, got) in enumerate(pool.imap_unordered(_indexed_map_task,
                                                                 enumerate(tasks)), 1):
