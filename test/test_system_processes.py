@@ -99,7 +99,13 @@ def _interrupt_controller(monitor, observer, controller):
     while controller.poll() is None and time.monotonic() < deadline:
         monitor.spin(0.05)
     code = common.stop_process(controller)  # SIGKILL if it ignored SIGINT
-    monitor.spin_for(0.5)  # the zero message may still be on its way
+    # The zero may still be on its way to a listener that lags on a loaded machine: wait
+    # for it (bounded), not for a fixed time.
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline and not any(
+            all(e == 0.0 for e in t[2]) for t in observer.torques if t[0] >= signalled):
+        monitor.spin(0.05)
+    monitor.spin_for(0.2)  # and anything after it, which must not exist
     return code, [t for t in observer.torques if t[0] >= signalled]
 
 
