@@ -103,16 +103,27 @@ def test_ctrl_c_is_one_line_and_exit_130(jobs):
     # (what Ctrl-C in a terminal does, the pool's workers included) once the run has said
     # it started: the wait is on its output, never on a time. 1000 s of simulated time
     # per run keeps it running far longer than the signal takes to arrive.
+    # A shell starts a foreground program with SIGINT at its default. An ignored SIGINT is
+    # inherited through exec (and Python then installs no KeyboardInterrupt), so the child
+    # puts Python's handler back first, whatever this test process's disposition is.
+    start = ('import runpy, signal, sys; signal.signal(signal.SIGINT, '
+             'signal.default_int_handler); sys.argv[0] = "robustness"; '
+             'runpy.run_module("omni_sim_plant.robustness", run_name="__main__")')
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'omni_sim_plant.robustness', '--rates', '1000', '--duration',
-         '1000', '--uncertainty', '1', '--initial', '1', '--jobs', jobs],
+        [sys.executable, '-c', start, '--rates', '1000', '--duration', '1000',
+         '--uncertainty', '1', '--initial', '1', '--jobs', jobs],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
         cwd=Path(__file__).resolve().parent.parent)
     try:
         first = proc.stderr.readline()
         assert first.startswith('robustness: 2 maps (2 laws x 1 rates)'), first
         os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
+        try:
+            out, err = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            status = Path(f'/proc/{proc.pid}/status').read_text()
+            pytest.fail('no exit 120 s after SIGINT; ' + ' '.join(
+                line for line in status.splitlines() if line.startswith(('Sig', 'Shd'))))
     finally:
         if proc.poll() is None:
             proc.kill()
