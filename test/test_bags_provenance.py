@@ -14,6 +14,7 @@
 
 """Tests of the machine provenance of bags (omni_relay_controller/bags/provenance.py)."""
 
+import os
 import platform
 import subprocess
 import sys
@@ -116,3 +117,16 @@ def test_an_installed_copy_reads_the_commit_setup_py_wrote(monkeypatch, tmp_path
     assert provenance.git_commit() == 'abc123+dirty'
     monkeypatch.setattr(provenance, 'BUILD_INFO_MODULE', 'no_such_build_info')
     assert provenance.git_commit() == 'unknown'
+
+
+def test_no_dispatched_simd_is_none_not_unknown():
+    # numpy drops the 'found' key when every dispatched feature is disabled: a subprocess
+    # with NPY_DISABLE_CPU_FEATURES covering what this CPU has above numpy's baseline.
+    found = numpy.show_config(mode='dicts')['SIMD Extensions'].get('found', [])
+    env = {**os.environ, 'NPY_DISABLE_CPU_FEATURES': ' '.join(found)}
+    code = ('from omni_relay_controller.bags.provenance import numpy_simd; '
+            'print(numpy_simd()["numpy_simd_found"])')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         env=env, cwd=ROOT, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'none'

@@ -147,7 +147,9 @@ def numpy_simd() -> dict[str, str]:
         return out
     for key, name in (('baseline', 'numpy_simd_baseline'), ('found', 'numpy_simd_found'),
                       ('not found', 'numpy_simd_not_found')):
-        value = simd.get(key)
+        # numpy leaves a key out when its list is empty (e.g. found, with every dispatched
+        # feature disabled by NPY_DISABLE_CPU_FEATURES): that is none, not unknown.
+        value = simd.get(key, ()) if isinstance(simd, dict) else None
         if isinstance(value, (list, tuple)):
             out[name] = ' '.join(map(str, value)) or 'none'
     return out
