@@ -65,9 +65,3 @@ def ulp_distance(recorded: Sequence[float], replayed: Sequence[float],
             return math.inf
         worst = max(worst, difference / unit)
     return worst
-
-
-def within_bound(recorded: Sequence[float], replayed: Sequence[float],
-                 torque_limit: float) -> bool:
-    """Whether a replayed command is the recorded one up to another machine's libm."""
-    return ulp_distance(recorded, replayed, torque_limit) <= ULP_BOUND

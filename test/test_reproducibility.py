@@ -33,7 +33,7 @@ from omni_msgs_config.references import make_reference
 from omni_msgs_config.samples import OdometrySample
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.laws import _frame, LAW_NAMES
-from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance, within_bound
+from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 from omni_relay_controller.tracking import TrackingController
 from omni_sim_plant.simulator import simulate
 
@@ -118,6 +118,9 @@ def test_distance_is_counted_in_ulps_of_the_torque_limit():
 def test_a_flipped_relay_sign_or_a_relative_error_of_1e_9_is_beyond_the_bound():
     limit = 20.0
     recorded = (7.8845663949211495, -4.096702388461562, -14.59019574996789)
-    assert within_bound(recorded, tuple(math.nextafter(t, 0.0) for t in recorded), limit)
-    assert not within_bound(recorded, tuple(t * (1 + 1e-9) for t in recorded), limit)
-    assert not within_bound(recorded, (-recorded[0],) + recorded[1:], limit)
+
+    def within_bound(replayed):
+        return ulp_distance(recorded, replayed, limit) <= ULP_BOUND
+    assert within_bound(tuple(math.nextafter(t, 0.0) for t in recorded))
+    assert not within_bound(tuple(t * (1 + 1e-9) for t in recorded))
+    assert not within_bound((-recorded[0],) + recorded[1:])
