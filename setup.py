@@ -57,6 +57,7 @@ setup(
         'omni_relay_controller.theorem1',
         'omni_sim_plant',
         'omni_msgs_config',
+        'omni_msgs_config.ros',
     ],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -65,14 +66,12 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
-    package_data={'omni_relay_controller': ['data/*']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='omni_relay_controller maintainers',
     maintainer_email='maintainers@omni-relay-controller.invalid',
     description='Robust relay trajectory-tracking controller for a three-omni-wheeled robot',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'check_gains = omni_relay_controller.executables:check_gains',

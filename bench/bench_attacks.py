@@ -52,16 +52,17 @@ def feed(phase_s: float, flood_hz: float):
     import rclpy
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from omni_msgs_config import contract, conversions
+    from omni_msgs_config import contract
+    from omni_msgs_config.ros import conversions, qos
     from omni_msgs_config.params import Config
     from omni_msgs_config.references import make_reference
     from omni_msgs_config.trajectory import TrajectoryReference
 
     rclpy.init()
     node = rclpy.create_node('attack_feeder')
-    odom = node.create_publisher(Odometry, contract.ODOM_TOPIC, contract.CONTROL_QOS)
+    odom = node.create_publisher(Odometry, contract.ODOM_TOPIC, qos.CONTROL_QOS)
     ref = node.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                contract.REFERENCE_QOS)
+                                qos.REFERENCE_QOS)
     circle = make_reference(Config().reference)
 
     def reference(points):

@@ -84,7 +84,7 @@ def record_once(out, rate, duration, storage):
 
 
 def replay_once(bag, stats_path):
-    result = subprocess.run([sys.executable, '-m', 'omni_relay_controller.bags.replay',
+    result = subprocess.run([sys.executable, '-m', 'omni_relay_controller.bags.replay_cli',
                              str(bag), '--stats-json', str(stats_path)], cwd=ROOT,
                             env=_env(), capture_output=True, text=True, timeout=600)
     if result.returncode != 0:

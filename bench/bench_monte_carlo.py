@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 from omni_msgs_config.params import Config  # noqa: E402
 from omni_sim_plant.monte_carlo import run_monte_carlo  # noqa: E402
-from omni_sim_plant.simulator import simulate  # noqa: E402
+from omni_sim_plant.offline_simulator import simulate  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -49,7 +49,7 @@ from omni_msgs_config.params import Config  # noqa: E402
 from omni_msgs_config.wheels import WheelMapping  # noqa: E402
 from omni_sim_plant.dynamics import PlantModel, zoh_stepper  # noqa: E402
 from omni_sim_plant.mujoco_engine import import_mujoco, MujocoMissing, MujocoPlant  # noqa: E402
-from omni_sim_plant.simulator import simulate  # noqa: E402
+from omni_sim_plant.offline_simulator import simulate  # noqa: E402
 
 PERIOD = 0.001
 TARGETS = {'rollers': 10.0, 'anisotropic': 30.0}

@@ -95,7 +95,7 @@ def timer_main(rate: float, realtime_priority: int = 0) -> int:
     """Child process: a bare rclpy timer publishing JointState at ``rate`` (the jitter floor).
 
     ``realtime_priority`` > 0: SCHED_FIFO for the spinning thread, as the nodes apply it
-    (omni_msgs_config.realtime); a refusal is printed on stderr and the timer runs on.
+    (omni_msgs_config.ros.realtime); a refusal is printed on stderr and the timer runs on.
     """
     if 'ROS_DOMAIN_ID' not in os.environ:
         common.claim_ros_domain()
@@ -104,13 +104,14 @@ def timer_main(rate: float, realtime_priority: int = 0) -> int:
     from sensor_msgs.msg import JointState
 
     from omni_msgs_config import contract
-    from omni_msgs_config.realtime import apply_realtime
+    from omni_msgs_config.ros import qos
+    from omni_msgs_config.ros.realtime import apply_realtime
 
     for line in apply_realtime(realtime_priority):
         print(f'bench_timer: warning: {line}', file=sys.stderr, flush=True)
     rclpy.init()
     node = Node('bench_timer')
-    pub = node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC, contract.CONTROL_QOS)
+    pub = node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC, qos.CONTROL_QOS)
     msg = JointState()
     msg.name = list(contract.DEFAULT_WHEEL_NAMES)
     msg.effort = [0.0, 0.0, 0.0]

@@ -22,7 +22,7 @@ Cases (``--cases``; every one with and without ``realtime_priority``, ``--priori
 - ``loop``: the three processes (reference, controller, plant in ``time_mode`` realtime)
   at each of ``--rates``;
 - ``sim``: the ``sim`` executable (the three nodes in one process) at each of ``--rates``
-  (skipped, and said so, when omni_sim_plant/sim.py does not exist);
+  (skipped, and said so, when omni_sim_plant/sim_cli.py does not exist);
 - ``flood``: ``alone`` with the source at ``--flood-hz`` (10 kHz) instead;
 - ``hogs``: ``alone`` beside two CPU hogs (``python -c 'while True: pass'``, started by the
   bench, stopped at the end of the run).
@@ -73,7 +73,7 @@ import common  # noqa: E402, I100  (bench/ is not a package)
 CONTROLLER_STATUS = '/controller: relay controller'
 TORQUES = 'wheel_torques'
 ODOM = 'odom'
-SIM = 'omni_sim_plant.sim'
+SIM = 'omni_sim_plant.sim_cli'
 CASES = ('alone', 'loop', 'sim', 'flood', 'hogs')
 HOG = 'while True: pass'
 #: Targets of issue 11 (quiet machine), checked on the median rows they name.
@@ -98,9 +98,10 @@ def feed(odom_hz: float, horizon_s: float, realtime_priority: int = 0) -> int:
     from nav_msgs.msg import Odometry
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from omni_msgs_config import contract, conversions
+    from omni_msgs_config import contract
+    from omni_msgs_config.ros import conversions, qos
     from omni_msgs_config.params import Config
-    from omni_msgs_config.realtime import apply_realtime
+    from omni_msgs_config.ros.realtime import apply_realtime
     from omni_msgs_config.references import make_reference
     from omni_msgs_config.trajectory import TrajectoryReference
 
@@ -108,9 +109,9 @@ def feed(odom_hz: float, horizon_s: float, realtime_priority: int = 0) -> int:
         print(f'feeder: warning: {line}', file=sys.stderr, flush=True)
     rclpy.init()
     node = rclpy.create_node('realtime_feeder')
-    odom = node.create_publisher(Odometry, contract.ODOM_TOPIC, contract.CONTROL_QOS)
+    odom = node.create_publisher(Odometry, contract.ODOM_TOPIC, qos.CONTROL_QOS)
     ref = node.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                contract.REFERENCE_QOS)
+                                qos.REFERENCE_QOS)
     points = 10_000
     step_ns = max(10_000_000, int(horizon_s * 1e9 / (points - 1)))
     now = time.time_ns()
@@ -197,8 +198,8 @@ def load_average() -> list:
 # --------------------------------------------------------------------------- runs
 
 def _deep_qos():
-    from omni_msgs_config import contract
-    q = contract.CONTROL_QOS
+    from omni_msgs_config.ros import qos
+    q = qos.CONTROL_QOS
     # A listener that falls behind by more than 10 samples must not lose any.
     return type(q)(depth=10000, history=q.history, reliability=q.reliability,
                    durability=q.durability)
@@ -400,8 +401,8 @@ def configurations(args) -> list:
     """Every (case, rate, priority) the flags select, in run order."""
     cfgs = []
     for case in args.cases:
-        if case == 'sim' and not (common.ROOT / 'omni_sim_plant' / 'sim.py').exists():
-            print('sim: omni_sim_plant/sim.py does not exist yet: skipped')
+        if case == 'sim' and not (common.ROOT / 'omni_sim_plant' / 'sim_cli.py').exists():
+            print('sim: omni_sim_plant/sim_cli.py does not exist yet: skipped')
             continue
         rates = args.rates if case in ('loop', 'sim') else [args.alone_rate]
         for rate in rates:

@@ -14,7 +14,7 @@
 
 """Speed of the offline closed loop: simulate() against two baselines measured in this run.
 
-(a) A 60 s run at 1 kHz with :func:`omni_sim_plant.simulator.simulate` (the specialised
+(a) A 60 s run at 1 kHz with :func:`omni_sim_plant.offline_simulator.simulate` (the specialised
     scalar path: RK4 stepper and wheel rows bound once per run): wall time and real-time
     factor, and the ratio to the generic loop (``simulator._step`` each period: the
     WheelMapping methods and ``integrate_zoh`` called per period, i.e. the loop before
@@ -50,7 +50,8 @@ from omni_msgs_config.references import make_reference  # noqa: E402
 from omni_msgs_config.wheels import WheelMapping  # noqa: E402
 from omni_relay_controller.metrics import position_error  # noqa: E402
 from omni_sim_plant.dynamics import PlantModel, state_derivative, substeps_for  # noqa: E402
-from omni_sim_plant.simulator import _step, initial_state, relay_law_for, simulate  # noqa: E402
+from omni_sim_plant.offline_simulator import (_step, initial_state, relay_law_for,  # noqa: E402
+                                              simulate)
 
 
 def generic_loop(config: Config, duration: float):

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def claim_ros_domain() -> int:
     """Lock a free ROS_DOMAIN_ID (from 100 down) and export it with a LOCALHOST range."""
-    from omni_msgs_config.ros_env import claim_ros_domain as claim
+    from ros_env import claim_ros_domain as claim
 
     try:
         return claim(highest_first=True)
@@ -231,9 +231,9 @@ class Monitor:
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
 
-    def record(self, topic, msg_type, qos=None):
+    def record(self, topic, msg_type, profile=None):
         """Record (receive ns, header stamp ns) of every message on ``topic``."""
-        from omni_msgs_config import contract, conversions
+        from omni_msgs_config.ros import conversions, qos
 
         log = self.records.setdefault(topic, [])
 
@@ -241,10 +241,10 @@ class Monitor:
             log.append((time.time_ns(), conversions.cdr_header_stamp_ns(data)))
 
         self._subscriptions.append(self.node.create_subscription(
-            msg_type, topic, on_message, qos or contract.CONTROL_QOS, raw=True))
+            msg_type, topic, on_message, profile or qos.CONTROL_QOS, raw=True))
         return log
 
-    def record_timestamps(self, topic, msg_type, qos=None):
+    def record_timestamps(self, topic, msg_type, profile=None):
         """Record (source ns, DDS receive ns, header stamp ns) of every message on ``topic``.
 
         The source timestamp is the publisher's clock when it wrote the message (the DDS
@@ -252,7 +252,7 @@ class Monitor:
         arrived: neither depends on when this process's executor runs the callback, so a
         stream's jitter is measured at its publisher, not at this listener.
         """
-        from omni_msgs_config import contract, conversions
+        from omni_msgs_config.ros import conversions, qos
 
         log = self.records.setdefault(topic, [])
 
@@ -261,13 +261,13 @@ class Monitor:
                         conversions.cdr_header_stamp_ns(data)))
 
         self._subscriptions.append(self.node.create_subscription(
-            msg_type, topic, on_message, qos or contract.CONTROL_QOS, raw=True))
+            msg_type, topic, on_message, profile or qos.CONTROL_QOS, raw=True))
         return log
 
     def watch_diagnostics(self, topic='/diagnostics'):
         """Keep the newest {key: value} of every diagnostic status name."""
         from diagnostic_msgs.msg import DiagnosticArray
-        from omni_msgs_config import contract, conversions
+        from omni_msgs_config.ros import conversions, qos
 
         def on_diagnostics(msg):
             now = time.time_ns()
@@ -276,7 +276,7 @@ class Monitor:
                 self.diagnostic_log.append((now, name, self.diagnostics[name]))
 
         self._subscriptions.append(self.node.create_subscription(
-            DiagnosticArray, topic, on_diagnostics, contract.MONITOR_QOS))
+            DiagnosticArray, topic, on_diagnostics, qos.MONITOR_QOS))
 
     def spin(self, timeout_sec=0.05):
         """Run one ready callback (or wait up to ``timeout_sec``)."""

@@ -1,5 +1,5 @@
 # ROS parameters of the controller node,
-# generated from config/paper_newton.yaml by `python -m omni_msgs_config.params_files`;
+# generated from config/paper_newton.yaml by `python -m omni_msgs_config.ros.params_files`;
 # do not edit (regenerate).
 # Use: --ros-args --params-file THIS_FILE (same values as
 # -p config_file:=config/paper_newton.yaml).

@@ -25,7 +25,7 @@ The controller subscribes to ``odom`` and ``reference`` and publishes ``wheel_to
 ``*_topic`` arguments remap them. ``--show-args`` lists every argument.
 """
 
-from omni_msgs_config.launch_support import boolean, launch_description
+from omni_msgs_config.ros.launch_support import boolean, launch_description
 
 #: (name, default, description); the default of config_file is the installed default.yaml.
 ARGUMENTS = (

@@ -27,7 +27,7 @@ reports on ``controller_ready`` that it holds the reference, as ``sim`` does; wh
 controller exits, the launch shuts down (plant and reference with it).
 """
 
-from omni_msgs_config.launch_support import launch_description, number
+from omni_msgs_config.ros.launch_support import launch_description, number
 
 #: (name, default, description); the default of config_file is the installed default.yaml.
 ARGUMENTS = (

@@ -12,14 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ROS 2 contract: topic names, frame ids, QoS profiles, layouts.
+"""The ROS 2 contract: topic names, frame ids, message layouts (QoS: :mod:`.ros.qos`).
 
 Topic names are relative, so a namespace (``__ns:=/robot1``) moves a whole robot;
 ``/clock`` and ``/diagnostics`` are global by ROS convention. Frames follow REP-103/105:
 odometry poses in ``odom``, twists in ``base_link``.
 """
-
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: nav_msgs/Odometry from the plant (or a robot's driver).
 ODOM_TOPIC = 'odom'
@@ -55,44 +53,6 @@ BASE_FRAME = 'base_link'
 
 #: Default joint names of the three wheels (the ``wheel_names`` parameter).
 DEFAULT_WHEEL_NAMES = ('wheel_0', 'wheel_1', 'wheel_2')
-
-#: Odometry and torque commands: reliable, so that lockstep never loses the one message
-#: each period depends on; a short history, since only the newest sample matters.
-CONTROL_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-#: The reference: transient local with depth 1, so a controller that starts late still
-#: receives the trajectory that is in force.
-REFERENCE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: A reference publisher with ROS's default QoS (``ros2 topic pub`` without
-#: ``--qos-durability``): what a controller with ``reference_durability: volatile``
-#: subscribes with. It matches transient-local publishers too, but does not get the sample
-#: a transient-local publisher sent before the controller started.
-REFERENCE_VOLATILE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                                    reliability=ReliabilityPolicy.RELIABLE,
-                                    durability=DurabilityPolicy.VOLATILE)
-#: The controller's reference subscription QoS by its ``reference_durability`` value.
-REFERENCE_QOS_BY_DURABILITY = {'transient_local': REFERENCE_QOS,
-                               'volatile': REFERENCE_VOLATILE_QOS}
-#: controller_ready: its newest value for a subscriber that starts late (latched).
-CONTROLLER_READY_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: /clock: reliable, as rclpy's own time source subscribes to it.
-CLOCK_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-#: Diagnostics and controller state: monitoring only.
-MONITOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-#: Paths and markers: reliable and volatile as RViz's and Foxglove's defaults; only the
-#: newest matters.
-VISUALIZATION_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                               reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.VOLATILE)
 
 #: Layout of a controller_state message: one value per label, in this order. The stamp
 #: (of the odometry sample the command answers) is split in seconds and nanoseconds so

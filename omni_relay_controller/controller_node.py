@@ -17,7 +17,7 @@
 A lifecycle node (``rclpy.lifecycle``), as controllers that face motor drivers are in
 ROS 2 (ros2_controllers), and a thin shell around the pure
 :class:`omni_relay_controller.tracking.TrackingController`: it converts messages
-(``omni_msgs_config.conversions``), holds the parameters (``ros_params``) and publishes
+(``omni_msgs_config.ros.conversions``), holds the parameters (``ros_params``) and publishes
 what the core decides. It never imports the simulated plant.
 
 Lifecycle: parameters are declared (and validated) at construction; ``configure``
@@ -50,13 +50,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, conversions
-from omni_msgs_config.node_main import (diagnostics_period_spec, executor_spec, run_node,
-                                        StartupRefused)
+from omni_msgs_config import contract
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
-from omni_msgs_config.rclpy_adapter import RCLError
-from omni_msgs_config.realtime import cpu_affinity_spec, lock_memory_spec, realtime_priority_spec
-from omni_msgs_config.ros_params import NodeParameters
+from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros.node_main import (diagnostics_period_spec, executor_spec, run_node,
+                                            StartupRefused)
+from omni_msgs_config.ros.parameters import NodeParameters
+from omni_msgs_config.ros.rclpy_adapter import RCLError
+from omni_msgs_config.ros.realtime import (cpu_affinity_spec, lock_memory_spec,
+                                           realtime_priority_spec)
 from omni_msgs_config.samples import ENGAGED, INTERNAL_ERROR
 from omni_relay_controller.check_gains import law_verdict
 from omni_relay_controller.reference_intake import ReferenceIntake
@@ -168,14 +170,14 @@ class ControllerNode(LifecycleNode):
         self._guard_change_state()
         # Diagnostics in every state: a supervisor sees an inactive controller too.
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                              contract.MONITOR_QOS)
+                                              qos.MONITOR_QOS)
         self.diag_timer = self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Latched: whether torques may follow the reference now (active and holding one);
         # a lockstep plant started with wait_for_controller runs once it reads True.
         self._ready = None
         self.ready_pub = self.create_publisher(Bool, contract.CONTROLLER_READY_TOPIC,
-                                               contract.CONTROLLER_READY_QOS)
+                                               qos.CONTROLLER_READY_QOS)
         self._publish_ready()
         if not settings.autostart:
             self.get_logger().info(
@@ -261,12 +263,12 @@ class ControllerNode(LifecycleNode):
             self.get_logger().warning(f'Theorem 1 does not hold: {text}')
         self.tracker = self._make_tracker(config, settings)
         self.torque_pub = self.create_lifecycle_publisher(
-            JointState, contract.WHEEL_TORQUES_TOPIC, contract.CONTROL_QOS)
+            JointState, contract.WHEEL_TORQUES_TOPIC, qos.CONTROL_QOS)
         self.commands_pub = self.create_lifecycle_publisher(
-            Float64MultiArray, contract.WHEEL_COMMANDS_TOPIC, contract.CONTROL_QOS) \
+            Float64MultiArray, contract.WHEEL_COMMANDS_TOPIC, qos.CONTROL_QOS) \
             if settings.publish_wheel_commands else None
         self.state_pub = self.create_lifecycle_publisher(
-            Float64MultiArray, contract.CONTROLLER_STATE_TOPIC, contract.MONITOR_QOS)
+            Float64MultiArray, contract.CONTROLLER_STATE_TOPIC, qos.MONITOR_QOS)
         # References arrive as raw CDR and are decoded in a worker thread (their cost grows
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
@@ -285,9 +287,9 @@ class ControllerNode(LifecycleNode):
         self._subscriptions_made = [
             self.create_subscription(Odometry, contract.ODOM_TOPIC,
                                      self._keep_newest_odometry if timer else self._on_odometry,
-                                     contract.CONTROL_QOS, raw=True),
+                                     qos.CONTROL_QOS, raw=True),
             self.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                     self._on_reference, contract.REFERENCE_QOS_BY_DURABILITY[
+                                     self._on_reference, qos.REFERENCE_QOS_BY_DURABILITY[
                                          settings.reference_durability], raw=True)]
         self._label = 'inactive'
         self.get_logger().info(f'configured (inactive): {config.law.name}, trigger '

@@ -14,18 +14,18 @@
 
 """Entry points of the controller side's executables (setup.py's console_scripts).
 
-Each imports its module only when called, through ``omni_msgs_config.startup.run_main``,
+Each imports its module only when called, through ``omni_msgs_config.ros.startup.run_main``,
 so that Ctrl-C during the imports is one line and exit 130.
 """
 
-from omni_msgs_config.startup import run_main
+from omni_msgs_config.ros.startup import run_main
 
 #: Executable name -> the module whose ``main()`` it runs.
 MODULES = {
     'check_gains': 'omni_relay_controller.check_gains',
     'controller': 'omni_relay_controller.controller_node',
     'record': 'omni_relay_controller.bags.record',
-    'replay': 'omni_relay_controller.bags.replay',
+    'replay': 'omni_relay_controller.bags.replay_cli',
     'analyze_bag': 'omni_relay_controller.bags.analyze',
 }
 

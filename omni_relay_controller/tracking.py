@@ -42,7 +42,7 @@ for bit only because there is one copy of these rules:
   the sample is, so the timer's command and the odometry-trigger watchdog give zero
   torques, counted like the other zero reasons, until a sample fresh for the new clock.
 
-One step is the offline simulator's (``omni_sim_plant.simulator``): law -> wheel torques
+One step is the offline simulator's (``omni_sim_plant.offline_simulator``): law -> wheel torques
 -> saturation, evaluated at the odometry sample's stamp. Given the same calls it returns
 bit-identical torques: it reads no clock.
 """
@@ -60,7 +60,7 @@ from omni_msgs_config.samples import (ACCEPTED, Command, DUPLICATE, ENGAGED, FUT
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.laws import make_law
-from omni_relay_controller.relay_law import ControlLaw
+from omni_relay_controller.laws.interface import ControlLaw
 
 #: What runs the law: each accepted odometry sample, or each control-timer tick.
 TRIGGER_ODOMETRY = 'odometry'

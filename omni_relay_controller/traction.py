@@ -51,7 +51,7 @@ import math
 
 from omni_msgs_config.params import Config, LAW_NAMES
 from omni_msgs_config.wheels import WheelMapping
-from omni_relay_controller.relay_law import sigma_generalized
+from omni_relay_controller.laws.interface import sigma_generalized
 from omni_relay_controller.theorem1 import theorem_inputs
 
 #: Standard gravity, m/s^2.

@@ -70,9 +70,9 @@ from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference, ReferenceSample
 
 from .monte_carlo import MAX_KEPT_BYTES
+from .offline_simulator import MAX_RECORDED_PERIODS, simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_process_count,
                            EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser, process_limit)
-from .simulator import MAX_RECORDED_PERIODS, simulate_batch
 
 CONDITIONS = ('ideal', 'delay', 'noise', 'noise_delay', 'lag', 'friction')
 #: Plant physics (``plant.engine``); the MuJoCo engine does not model the friction condition.
@@ -143,7 +143,7 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
     """
     from omni_relay_controller.metrics import chattering, rms
 
-    from .simulator import simulate
+    from .offline_simulator import simulate
     config = Config.from_mapping(config_mapping).replace(
         law={'name': law}, plant={'engine': 'mujoco', 'wheel_model': options['wheel_model']})
     dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound

@@ -37,8 +37,8 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
 
+from .offline_simulator import MAX_RECORDED_PERIODS
 from .simulate_cli import check_substeps, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, OneLineParser
-from .simulator import MAX_RECORDED_PERIODS
 
 #: Longest ``--duration`` (simulated s). The lockstep harness sends the whole reference as
 #: one chunk covering duration + 1 s on the reference node's 0.01 s grid, and a chunk holds
@@ -121,7 +121,7 @@ def run_demo(config: Config, duration: float, out: Path) -> int:
     from omni_relay_controller.theorem1 import evaluate
     from omni_sim_plant.harness import HarnessError, run_lockstep
 
-    from .simulator import simulate
+    from .offline_simulator import simulate
 
     sim = config.simulation
     window = min(sim.metrics_window, duration / 2)

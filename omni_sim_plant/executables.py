@@ -14,11 +14,11 @@
 
 """Entry points of the simulated robot's executables (setup.py's console_scripts).
 
-Each imports its module only when called, through ``omni_msgs_config.startup.run_main``,
+Each imports its module only when called, through ``omni_msgs_config.ros.startup.run_main``,
 so that Ctrl-C during the imports is one line and exit 130.
 """
 
-from omni_msgs_config.startup import run_main
+from omni_msgs_config.ros.startup import run_main
 
 #: Executable name -> the module whose ``main()`` it runs.
 MODULES = {
@@ -28,7 +28,7 @@ MODULES = {
     'plant': 'omni_sim_plant.plant_node',
     'reference': 'omni_sim_plant.reference_node',
     'demo': 'omni_sim_plant.demo',
-    'sim': 'omni_sim_plant.sim',
+    'sim': 'omni_sim_plant.sim_cli',
 }
 
 

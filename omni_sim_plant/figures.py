@@ -40,13 +40,13 @@ import tempfile
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
+from omni_relay_controller.laws.interface import sigma_generalized
 from omni_relay_controller.plotting import plot_runs
-from omni_relay_controller.relay_law import sigma_generalized
 from omni_relay_controller.theorem1 import in_initial_region
 
 from .monte_carlo import sampling_band
+from .offline_simulator import MAX_RECORDED_PERIODS, simulate
 from .simulate_cli import check_substeps, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, OneLineParser
-from .simulator import MAX_RECORDED_PERIODS, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Initial error (4) of the figures: x1, x2 (m), x3 (rad), at the reference's velocity.

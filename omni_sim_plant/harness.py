@@ -43,9 +43,9 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from omni_msgs_config.node_main import EXECUTORS
 from omni_msgs_config.params import Config, flatten
-from omni_msgs_config.ros_params import parameter_overrides_of
+from omni_msgs_config.ros.node_main import EXECUTORS
+from omni_msgs_config.ros.parameters import parameter_overrides_of
 from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
 from omni_relay_controller.metrics import tracking_metrics, TrackingMetrics
 from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode

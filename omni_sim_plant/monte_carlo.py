@@ -18,7 +18,7 @@ The paper's claim (Theorem 1) is that every run that starts in region (12), with
 |dm| < dm0 and |dI| < dI0, tracks the reference. A relay sampled at period T cannot do
 that exactly: it is practically stable, the errors settle into a band that scales with
 T (READING.md, "Discrete"). This module states that band as a formula, draws runs that
-Theorem 1 covers, runs them vectorized with :func:`omni_sim_plant.simulator.simulate_batch`
+Theorem 1 covers, runs them vectorized with :func:`omni_sim_plant.offline_simulator.simulate_batch`
 and reports the share that converged into the band with an exact (Clopper-Pearson)
 confidence bound.
 
@@ -66,7 +66,7 @@ import numpy as np
 from omni_msgs_config.params import Config
 from omni_relay_controller.theorem1 import in_initial_region, theorem_inputs
 
-from .simulator import simulate_batch
+from .offline_simulator import simulate_batch
 
 #: Largest memory the batch may keep for the window's errors (bytes).
 MAX_KEPT_BYTES = 2e9

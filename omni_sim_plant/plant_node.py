@@ -70,21 +70,22 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from omni_msgs_config import contract, conversions
-from omni_msgs_config.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config import contract
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
-from omni_msgs_config.realtime import cpu_affinity_spec, lock_memory_spec, realtime_priority_spec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros_params import NodeParameters
+from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config.ros.parameters import NodeParameters
+from omni_msgs_config.ros.realtime import (cpu_affinity_spec, lock_memory_spec,
+                                           realtime_priority_spec)
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
 from omni_sim_plant.defects import DefectSettings, odometry_covariance
 from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
 from omni_sim_plant.mjcf import MjcfSpec
 from omni_sim_plant.mujoco_engine import MujocoMissing
-from omni_sim_plant.plant_core import (ERROR, LockstepPlant, OK, RealtimePlant, state_problem,
-                                       WARN)
-from omni_sim_plant.simulator import initial_state, mujoco_plant_for
+from omni_sim_plant.offline_simulator import initial_state, mujoco_plant_for
+from omni_sim_plant.plant_core import ERROR, LockstepPlant, OK, RealtimePlant, state_problem, WARN
 
 #: Config sections the plant uses: the true robot and the simulated run.
 PLANT_SECTIONS = ('robot', 'wheels', 'plant', 'simulation', 'reference')
@@ -207,13 +208,13 @@ class PlantNode(Node):
         self._logged = set()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM_TOPIC,
-                                              contract.CONTROL_QOS)
+                                              qos.CONTROL_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC,
-                                               contract.CLOCK_QOS) if self.lockstep else None
+                                               qos.CLOCK_QOS) if self.lockstep else None
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                              contract.MONITOR_QOS)
+                                              qos.MONITOR_QOS)
         self.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, self._on_command,
-                                 contract.CONTROL_QOS)
+                                 qos.CONTROL_QOS)
         self.create_service(Trigger, contract.RESET_SERVICE, self._on_reset)
         self._setup_visualization(config, settings)
         self.params.validators.append(lambda config, _settings: self._instability(config))
@@ -226,7 +227,7 @@ class PlantNode(Node):
         if self.waiting_for_controller:
             self.set_parameters([Parameter('paused', value=True)])
             self.create_subscription(Bool, contract.CONTROLLER_READY_TOPIC,
-                                     self._on_controller_ready, contract.CONTROLLER_READY_QOS)
+                                     self._on_controller_ready, qos.CONTROLLER_READY_QOS)
         if self.lockstep:
             self.create_timer(min(0.01, settings.retry_period), self._on_retry,
                               clock=self._steady)
@@ -415,9 +416,9 @@ class PlantNode(Node):
             self._path.next_ns = sys.maxsize  # never due: the loop keeps no pose
             return
         self.path_pub = self.create_publisher(Path, contract.DRIVEN_PATH_TOPIC,
-                                              contract.VISUALIZATION_QOS)
+                                              qos.VISUALIZATION_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, contract.ROBOT_MARKERS_TOPIC,
-                                                 contract.VISUALIZATION_QOS)
+                                                 qos.VISUALIZATION_QOS)
         self.create_timer(1.0 / settings.visualization_rate, self.publish_visualization,
                           clock=self._steady)
 

@@ -42,11 +42,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, conversions
-from omni_msgs_config.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config import contract
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros_params import NodeParameters
+from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.trajectory import TrajectoryReference
 
 #: Most points one chunk may carry (horizon / step + 1): the controller's default
@@ -120,18 +121,18 @@ class ReferenceNode(Node):
         now = self.get_clock().now().nanoseconds
         self.origin_ns = 0 if use_sim_time else (now // self.step_ns) * self.step_ns
         self.pub = self.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                         contract.REFERENCE_QOS)
+                                         qos.REFERENCE_QOS)
         self.params.listeners.append(self._on_parameters)
         self.create_timer(settings.republish_period, self.publish_chunk)
         self.publish_chunk()
         self.path_pub = None
         if settings.path_rate > 0.0:
             self.path_pub = self.create_publisher(Path, contract.REFERENCE_PATH_TOPIC,
-                                                  contract.VISUALIZATION_QOS)
+                                                  qos.VISUALIZATION_QOS)
             self.create_timer(1.0 / settings.path_rate, self.publish_path,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                              contract.MONITOR_QOS)
+                                              qos.MONITOR_QOS)
         self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 

@@ -63,9 +63,9 @@ from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.theorem1 import evaluate, evaluate_feedforward, theorem_inputs
 
 from .monte_carlo import MAX_KEPT_BYTES, sampling_band
+from .offline_simulator import MAX_RECORDED_PERIODS, simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_process_count,
                            EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser, process_limit)
-from .simulator import MAX_RECORDED_PERIODS, simulate_batch
 
 LAWS = ('relay', 'feedforward_relay')
 DEFAULT_RATES = (200.0, 500.0, 1000.0)

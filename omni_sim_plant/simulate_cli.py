@@ -29,7 +29,7 @@ the YAML file. A bad input is reported on one line and exits with status 2; a ru
 numbers stop being finite (it diverged) exits with status 1 (``docs/cli.md``).
 
 Limits: a single run records every control period and is refused above
-:data:`~omni_sim_plant.simulator.MAX_RECORDED_PERIODS` periods (about 1.7 kB each); a
+:data:`~omni_sim_plant.offline_simulator.MAX_RECORDED_PERIODS` periods (about 1.7 kB each); a
 Monte Carlo keeps only its window but is held to the same number of periods per run (its
 wall time grows with runs times periods) and to :data:`MAX_MONTE_CARLO_RUNS` runs.
 """
@@ -52,7 +52,7 @@ from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
 from .mujoco_frames import DEFAULT_FRAME_COUNT, MAX_FRAME_COUNT, RendererUnavailable
-from .simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
+from .offline_simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
 from .sweeps import run_sweep, SchedulerUnreachable
 
 #: Show a progress bar on a non-terminal stderr only once a run has taken this long.

@@ -52,7 +52,7 @@ import numpy as np
 from omni_msgs_config.params import Config
 
 from .monte_carlo import draw_runs, Draws, judge_runs, MAX_KEPT_BYTES, run_settings
-from .simulator import simulate_batch
+from .offline_simulator import simulate_batch
 
 #: Per-run metrics of a chunk, in the order of :class:`simulator.BatchResult`.
 METRICS = ('rms_position_error', 'max_position_error', 'rms_heading_error',

@@ -37,10 +37,15 @@ def _no_controller_wait(args) -> list:
     return args if '--controller-wait' in args else [*args, '--controller-wait', '0']
 
 
-def run_cli(module: str, *args, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
-    """Run ``python -m omni_relay_controller.bags.<module>`` from the source tree."""
-    if module == 'record':
+#: Bag tool name -> its module (``replay`` is the CLI module ``replay_cli``).
+BAG_TOOL_MODULES = {'record': 'record', 'replay': 'replay_cli', 'analyze': 'analyze'}
+
+
+def run_cli(tool: str, *args, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
+    """Run the bag tool ``tool`` (``python -m omni_relay_controller.bags...``) from the tree."""
+    if tool == 'record':
         args = _no_controller_wait(args)
+    module = BAG_TOOL_MODULES[tool]
     return subprocess.run([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
                            *map(str, args)], cwd=ROOT, capture_output=True, text=True,
                           timeout=timeout, env=_env(), **kwargs)
@@ -332,7 +337,7 @@ def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
     machine's provenance (``provenance.machine_info``), so that ``replay`` compares bit
     for bit; without it the copy has none and is compared in tolerant mode.
     """
-    from omni_relay_controller.bags.check import deterministic_replay
+    from omni_relay_controller.bags.deterministic_replay import deterministic_replay
     from omni_relay_controller.bags.provenance import (CUSTOM_PREFIX, config_of,
                                                        machine_info, MACHINE_PREFIX)
     from omni_relay_controller.bags.reader import open_bag
@@ -349,7 +354,7 @@ def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
     def edit(topic, k, stamp, data):
         if topic != '/wheel_torques':
             return data
-        from omni_msgs_config.conversions import stamp_to_ns
+        from omni_msgs_config.ros.conversions import stamp_to_ns
 
         from omni_relay_controller.bags.typestore import deserialize
         msg = deserialize(data, 'sensor_msgs/msg/JointState')

@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from omni_msgs_config.ros_env import claim_ros_domain  # noqa: E402 (after the path)
+from ros_env import claim_ros_domain  # noqa: E402 (after the path)
 
 claim_ros_domain()
 os.environ.setdefault('MPLBACKEND', 'Agg')

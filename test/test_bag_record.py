@@ -302,9 +302,9 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
 
     from bag_helpers import LOCKSTEP_TOPICS, record_lockstep
 
-    from omni_msgs_config import conversions
+    from omni_msgs_config.ros import conversions
     from omni_msgs_config.params import load_config
-    from omni_relay_controller.bags.check import deterministic_replay
+    from omni_relay_controller.bags.deterministic_replay import deterministic_replay
     from omni_relay_controller.bags.provenance import config_of
     config = load_config('config/default.yaml')
     out = tmp_path / 'lockstep'

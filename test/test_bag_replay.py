@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of ``replay`` (omni_relay_controller/bags/replay.py).
+"""Tests of ``replay`` (omni_relay_controller/bags/replay_cli.py).
 
 The regression bag test/data/section4_lockstep (made by test/data/make_section4_bag.py)
 is a recording, over DDS with ``record``, of the real controller, plant and reference
@@ -31,10 +31,11 @@ import time
 from bag_helpers import consistent_copy, copy_bag, Publishers, run_cli, with_efforts
 import pytest
 
-from omni_relay_controller.bags.check import (BIT_EXACT, comparison_mode,
-                                              CROSS_MACHINE_ULP_BOUND, deterministic_replay)
+from omni_relay_controller.bags.dds_playback import parse_remaps, schedule
+from omni_relay_controller.bags.deterministic_replay import (BIT_EXACT, comparison_mode,
+                                                             CROSS_MACHINE_ULP_BOUND,
+                                                             deterministic_replay)
 from omni_relay_controller.bags.errors import BagError
-from omni_relay_controller.bags.play import parse_remaps, schedule
 from omni_relay_controller.bags.provenance import config_of
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.typestore import deserialize, serialize, typestore
@@ -194,7 +195,7 @@ _MSGTYPES = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometr
 
 
 def _stamp_of(topic, data):
-    from omni_msgs_config.conversions import stamp_to_ns
+    from omni_msgs_config.ros.conversions import stamp_to_ns
     msg = deserialize(data, _MSGTYPES[topic])
     return stamp_to_ns(msg.clock if topic == '/clock' else msg.header.stamp)
 
@@ -255,7 +256,8 @@ def test_timed_replay_publishes_every_message_remapped(tmp_path):
     import sys
 
     from bag_helpers import _env, ROOT
-    proc = subprocess.Popen([sys.executable, '-m', 'omni_relay_controller.bags.replay', str(out),
+    proc = subprocess.Popen([sys.executable, '-m', 'omni_relay_controller.bags.replay_cli',
+                             str(out),
                              '--remap', '/replay_src:=/replay_dst', '--rate', '2',
                              '--wait-subscribers', '20', '--stats-json',
                              str(tmp_path / 'stats.json')], cwd=ROOT, env=_env(),
@@ -362,7 +364,7 @@ def test_loop_start_offset_and_clock(tmp_path):
                                   QoSProfile(depth=1000))
     node.node.create_subscription(Clock, '/clock', lambda m: clocks.append(
         m.clock.sec * 10**9 + m.clock.nanosec), QoSProfile(depth=1000))
-    proc = subprocess.Popen([sys.executable, '-m', 'omni_relay_controller.bags.replay',
+    proc = subprocess.Popen([sys.executable, '-m', 'omni_relay_controller.bags.replay_cli',
                              str(out), '--loop', '--start-offset', '0.05', '--clock', '200',
                              '--wait-subscribers', '20'], cwd=ROOT, env=_env(),
                             stderr=subprocess.PIPE, text=True)

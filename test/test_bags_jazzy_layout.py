@@ -47,7 +47,8 @@ from bag_helpers import odometry, Publishers, RecorderProcess
 import pytest
 import yaml
 
-from omni_relay_controller.bags.check import BIT_EXACT, comparison_mode, deterministic_replay
+from omni_relay_controller.bags.deterministic_replay import (BIT_EXACT, comparison_mode,
+                                                             deterministic_replay)
 from omni_relay_controller.bags.provenance import config_of
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.writer import BagWriter

@@ -23,7 +23,7 @@ from bag_helpers import ROOT
 import numpy
 
 from omni_relay_controller.bags import provenance
-from omni_relay_controller.bags.check import BIT_EXACT, comparison_mode, TOLERANT
+from omni_relay_controller.bags.deterministic_replay import BIT_EXACT, comparison_mode, TOLERANT
 from omni_relay_controller.bags.provenance import (cpu_model, MACHINE_IDENTITY_KEYS,
                                                    machine_info, recorded_machine,
                                                    run_metadata, same_machine)

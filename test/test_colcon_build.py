@@ -93,11 +93,11 @@ def test_ament_index_finds_the_installed_package(workspace):
     probe = (
         'from ament_index_python.packages import get_package_prefix, '
         'get_package_share_directory\n'
-        'import omni_relay_controller.relay_law, omni_sim_plant.dynamics\n'
+        'import omni_relay_controller.laws.relay, omni_sim_plant.dynamics\n'
         'import omni_msgs_config.params\n'
         f'print(get_package_prefix("{PACKAGE}"))\n'
         f'print(get_package_share_directory("{PACKAGE}"))\n'
-        'print(omni_relay_controller.relay_law.__file__)\n'
+        'print(omni_relay_controller.laws.relay.__file__)\n'
         'print(omni_sim_plant.dynamics.__file__)\n'
         'print(omni_msgs_config.params.__file__)\n')
     out = subprocess.run([sys.executable, '-c', probe], env=env, cwd=workspace,

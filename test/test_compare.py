@@ -28,7 +28,7 @@ import pytest
 from omni_msgs_config.params import Config
 from omni_relay_controller.metrics import chattering, rms
 from omni_sim_plant import compare
-from omni_sim_plant.simulator import simulate
+from omni_sim_plant.offline_simulator import simulate
 
 OPTIONS = {'conditions': compare.CONDITIONS, 'references': compare.REFERENCES,
            'duration': 1.0, 'window': 0.5, 'noise': compare.DEFAULT_NOISE,

@@ -40,9 +40,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, conversions
+from omni_msgs_config import contract
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import conversions, qos
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.controller_node import ControllerNode
 from omni_relay_controller.tracking import TrackingController
@@ -62,17 +63,17 @@ class Loop:
         self.controller = ControllerNode(context=self.context, parameter_overrides=overrides)
         self.probe = rclpy.create_node('probe', context=self.context)
         self.odom_pub = self.probe.create_publisher(Odometry, contract.ODOM_TOPIC,
-                                                    contract.CONTROL_QOS)
+                                                    qos.CONTROL_QOS)
         self.ref_pub = self.probe.create_publisher(MultiDOFJointTrajectory,
                                                    contract.REFERENCE_TOPIC,
-                                                   contract.REFERENCE_QOS)
+                                                   qos.REFERENCE_QOS)
         self.clock_pub = self.probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC,
-                                                     contract.CLOCK_QOS)
+                                                     qos.CLOCK_QOS)
         self.torques, self.diagnostics = [], []
         self.torque_sub = self.probe.create_subscription(
-            JointState, contract.WHEEL_TORQUES_TOPIC, self.torques.append, contract.CONTROL_QOS)
+            JointState, contract.WHEEL_TORQUES_TOPIC, self.torques.append, qos.CONTROL_QOS)
         self.probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                       self.diagnostics.append, contract.MONITOR_QOS)
+                                       self.diagnostics.append, qos.MONITOR_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.controller)
         self.executor.add_node(self.probe)
@@ -294,10 +295,10 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
     probe = rclpy.create_node('probe', context=context)
     received = []
     subscription = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC,
-                                             received.append, contract.CONTROL_QOS)
+                                             received.append, qos.CONTROL_QOS)
     diagnostics = []
     probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
-                              contract.MONITOR_QOS)
+                              qos.MONITOR_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     # trigger odometry and no odometry: the controller publishes nothing until stopped.
@@ -338,7 +339,7 @@ def test_wheel_commands_for_ros2_control_when_enabled(loop):
     lp = loop(publish_wheel_commands=True)
     got = []
     lp.probe.create_subscription(Float64MultiArray, contract.WHEEL_COMMANDS_TOPIC, got.append,
-                                 contract.CONTROL_QOS)
+                                 qos.CONTROL_QOS)
     send_reference(lp, circle_trajectory())
     lp.spin_until(lambda: lp.controller.tracker.reference is not None
                   and lp.controller.commands_pub.get_subscription_count() > 0)
@@ -702,7 +703,7 @@ def test_controller_state_every_nth_command(loop):
     lp = loop(controller_state_every=2)
     states = []
     lp.probe.create_subscription(Float64MultiArray, contract.CONTROLLER_STATE_TOPIC,
-                                 states.append, contract.MONITOR_QOS)
+                                 states.append, qos.MONITOR_QOS)
     send_reference(lp, circle_trajectory())
     lp.spin_until(lambda: lp.controller.tracker.reference is not None
                   and lp.controller.state_pub.get_subscription_count() > 0)

@@ -27,12 +27,13 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from omni_msgs_config import contract, conversions
+from omni_msgs_config import contract
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import conversions
 from omni_msgs_config.samples import Command
 from omni_msgs_config.trajectory import TrajectoryReference
-from omni_relay_controller.relay_law import ControlOutput
+from omni_relay_controller.laws.interface import ControlOutput
 
 MS = 1_000_000
 

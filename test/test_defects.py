@@ -37,13 +37,14 @@ from rclpy.signals import SignalHandlerOptions
 from omni_msgs_config import contract
 from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import qos
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.laws import make_law
 from omni_sim_plant.defects import (ActuatorLag, DefectSettings, friction_function,
                                     odometry_covariance, Sensor, wheel_rates)
 from omni_sim_plant.dynamics import PlantModel
+from omni_sim_plant.offline_simulator import initial_state, simulate, simulate_batch, wheel_chain
 from omni_sim_plant.plant_core import LockstepPlant, RealtimePlant
-from omni_sim_plant.simulator import initial_state, simulate, simulate_batch, wheel_chain
 
 NOISE = (0.001, 0.002, 0.005, 0.01)
 ALL_DEFECTS = {'odometry_noise': list(NOISE), 'measurement_delay': 0.002,
@@ -325,7 +326,7 @@ def test_plant_node_fills_the_odometry_covariance_and_delays():
         probe = rclpy.create_node('probe', context=context)
         got = []
         probe.create_subscription(Odometry, contract.ODOM_TOPIC, got.append,
-                                  contract.CONTROL_QOS)
+                                  qos.CONTROL_QOS)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(plant)
         executor.add_node(probe)

@@ -30,7 +30,7 @@ from omni_msgs_config.params import Config, ConfigError
 from omni_sim_plant.dynamics import (check_integration_stable, integrate_zoh,
                                      integration_instability, largest_stable_step, PlantModel,
                                      rk4_gain, state_derivative, substeps_for, zoh_stepper)
-from omni_sim_plant.simulator import simulate
+from omni_sim_plant.offline_simulator import simulate
 
 CONFIG = Config()
 

@@ -14,7 +14,7 @@
 
 """Lockstep ROS loop (controller, plant, reference nodes) against the offline simulate.
 
-The expected values come from a second implementation: ``omni_sim_plant.simulator.
+The expected values come from a second implementation: ``omni_sim_plant.offline_simulator.
 simulate`` runs the same closed loop without ROS (no messages, no Hermite
 interpolation, no quaternions). The target is agreement to 1e-6 m over the first 2 s
 and steady metrics within 5 %.
@@ -25,7 +25,7 @@ import pytest
 
 from omni_msgs_config.params import Config
 from omni_sim_plant.harness import HarnessError, run_lockstep
-from omni_sim_plant.simulator import simulate
+from omni_sim_plant.offline_simulator import simulate
 
 
 @pytest.fixture(scope='module')

@@ -38,8 +38,9 @@ import types
 import pytest
 from rclpy.parameter import Parameter
 
-from omni_msgs_config import contract, launch_support
+from omni_msgs_config import contract
 from omni_msgs_config.params import load_config
+from omni_msgs_config.ros import launch_support
 from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
 from omni_sim_plant.plant_node import PlantNode, PlantSettings
 from omni_sim_plant.reference_node import ReferenceNode
@@ -326,7 +327,7 @@ def test_sim_controller_exit_shuts_the_launch_down():
     configs = load('sim.launch.py').node_configs(_defaults(load('sim.launch.py')))
     marked = [c['executable'] for c in configs if c.get('shutdown_on_exit')]
     assert marked == ['controller']
-    source = (ROOT / 'omni_msgs_config' / 'launch_support.py').read_text()
+    source = (ROOT / 'omni_msgs_config' / 'ros' / 'launch_support.py').read_text()
     tree = ast.parse(source)
     calls = {n.func.id for n in ast.walk(tree) if isinstance(n, ast.Call)
              and isinstance(n.func, ast.Name)}

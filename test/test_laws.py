@@ -37,10 +37,11 @@ from omni_relay_controller.laws import (boundary_layer_band, BoundaryLayerLaw,
                                         check_super_twisting, ComputedTorquePDLaw,
                                         FeedforwardRelayLaw, LAWS, make_law, moreno_osorio_k2_min,
                                         perturbation_rate_bounds, RelayLaw, SuperTwistingLaw)
-from omni_relay_controller.relay_law import (ControlLaw, ControlOutput,  # noqa: F401
-                                             sigma_generalized, sliding_variables, tracking_errors)
+from omni_relay_controller.laws.interface import (ControlLaw, ControlOutput,  # noqa: F401
+                                                  sigma_generalized, sliding_variables,
+                                                  tracking_errors)
 from omni_relay_controller.tracking import TrackingController
-from omni_sim_plant.simulator import relay_law_for, simulate, simulate_batch
+from omni_sim_plant.offline_simulator import relay_law_for, simulate, simulate_batch
 
 GAINS = RelayGains(v=2.0, mu_translation=0.5, mu_rotation=0.25, sigma=(10.0, 20.0, 3.0),
                    sigma_unit='newton')

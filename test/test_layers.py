@@ -41,18 +41,18 @@ ALLOWED = {
 #: Modules that talk to ROS: nodes, their ``main``, parameters, messages, the recorder and
 #: the timed player. Everything else must run without rclpy.
 ROS_SHELL = {
-    'omni_msgs_config.contract',
-    'omni_msgs_config.conversions',
-    'omni_msgs_config.node_main',
-    'omni_msgs_config.ros_params',
-    'omni_msgs_config.rclpy_adapter',
+    'omni_msgs_config.ros.conversions',
+    'omni_msgs_config.ros.node_main',
+    'omni_msgs_config.ros.parameters',
+    'omni_msgs_config.ros.qos',
+    'omni_msgs_config.ros.rclpy_adapter',
     'omni_relay_controller.controller_node',
     'omni_relay_controller.bags.record',
-    'omni_relay_controller.bags.play',
+    'omni_relay_controller.bags.dds_playback',
     'omni_sim_plant.plant_node',
     'omni_sim_plant.reference_node',
     'omni_sim_plant.harness',
-    'omni_sim_plant.sim',
+    'omni_sim_plant.sim_cli',
 }
 #: Top-level names of ROS client libraries and interface packages.
 ROS_ROOTS = {'rclpy', 'rosidl_runtime_py', 'builtin_interfaces', 'std_srvs', 'rosgraph_msgs'}
@@ -120,7 +120,7 @@ def test_every_shell_module_exists():
 @pytest.mark.parametrize('source, module, expected', [
     # The contract importing the controller, inside a function.
     ('def f():\n    from omni_relay_controller.tracking import Command\n',
-     'omni_msgs_config.conversions', 'omni_msgs_config may import only'),
+     'omni_msgs_config.ros.conversions', 'omni_msgs_config may import only'),
     # The controller importing the plant.
     ('import omni_sim_plant.plant_node\n', 'omni_relay_controller.harness',
      'omni_relay_controller may import only'),

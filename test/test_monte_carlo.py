@@ -21,7 +21,7 @@ import pytest
 from scipy import stats
 
 from omni_msgs_config.params import Config
-from omni_relay_controller.relay_law import sliding_variables
+from omni_relay_controller.laws.interface import sliding_variables
 from omni_relay_controller.theorem1 import in_initial_region
 from omni_sim_plant.monte_carlo import (binomial_sf, clopper_pearson, clopper_pearson_lower,
                                         draw_runs, run_monte_carlo, sampling_band, tail_bound)

@@ -261,7 +261,7 @@ def test_continuous_laws_agree_with_model_2(law, model, position_mm, heading_rad
     0.8 mm / 0.0015 rad, boundary layer 3.1 mm / 0.0011 rad apart at most (docs/mujoco.md).
     """
     pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
-    from omni_sim_plant.simulator import simulate
+    from omni_sim_plant.offline_simulator import simulate
     config = N_WHEEL.replace(law={'name': law})
     plain = simulate(config, duration=2.0, control_rate=500.0)
     contact = simulate(config.replace(plant={'engine': 'mujoco', 'wheel_model': model}),
@@ -279,7 +279,7 @@ def test_continuous_laws_agree_with_model_2(law, model, position_mm, heading_rad
 def test_relay_slips_the_wheels_continuous_law_does_not():
     """Relay (7)'s sigma exceeds mu N: its wheels slip at tenths of m/s, super-twisting's not."""
     pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
-    from omni_sim_plant.simulator import simulate
+    from omni_sim_plant.offline_simulator import simulate
     slip = {}
     for law in ('relay', 'super_twisting'):
         config = N_WHEEL.replace(law={'name': law},
@@ -292,7 +292,7 @@ def test_relay_slips_the_wheels_continuous_law_does_not():
 
 def test_what_the_engine_does_not_model_is_refused():
     pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
-    from omni_sim_plant.simulator import simulate, simulate_batch
+    from omni_sim_plant.offline_simulator import simulate, simulate_batch
     config = CONFIG.replace(plant={'engine': 'mujoco', 'wheel_model': 'anisotropic'})
     with pytest.raises(ValueError, match='whole number of physics steps'):
         simulate(config, duration=0.1, control_rate=300.0)

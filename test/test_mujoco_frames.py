@@ -90,7 +90,7 @@ def test_gl_backend_set_only_when_unset_and_before_mujoco(monkeypatch):
 
 def test_recording_frames_leaves_the_run_bit_identical():
     _needs_mujoco()
-    from omni_sim_plant.simulator import simulate
+    from omni_sim_plant.offline_simulator import simulate
     config = MUJOCO_CONFIG.replace(plant={'wheel_model': 'anisotropic'})
     plain = simulate(config, duration=0.2, control_rate=500.0)
     rows = mujoco_frames.frame_rows(100, 5)

@@ -32,7 +32,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
 import common  # noqa: E402, I100  (bench/common.py: node launcher, monitor)
 
-from omni_msgs_config import contract, conversions  # noqa: E402
+from omni_msgs_config import contract  # noqa: E402
+from omni_msgs_config.ros import conversions, qos  # noqa: E402
 
 RATE = 100.0  # Hz: six node processes share two cores with the listener
 ROBOTS = {
@@ -43,9 +44,9 @@ ROBOTS = {
 #: count, not a wall-clock span, so that a busy machine only makes the run longer).
 ENGAGED_ANSWERS = 100
 # A deep history, so that the listener (sharing the cores) records every sample.
-LISTENER_QOS = type(contract.CONTROL_QOS)(
-    depth=10000, history=contract.CONTROL_QOS.history,
-    reliability=contract.CONTROL_QOS.reliability, durability=contract.CONTROL_QOS.durability)
+LISTENER_QOS = type(qos.CONTROL_QOS)(
+    depth=10000, history=qos.CONTROL_QOS.history,
+    reliability=qos.CONTROL_QOS.reliability, durability=qos.CONTROL_QOS.durability)
 
 
 @pytest.fixture(scope='module')

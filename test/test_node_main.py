@@ -130,7 +130,7 @@ def test_realtime_settings_are_applied_at_start_with_one_warning_when_refused():
 
 EXPLODING = '''
 import sys
-from omni_msgs_config.node_main import run_node
+from omni_msgs_config.ros.node_main import run_node
 from omni_relay_controller import controller_node as cn
 
 
@@ -163,7 +163,8 @@ def test_an_exception_escaping_spin_still_publishes_the_zero(repo_root, executor
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from omni_msgs_config import contract, conversions
+    from omni_msgs_config import contract
+    from omni_msgs_config.ros import conversions, qos
     from omni_msgs_config.params import Config
     from omni_msgs_config.references import make_reference
     from omni_msgs_config.trajectory import TrajectoryReference
@@ -171,10 +172,10 @@ def test_an_exception_escaping_spin_still_publishes_the_zero(repo_root, executor
     probe = rclpy.create_node('probe', context=context)
     torques = []
     sub = probe.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, torques.append,
-                                    contract.CONTROL_QOS)
-    odom = probe.create_publisher(Odometry, contract.ODOM_TOPIC, contract.CONTROL_QOS)
+                                    qos.CONTROL_QOS)
+    odom = probe.create_publisher(Odometry, contract.ODOM_TOPIC, qos.CONTROL_QOS)
     ref = probe.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                 contract.REFERENCE_QOS)
+                                 qos.REFERENCE_QOS)
     executor_ = SingleThreadedExecutor(context=context)
     executor_.add_node(probe)
     proc = subprocess.Popen([sys.executable, '-c', EXPLODING, '--ros-args', '-p',
@@ -231,5 +232,5 @@ def test_a_params_file_that_is_not_one_is_a_one_line_error(tmp_path, capsys, con
 
 
 def test_a_real_params_file_is_still_taken(repo_root):
-    from omni_msgs_config.params_files import params_file_problem
+    from omni_msgs_config.ros.params_files import params_file_problem
     assert params_file_problem(repo_root / 'config' / 'controller.params.yaml') is None

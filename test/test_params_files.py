@@ -29,7 +29,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from omni_msgs_config import params_files
+from omni_msgs_config.ros import params_files
 from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
 from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode
 from omni_sim_plant.reference_node import ReferenceNode
@@ -44,7 +44,7 @@ def test_generated_files_are_up_to_date(tmp_path):
     assert len(written) == 4 * len(params_files.CONFIGS)
     for path in written:
         assert (CONFIG / path.name).read_text() == path.read_text(), \
-            f'{path.name} is stale: run python -m omni_msgs_config.params_files'
+            f'{path.name} is stale: run python -m omni_msgs_config.ros.params_files'
     assert params_files.stale_files(CONFIG) == []
     assert params_files.main(['--check']) == 0
 

@@ -259,7 +259,7 @@ def test_lockstep_core_with_the_mujoco_engine_and_defects_is_simulate_bit_for_bi
     from omni_relay_controller.laws import make_law
     from omni_sim_plant.defects import DefectSettings
     from omni_sim_plant.mujoco_engine import MujocoPlant
-    from omni_sim_plant.simulator import initial_state, simulate, wheel_chain
+    from omni_sim_plant.offline_simulator import initial_state, simulate, wheel_chain
 
     config = CONFIG.replace(simulation={'control_rate': 500.0}, plant=MUJOCO_DEFECTS,
                             law={'name': law})

@@ -35,13 +35,14 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from omni_msgs_config import contract, conversions
+from omni_msgs_config import contract
 from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import conversions, qos
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel
+from omni_sim_plant.offline_simulator import initial_state
 from omni_sim_plant.plant_node import PlantNode
-from omni_sim_plant.simulator import initial_state
 
 CONFIG = Config()
 NAMES = contract.DEFAULT_WHEEL_NAMES
@@ -56,11 +57,11 @@ class Rig:
         self.probe = rclpy.create_node('probe', context=self.context)
         self.odom, self.clock = [], []
         self.probe.create_subscription(Odometry, contract.ODOM_TOPIC, self.odom.append,
-                                       contract.CONTROL_QOS)
+                                       qos.CONTROL_QOS)
         self.probe.create_subscription(ClockMsg, contract.CLOCK_TOPIC, self.clock.append,
-                                       contract.CLOCK_QOS)
+                                       qos.CLOCK_QOS)
         self.cmd_pub = self.probe.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC,
-                                                   contract.CONTROL_QOS)
+                                                   qos.CONTROL_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.plant)
         self.executor.add_node(self.probe)
@@ -230,9 +231,9 @@ def test_driven_path_and_robot_markers(rig):
             visualization_rate=50.0)
     paths, arrays = [], []
     r.probe.create_subscription(Path, contract.DRIVEN_PATH_TOPIC, paths.append,
-                                contract.VISUALIZATION_QOS)
+                                qos.VISUALIZATION_QOS)
     r.probe.create_subscription(MarkerArray, contract.ROBOT_MARKERS_TOPIC, arrays.append,
-                                contract.VISUALIZATION_QOS)
+                                qos.VISUALIZATION_QOS)
     torques = (0.8, -0.4, 0.0)
     for k in range(6):
         r.spin_until(lambda: r.plant.core.step_index == k and r.odom)

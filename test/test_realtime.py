@@ -28,10 +28,10 @@ import sys
 
 import pytest
 
-from omni_msgs_config.realtime import apply_realtime
+from omni_msgs_config.ros.realtime import apply_realtime
 
 PR_CAPBSET_DROP, CAP_IPC_LOCK, CAP_SYS_NICE = 24, 14, 23
-CHILD = ('import json, os; from omni_msgs_config.realtime import apply_realtime; '
+CHILD = ('import json, os; from omni_msgs_config.ros.realtime import apply_realtime; '
          'w = apply_realtime({p}, {m}, {c}); '
          'print(json.dumps([w, os.sched_getscheduler(0), sorted(os.sched_getaffinity(0))]))')
 

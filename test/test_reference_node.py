@@ -28,9 +28,10 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, conversions
+from omni_msgs_config import contract
 from omni_msgs_config.params import ConfigError, ReferenceSpec
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import conversions, qos
 from omni_sim_plant.reference_node import ReferenceNode
 
 
@@ -50,7 +51,7 @@ def receive(context, params, clock_ns=None):
     executor.add_node(node)
     executor.add_node(probe)
     if clock_ns is not None:
-        clock_pub = probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
+        clock_pub = probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC, qos.CLOCK_QOS)
         spin_until(executor, lambda: clock_pub.get_subscription_count() > 0)
         clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(clock_ns)))
         spin_until(executor, lambda: node.get_clock().now().nanoseconds == clock_ns)
@@ -58,7 +59,7 @@ def receive(context, params, clock_ns=None):
     got = []
     # Created after the first publish: transient local must still deliver it.
     probe.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC, got.append,
-                              contract.REFERENCE_QOS)
+                              qos.REFERENCE_QOS)
     spin_until(executor, lambda: got)
     executor.shutdown(timeout_sec=1.0)
     node.destroy_node()
@@ -102,7 +103,7 @@ def test_reference_path_samples_the_reference_in_odom(context):
     probe = rclpy.create_node('probe', context=context)
     received = []
     probe.create_subscription(Path, contract.REFERENCE_PATH_TOPIC, received.append,
-                              contract.VISUALIZATION_QOS)
+                              qos.VISUALIZATION_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(probe)
@@ -143,7 +144,7 @@ def test_reference_node_publishes_diagnostics(context):
     probe = rclpy.create_node('probe', context=context)
     got = []
     probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, got.append,
-                              contract.MONITOR_QOS)
+                              qos.MONITOR_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(probe)

@@ -32,14 +32,15 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, conversions
+from omni_msgs_config import contract
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
+from omni_msgs_config.ros import conversions, qos
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.controller_node import ControllerNode
 
-PUBLISHER_QOS = {'transient_local': contract.REFERENCE_QOS,
-                 'volatile': contract.REFERENCE_VOLATILE_QOS}
+PUBLISHER_QOS = {'transient_local': qos.REFERENCE_QOS,
+                 'volatile': qos.REFERENCE_VOLATILE_QOS}
 
 
 def _trajectory():
@@ -96,7 +97,7 @@ def test_reference_durability(durability, publisher, reached):
 
 
 def test_help_says_how_to_publish_by_hand():
-    from omni_msgs_config.node_main import parameter_help
+    from omni_msgs_config.ros.node_main import parameter_help
     from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerSettings
     text = parameter_help('controller', '', CONTROLLER_SECTIONS, ControllerSettings)
     assert 'reference_durability' in text and '--qos-durability transient_local' in text

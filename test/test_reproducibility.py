@@ -35,7 +35,7 @@ from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.laws import _frame, LAW_NAMES
 from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 from omni_relay_controller.tracking import TrackingController
-from omni_sim_plant.simulator import simulate
+from omni_sim_plant.offline_simulator import simulate
 
 PERIOD_NS = 1_000_000
 LIBM = ('sin', 'cos', 'atan2')

@@ -12,16 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of omni_msgs_config.ros_env: two processes never get the same domain."""
+"""Tests of ros_env: two processes never get the same domain."""
 
 import os
 import subprocess
 import sys
 
-from omni_msgs_config.ros_env import claim_ros_domain
+from ros_env import claim_ros_domain
 
 SNIPPET = ('import sys; sys.path.insert(0, {root!r}); '
-           'from omni_msgs_config.ros_env import claim_ros_domain; '
+           'from ros_env import claim_ros_domain; '
            'print(claim_ros_domain({highest!r}), flush=True); sys.stdin.read()')
 
 
@@ -34,7 +34,7 @@ def test_this_run_holds_its_domain(repo_root):
 def test_concurrent_processes_get_different_domains(repo_root):
     # Two more processes that hold their locks at the same time as this one: three
     # distinct domains (the lock is per domain, exclusive).
-    procs = [subprocess.Popen([sys.executable, '-c', SNIPPET.format(root=str(repo_root),
+    procs = [subprocess.Popen([sys.executable, '-c', SNIPPET.format(root=str(repo_root / 'test'),
                                                                     highest=False)],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                               env={k: v for k, v in os.environ.items()

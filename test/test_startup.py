@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of omni_msgs_config.startup and of the executables' entry points.
+"""Tests of omni_msgs_config.ros.startup and of the executables' entry points.
 
 A Ctrl-C that lands while an executable is still importing (rclpy takes seconds on a
 loaded machine) must be one line and exit 130, not a KeyboardInterrupt traceback.
@@ -25,7 +25,7 @@ import sys
 
 import pytest
 
-from omni_msgs_config.startup import INTERRUPTED, run_main
+from omni_msgs_config.ros.startup import INTERRUPTED, run_main
 from omni_relay_controller import executables as controller_side
 from omni_sim_plant import executables as plant_side
 

@@ -18,7 +18,7 @@
 (the code the console scripts call), in this pytest run's private domain. The test
 listens with a private rclpy Context, like any other node on the network, and every
 wait is bounded. Expected values come from a second implementation: the offline
-`omni_sim_plant.simulator.simulate` (no ROS, no messages) for lockstep, and the exact
+`omni_sim_plant.offline_simulator.simulate` (no ROS, no messages) for lockstep, and the exact
 shape of the relay loop (errors shrink, the shutdown message is all zeros) for real time.
 """
 
@@ -35,13 +35,14 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
 import common  # noqa: E402, I100  (bench/common.py: node launcher, monitor)
 
-from omni_msgs_config import contract, conversions  # noqa: E402
+from omni_msgs_config import contract  # noqa: E402
 from omni_msgs_config.params import Config  # noqa: E402
+from omni_msgs_config.ros import conversions, qos  # noqa: E402
 
 CONTROLLER_STATUS = '/controller: relay controller'
 # The listener keeps a deep history: a reader that falls more than CONTROL_QOS's 10
 # samples behind the loop (it competes for the same two cores) would lose samples.
-LISTENER_QOS = contract.CONTROL_QOS
+LISTENER_QOS = qos.CONTROL_QOS
 LISTENER_QOS = type(LISTENER_QOS)(depth=10000, history=LISTENER_QOS.history,
                                   reliability=LISTENER_QOS.reliability,
                                   durability=LISTENER_QOS.durability)
@@ -76,7 +77,7 @@ class Observer:
             node.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, on_torques,
                                      LISTENER_QOS),
             node.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
-                                     on_reference, contract.REFERENCE_QOS)]
+                                     on_reference, qos.REFERENCE_QOS)]
         monitor.watch_diagnostics()
 
     def wait_for_publishers(self):
@@ -168,7 +169,7 @@ def test_lockstep_through_dds_matches_offline_simulate(lockstep_run):
 
 def simulate_reference(rate, duration):
     """Run offline what the lockstep processes must reproduce (default config)."""
-    from omni_sim_plant.simulator import simulate
+    from omni_sim_plant.offline_simulator import simulate
     return simulate(Config().replace(simulation={'control_rate': rate}), duration=duration)
 
 

@@ -14,7 +14,7 @@
 
 """TrackingController: the offline simulator's step, safety rules and determinism.
 
-Expected torques come from a second path: ``omni_sim_plant.simulator._step``'s order
+Expected torques come from a second path: ``omni_sim_plant.offline_simulator._step``'s order
 (law.compute -> wheels.torques -> wheels.saturate) written out here with the exact
 circle (26) sample, the law the offline simulate uses.
 """
@@ -29,7 +29,7 @@ from omni_msgs_config.trajectory import TrajectoryReference
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.tracking import (Command, NO_ODOMETRY, NO_REFERENCE, ODOMETRY_TIMEOUT,
                                             OdometrySample, TrackingController)
-from omni_sim_plant.simulator import relay_law_for
+from omni_sim_plant.offline_simulator import relay_law_for
 
 MS = 1_000_000
 CONFIG = Config()

@@ -95,7 +95,7 @@ def test_torque_limit_and_friction_decide_what_fits():
 
 
 def test_feedforward_bound_holds_along_a_simulated_run():
-    from omni_sim_plant.simulator import simulate
+    from omni_sim_plant.offline_simulator import simulate
     config = Config().replace(law={'name': 'feedforward_relay'})
     entry = traction_report(config).of('feedforward_relay')
     assert not entry.attained and entry.fits is None  # a bound above mu*N: it may slip

@@ -49,9 +49,10 @@ import sys
 
 import numpy as np
 
-from omni_relay_controller.bags.check import (comparison_mode, DEFAULT_ODOM_TIMEOUT_S,
-                                              deterministic_replay, NodeClock)
 from omni_relay_controller.bags.cli import finite, Parser, report
+from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
+                                                             DEFAULT_ODOM_TIMEOUT_S,
+                                                             deterministic_replay, NodeClock)
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
@@ -134,11 +135,11 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
                 torques_topic='wheel_torques', clock_topic='/clock', wheel_names=None
                 ) -> RecordedRun:
     """Pair odometry, reference and torques of a bag into samples (see module docstring)."""
-    from omni_msgs_config import conversions
     from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
+    from omni_msgs_config.ros import conversions
     from omni_msgs_config.samples import ACCEPTED
     from omni_msgs_config.wheels import WheelMapping
-    from omni_relay_controller.relay_law import sliding_variables, tracking_errors
+    from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
     from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
     wheel_names = tuple(wheel_names or DEFAULT_WHEEL_NAMES)
     notes = []

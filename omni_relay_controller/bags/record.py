@@ -42,10 +42,9 @@ import sys
 import time
 
 from omni_relay_controller.bags.cli import Parser, report
+from omni_relay_controller.bags.dds_playback import message_class
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
-from omni_relay_controller.bags.play import message_class
-from omni_relay_controller.bags.provenance import (CUSTOM_PREFIX, load_config_file,
-                                                   run_metadata)
+from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, load_config_file, run_metadata
 from omni_relay_controller.bags.qos import (adapted_durability, adapted_reliability,
                                             qos_from_profile)
 from omni_relay_controller.bags.run_config import (CONTROLLER_NODE, CONTROLLER_WAIT_S,

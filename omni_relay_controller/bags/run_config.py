@@ -15,7 +15,7 @@
 """The config a bag records: the controller's actual parameters, or a checked ``--config``.
 
 The controller node declares every field of its config sections as a ROS parameter
-``section.field`` (``omni_msgs_config.ros_params``). ``record`` reads them over the
+``section.field`` (``omni_msgs_config.ros.parameters``). ``record`` reads them over the
 node's parameter services (``record.ask_controller``, the ROS part) and hands them
 here as ``{name: value}``; this module (plain Python, no rclpy) builds the run's
 config from them (:func:`node_config`: the node's sections on top of ``--config`` or

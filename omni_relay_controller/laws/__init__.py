@@ -19,7 +19,7 @@ state (xi, eta, psi, xi', eta', psi') and a reference sample and returns a
 :class:`relay_law.ControlOutput` (body u, errors (4), their rates, z of (13)), on floats
 (``SCALAR``) or on a batch of numpy arrays (``ARRAY``) with the same bits:
 
-* ``relay``: law (7) (:mod:`omni_relay_controller.relay_law`, the default);
+* ``relay``: law (7) (:mod:`omni_relay_controller.laws.relay`, the default);
 * ``boundary_layer``: -sigma sat(z/eps) (:mod:`.boundary_layer`);
 * ``feedforward_relay``: nominal inverse dynamics along the reference plus a relay
   (:mod:`.feedforward_relay`, condition in :mod:`omni_relay_controller.theorem1.feedforward`);
@@ -37,10 +37,11 @@ from omni_relay_controller.laws.boundary_layer import (boundary_layer_band, Boun
                                                        BoundaryLayerLaw)
 from omni_relay_controller.laws.computed_torque_pd import ComputedTorquePDLaw
 from omni_relay_controller.laws.feedforward_relay import FeedforwardRelayLaw
+from omni_relay_controller.laws.interface import ControlLaw
+from omni_relay_controller.laws.relay import RelayLaw
 from omni_relay_controller.laws.super_twisting import (check_super_twisting, moreno_osorio_k2_min,
                                                        perturbation_rate_bounds, SuperTwistingLaw,
                                                        SuperTwistingReport)
-from omni_relay_controller.relay_law import ControlLaw, RelayLaw
 
 
 def _relay(config: Config, control_rate):

@@ -29,7 +29,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from omni_msgs_config.numerics import ARRAY, SCALAR
-from omni_relay_controller.relay_law import ControlOutput
+from omni_relay_controller.laws.interface import ControlOutput
 
 _new_output = tuple.__new__
 _TWO_PI = 2.0 * math.pi

@@ -44,7 +44,8 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
-from omni_relay_controller.relay_law import sigma_generalized, sliding_variables, tracking_errors
+from omni_relay_controller.laws.interface import (sigma_generalized, sliding_variables,
+                                                  tracking_errors)
 
 
 class BoundaryLayerLaw:

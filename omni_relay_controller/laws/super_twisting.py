@@ -62,7 +62,7 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
-from omni_relay_controller.relay_law import sliding_variables, tracking_errors
+from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 
 
 class SuperTwistingLaw:

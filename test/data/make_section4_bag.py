@@ -47,7 +47,7 @@ from bag_helpers import record_lockstep  # noqa: E402
 import conftest  # noqa: E402,F401 - a private ROS_DOMAIN_ID and LOCALHOST discovery
 
 from omni_msgs_config.params import load_config  # noqa: E402
-from omni_relay_controller.bags.check import deterministic_replay  # noqa: E402
+from omni_relay_controller.bags.deterministic_replay import deterministic_replay  # noqa: E402
 from omni_relay_controller.bags.provenance import config_of  # noqa: E402
 from omni_relay_controller.bags.reader import describe, open_bag  # noqa: E402
 

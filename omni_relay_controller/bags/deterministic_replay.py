@@ -217,7 +217,7 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
     the core's ``shutdown`` command and no replayed command is left for them: counted
     as ``shutdown_zero``, not compared.
     """
-    from omni_msgs_config import conversions
+    from omni_msgs_config.ros import conversions
     from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
     from omni_msgs_config.samples import DUPLICATE
     from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY

@@ -12,19 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Relay law (7) with the tracking errors (4) and the sliding variables (13).
+"""The interface every control law implements, and what they share: errors (4), z (13).
 
-docs/reading.md's reading: z1 = v x1 + mu1 x1', z2 = v x2 + mu1 x2', z3 = v x3 + mu2 x3'
-(mu1 is translation, mu2 rotation; the mu2/mu3 printed in (7) and (13) are typos), and
-the xi1, xi2, xi3 of (7) are the error rates x1', x2', x3'. With psi = psi0 + x3 the
-measured heading, (7) is
-
-    u1 = -sigma1 sign(z1) cos(psi) - sigma2 sign(z2) sin(psi)
-    u2 =  sigma1 sign(z1) sin(psi) - sigma2 sign(z2) cos(psi)
-    u3 = -sigma3 sign(z3)
-
-i.e. the world-frame force (-sigma1 sign z1, -sigma2 sign z2) expressed in the body
-frame, which is what the right-hand sides of (2) rotate back.
+A law takes the state (xi, eta, psi, xi', eta', psi') and a reference sample and returns
+a :class:`ControlOutput`: body-frame generalized forces u, the tracking errors (4), their
+rates and the sliding variables (13). :func:`sigma_generalized` converts the relay
+amplitudes of (7) from the paper's volt reading to forces (docs/reading.md, "Gains").
 """
 
 from __future__ import annotations
@@ -86,27 +79,3 @@ def sliding_variables(errors, rates, gains: RelayGains):
     v, mu1, mu2 = gains.v, gains.mu_translation, gains.mu_rotation
     return (v * errors[0] + mu1 * rates[0], v * errors[1] + mu1 * rates[1],
             v * errors[2] + mu2 * rates[2])
-
-
-class RelayLaw:
-    """Relay law (7), with the sliding variables (13)."""
-
-    name = 'relay'
-
-    def __init__(self, gains: RelayGains, kappa: float):
-        self.gains = gains
-        self.sigma = sigma_generalized(gains, kappa)
-
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR) -> ControlOutput:
-        """Relay law (7) at one sample; ``state[2]`` is the measured heading psi0 + x3."""
-        errors, rates = tracking_errors(state, reference, ops)
-        z = sliding_variables(errors, rates, self.gains)
-        s1, s2, s3 = self.sigma
-        sign = ops.sign
-        # World-frame force (-s1 sign z1, -s2 sign z2), rotated into the body frame.
-        fx, fy = -s1 * sign(z[0]), -s2 * sign(z[1])
-        psi = state[2]
-        c, s = ops.cos(psi), ops.sin(psi)
-        # tuple.__new__ skips the NamedTuple's Python-level constructor (hot path).
-        return _new_output(ControlOutput, ((c * fx + s * fy, -s * fx + c * fy,
-                                            -s3 * sign(z[2])), errors, rates, z))

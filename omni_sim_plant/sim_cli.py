@@ -37,7 +37,7 @@ timer); ``-p time_mode:=lockstep`` makes the plant own simulated time and publis
 answers each odometry sample), and holds the plant paused until the controller holds
 the reference, as ``omni_sim_plant.harness`` does.
 
-Conventions of every node's ``main`` (``omni_msgs_config.node_main``): ``--help`` prints
+Conventions of every node's ``main`` (``omni_msgs_config.ros.node_main``): ``--help`` prints
 every parameter; a bad parameter or config refuses the start with one line and exit 2;
 SIGINT/SIGTERM shut the controller down (one zero torque command) and exit 0; any other
 exception that escapes the spin loop takes the same stop path (the zero torque command),
@@ -58,12 +58,11 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 import yaml
 
-from omni_msgs_config.node_main import (apply_node_realtime, EXECUTORS, parameter_help,
-                                        params_files_problem, spin_then_stop,
-                                        StartupRefused)
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.rclpy_adapter import RCLError
-from omni_msgs_config.ros_params import CONFIG_FILE, parameter_overrides_of
+from omni_msgs_config.ros.node_main import (apply_node_realtime, EXECUTORS, parameter_help,
+                                            params_files_problem, spin_then_stop, StartupRefused)
+from omni_msgs_config.ros.parameters import CONFIG_FILE, parameter_overrides_of
+from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
                                                    ControllerSettings)
 from omni_sim_plant.mujoco_engine import import_mujoco, MujocoMissing

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of the offline closed loop (omni_sim_plant.simulator)."""
+"""Tests of the offline closed loop (omni_sim_plant.offline_simulator)."""
 
 import math
 
@@ -23,8 +23,8 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
-from omni_sim_plant.simulator import (initial_state, relay_law_for, simulate, simulate_batch,
-                                      wheel_chain)
+from omni_sim_plant.offline_simulator import (initial_state, relay_law_for, simulate,
+                                              simulate_batch, wheel_chain)
 
 CONFIG = Config()
 

@@ -39,9 +39,9 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from omni_msgs_config.params import Config, ConfigError, SECTIONS, spec
-from omni_msgs_config.params_files import params_file_problem
-from omni_msgs_config.rclpy_adapter import RCLError
-from omni_msgs_config.realtime import apply_realtime
+from omni_msgs_config.ros.params_files import params_file_problem
+from omni_msgs_config.ros.rclpy_adapter import RCLError
+from omni_msgs_config.ros.realtime import apply_realtime
 
 #: Interpreter thread switch interval (s) of a node running with a real-time priority.
 REALTIME_SWITCH_INTERVAL_S = 0.0002

@@ -46,7 +46,7 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.rclpy_adapter import parameter_overrides
+from omni_msgs_config.ros.rclpy_adapter import parameter_overrides
 
 CONFIG_FILE = 'config_file'
 _INT64_MAX = 2 ** 63 - 1

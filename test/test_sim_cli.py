@@ -14,7 +14,7 @@
 
 """The one-process ``sim`` executable: parameter routing, lockstep in-process, the CLI.
 
-The CLI runs as ``python -m omni_sim_plant.sim`` (what the ``sim`` console script calls)
+The CLI runs as ``python -m omni_sim_plant.sim_cli`` (what the ``sim`` console script calls)
 in this pytest run's private domain; a private rclpy Context listens to wheel_torques.
 Every wait is bounded; nothing is judged by wall-clock timing.
 """
@@ -35,15 +35,16 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from omni_msgs_config import contract
-from omni_sim_plant import sim
+from omni_msgs_config.ros import qos
+from omni_sim_plant import sim_cli as sim
 
 ROOT = Path(__file__).resolve().parent.parent
 KNOWN = {name: sim.declared_names(sections, settings)
          for name, (_, sections, settings) in sim.NODES.items()}
 # Deep history: the lockstep loop runs far faster than the listener reads.
-LISTENER_QOS = QoSProfile(depth=100000, history=contract.CONTROL_QOS.history,
-                          reliability=contract.CONTROL_QOS.reliability,
-                          durability=contract.CONTROL_QOS.durability)
+LISTENER_QOS = QoSProfile(depth=100000, history=qos.CONTROL_QOS.history,
+                          reliability=qos.CONTROL_QOS.reliability,
+                          durability=qos.CONTROL_QOS.durability)
 
 
 def test_parameter_rules_are_split_from_the_other_ros_args():
@@ -156,7 +157,7 @@ def test_mujoco_engine_without_mujoco_is_refused_in_one_line(monkeypatch):
 
 
 def _run(*args, timeout=60):
-    return subprocess.run([sys.executable, '-m', 'omni_sim_plant.sim', *args],
+    return subprocess.run([sys.executable, '-m', 'omni_sim_plant.sim_cli', *args],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
@@ -194,7 +195,7 @@ def test_sim_engages_and_sigint_gives_one_zero_and_exit_0(mode):
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     process = subprocess.Popen(
-        [sys.executable, '-m', 'omni_sim_plant.sim', '--ros-args', '-p',
+        [sys.executable, '-m', 'omni_sim_plant.sim_cli', '--ros-args', '-p',
          f'time_mode:={mode}', '-p', 'visualization_rate:=2.0'],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
@@ -244,7 +245,7 @@ def test_the_sim_params_file_is_not_refused():
 EXPLODING = '''
 import sys
 from omni_relay_controller import controller_node as cn
-from omni_sim_plant import sim
+from omni_sim_plant import sim_cli as sim
 
 
 class Exploding(cn.ControllerNode):
@@ -321,5 +322,5 @@ def test_console_script_is_declared():
     # The console script starts through the start-up guard, which runs sim.main.
     from omni_sim_plant.executables import MODULES
     assert "'sim = omni_sim_plant.executables:sim'" in (ROOT / 'setup.py').read_text()
-    assert MODULES['sim'] == 'omni_sim_plant.sim'
-    assert os.path.exists(ROOT / 'omni_sim_plant' / 'sim.py')
+    assert MODULES['sim'] == 'omni_sim_plant.sim_cli'
+    assert os.path.exists(ROOT / 'omni_sim_plant' / 'sim_cli.py')

@@ -29,9 +29,11 @@ from __future__ import annotations
 import json
 import sys
 
-from omni_relay_controller.bags.check import (comparison_mode, CROSS_MACHINE_ULP_BOUND,
-                                              DEFAULT_ODOM_TIMEOUT_S, deterministic_replay)
 from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
+from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
+                                                             CROSS_MACHINE_ULP_BOUND,
+                                                             DEFAULT_ODOM_TIMEOUT_S,
+                                                             deterministic_replay)
 from omni_relay_controller.bags.errors import BagError, EXIT_MISMATCH, EXIT_OK, UsageError
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
@@ -143,7 +145,7 @@ def _deterministic(bag, args, config) -> int:
 
 
 def _timed(bag, args) -> int:
-    from omni_relay_controller.bags import play
+    from omni_relay_controller.bags import dds_playback as play
     stats = play.play(bag, topics=args.topics, remaps=play.parse_remaps(args.remap),
                       rate=args.rate, loop=args.loop, start_offset_s=args.start_offset,
                       clock_hz=args.clock, qos_depth=args.qos_depth,

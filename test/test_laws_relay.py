@@ -22,8 +22,9 @@ import pytest
 from omni_msgs_config.numerics import ARRAY
 from omni_msgs_config.params import RelayGains
 from omni_msgs_config.references import ReferenceSample
-from omni_relay_controller.relay_law import (RelayLaw, sigma_generalized, sliding_variables,
-                                             tracking_errors)
+from omni_relay_controller.laws.interface import (sigma_generalized, sliding_variables,
+                                                  tracking_errors)
+from omni_relay_controller.laws.relay import RelayLaw
 
 NEWTON = RelayGains(v=1.5, mu_translation=2.0, mu_rotation=4.0, sigma=(10.0, 20.0, 3.0),
                     sigma_unit='newton')

@@ -28,8 +28,8 @@ executable lists them, and they may be added to a copy of a file.
 File names: ``NODE.params.yaml`` for ``default.yaml``, ``CONFIG.NODE.params.yaml`` for the
 others. Regenerate after a change of a config or of the schema (a test compares)::
 
-    python -m omni_msgs_config.params_files            # writes into config/
-    python -m omni_msgs_config.params_files --check    # exit 1 if a file is stale
+    python -m omni_msgs_config.ros.params_files            # writes into config/
+    python -m omni_msgs_config.ros.params_files --check    # exit 1 if a file is stale
 
 No rclpy here: the node sections are listed in :data:`NODE_SECTIONS` (a test checks them
 against the nodes).
@@ -113,7 +113,7 @@ def render(config: Config, node: str, source: str) -> str:
     who = ('the sim executable (controller, plant, reference)' if node == SIM
            else f'the {node} node')
     header = (f'# ROS parameters of {who},\n# generated from {source} by '
-              f'`python -m omni_msgs_config.params_files`;\n# do not edit (regenerate).\n'
+              f'`python -m omni_msgs_config.ros.params_files`;\n# do not edit (regenerate).\n'
               f'# Use: --ros-args --params-file THIS_FILE (same values as\n'
               f'# -p config_file:={source}).\n')
     body = yaml.dump(document(config, node), Dumper=_Dumper, sort_keys=False,
@@ -162,7 +162,7 @@ def default_config_dir() -> Path:
 def main(argv=None) -> int:
     """Write (or ``--check``) the parameter files; exit 2 on a bad config, 1 if stale."""
     parser = argparse.ArgumentParser(
-        prog='python -m omni_msgs_config.params_files',
+        prog='python -m omni_msgs_config.ros.params_files',
         description='Generate config/*.params.yaml (ROS parameter files) from the package '
                     'configs.')
     parser.add_argument('--config-dir', type=Path, default=default_config_dir(),

@@ -47,9 +47,10 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, Reference, ReferenceSample
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.laws import make_law
+from omni_relay_controller.laws.interface import ControlLaw, tracking_errors
+from omni_relay_controller.laws.relay import RelayLaw
 from omni_relay_controller.metrics import (chattering, control_effort, position_error, rms,
                                            settling_time, tracking_metrics, TrackingMetrics)
-from omni_relay_controller.relay_law import ControlLaw, RelayLaw, tracking_errors
 
 from .defects import ActuatorLag, DefectSettings, friction_function, Sensor
 from .dynamics import integrate_zoh, PlantModel, substeps_for, zoh_stepper
