@@ -36,7 +36,6 @@ keeps serving. On SIGINT/SIGTERM ``main`` shuts the node down (one zero) and exi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import functools
 import sys
 
@@ -51,78 +50,22 @@ from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract
-from omni_msgs_config.params import ConfigError, ParameterSection, spec
+from omni_msgs_config.params import ConfigError
 from omni_msgs_config.ros import conversions, qos
-from omni_msgs_config.ros.node_main import (diagnostics_period_spec, executor_spec, run_node,
-                                            StartupRefused)
+from omni_msgs_config.ros.node_main import run_node, StartupRefused
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.ros.rclpy_adapter import RCLError
-from omni_msgs_config.ros.realtime import (cpu_affinity_spec, lock_memory_spec,
-                                           realtime_priority_spec)
 from omni_msgs_config.samples import ENGAGED, INTERNAL_ERROR
 from omni_relay_controller.check_gains import law_verdict
+# Re-exported: the executables, harness and tests import the settings from the node.
+from omni_relay_controller.controller_settings import (  # noqa: F401
+    CONTROLLER_SECTIONS, ControllerSettings, MIN_ODOM_TIMEOUT_S)
 from omni_relay_controller.reference_intake import ReferenceIntake
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY, TRIGGER_TIMER
 
-#: Config sections the controller uses: the robot's geometry, its gains and what
-#: Theorem 1 needs (uncertainty bounds, region, reference bounds).
-CONTROLLER_SECTIONS = ('robot', 'wheels', 'uncertainty', 'gains', 'theorem', 'reference', 'law')
 #: How often decoded references are looked for (wall time) while no sample or tick comes;
 #: every sample and tick looks too, so this only bounds the idle adoption delay.
 REFERENCE_POLL_PERIOD_S = 0.05
-#: Smallest odom_timeout (s). In odometry trigger the watchdog timer wakes every
-#: odom_timeout / 2: a timeout of 1e-12 s would give a 0 ns period and a timer that spins
-#: a core; 1 ms (a 0.5 ms watchdog) is below any control period the node runs at.
-MIN_ODOM_TIMEOUT_S = 0.001
-
-
-@dataclass(frozen=True)
-class ControllerSettings(ParameterSection):
-    """Parameters of the controller node itself (top-level names)."""
-
-    SECTION = ''
-    control_rate: float = spec(500.0, 'Rate of the control timer (trigger timer)', 'Hz',
-                               minimum=0.0, exclusive_minimum=True, maximum=10000.0,
-                               read_only=True)
-    trigger: str = spec('auto', 'What runs the law: timer (control_rate), odometry (each '
-                        'sample), auto (odometry under use_sim_time, else timer)',
-                        choices=('auto', 'timer', 'odometry'), read_only=True)
-    odom_timeout: float = spec(0.01, 'Odometry whose stamp or receipt is older than this '
-                               'gives zero torques (at least 1 ms: in odometry trigger the '
-                               'watchdog wakes every odom_timeout / 2)', 's',
-                               minimum=MIN_ODOM_TIMEOUT_S, maximum=3600.0)
-    max_clock_skew: float = spec(0.05, 'Odometry stamped further ahead of the node clock '
-                                 'is rejected (future_stamp); must exceed the plant\'s '
-                                 'clock_period in lockstep', 's', minimum=0.0, maximum=3600.0)
-    max_reference_points: int = spec(10000, 'A reference with more points is rejected '
-                                     'before it is decoded (too_many_points)', minimum=2,
-                                     maximum=1000000, read_only=True)
-    wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
-                              'the order of the wheel angles', read_only=True)
-    controller_state_every: int = spec(1, 'Publish controller_state (monitoring) with every '
-                                       'Nth command; a larger N takes about 0.07 ms of '
-                                       'Python per period off a 1 kHz loop', minimum=1,
-                                       maximum=10000, read_only=True)
-    publish_wheel_commands: bool = spec(False, 'Also publish Float64MultiArray on '
-                                        'wheel_commands (ros2_control forward effort '
-                                        'controller)', read_only=True)
-    strict_theorem: bool = spec(False, 'Refuse to configure when Theorem 1\'s conditions '
-                                'fail', read_only=True)
-    autostart: bool = spec(True, 'Configure and activate at start; false: wait for the '
-                           'lifecycle services (ros2 lifecycle set)', read_only=True)
-    reference_durability: str = spec(
-        'transient_local', 'QoS durability of the reference subscription. transient_local: '
-        'a controller that starts late still gets the reference in force; a hand-published '
-        'reference must then say so: ros2 topic pub --once --qos-durability transient_local '
-        'reference trajectory_msgs/msg/MultiDOFJointTrajectory "{...}". volatile: also '
-        'matches a publisher with default QoS (plain ros2 topic pub), but misses what was '
-        'published before the controller started', choices=('transient_local', 'volatile'),
-        read_only=True)
-    executor: str = executor_spec()
-    diagnostics_period: float = diagnostics_period_spec()
-    realtime_priority: int = realtime_priority_spec()
-    lock_memory: bool = lock_memory_spec()
-    cpu_affinity: int = cpu_affinity_spec()
 
 
 def _guarded(callback):
