@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from omni_msgs_config.params import RelayGains, TheoremRegion
-from omni_relay_controller.laws.interface import sliding_variables
+from omni_relay_controller.sliding_surface import sliding_variables
 
 
 def in_initial_region(errors, rates, gains: RelayGains, region: TheoremRegion):

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import DerivativeBounds, make_reference
-from omni_relay_controller.laws.interface import sigma_generalized
+from omni_relay_controller.sliding_surface import sigma_generalized
 
 #: Units of sigma1, sigma2, sigma3 and of the LHS of (8), (9), (10) for each sigma_unit.
 SIGMA_UNITS = {'newton': ('N', 'N', 'N*m'), 'volt': ('V', 'V', 'V')}
