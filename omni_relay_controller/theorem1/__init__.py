@@ -36,6 +36,7 @@ Layers (each module imports only the ones above it):
   LHS, the sigma each condition needs and the inverse problems;
 * :mod:`.intervals`: solution sets of one affine inequality (:class:`Interval`);
 * :mod:`.inverse`: sigma_min, the largest region (12) and uncertainty bounds;
+* :mod:`.failure`: one broken inequality as data (:class:`ConditionFailure`);
 * :mod:`.report`: the verdict (:func:`evaluate`, :class:`TheoremReport`).
 * :mod:`.feedforward`: the analogue of (8)-(10) for the feed-forward relay
   (:func:`evaluate_feedforward`, :func:`feedforward_sigma_min`).
@@ -49,6 +50,7 @@ from omni_relay_controller.theorem1.conditions import (condition10, condition8, 
                                                        RotationCondition, sigma_required_si,
                                                        translation_conditions,
                                                        TranslationCondition)
+from omni_relay_controller.theorem1.failure import ConditionFailure
 from omni_relay_controller.theorem1.feedforward import (evaluate_feedforward,
                                                         feedforward_conditions,
                                                         FEEDFORWARD_LHS_UNITS,
@@ -65,7 +67,8 @@ from omni_relay_controller.theorem1.inverse import (delta1_interval, delta2_inte
 from omni_relay_controller.theorem1.report import evaluate, TheoremReport
 
 __all__ = [
-    'condition10', 'condition8', 'condition9', 'delta1_interval', 'delta2_interval',
+    'condition10', 'condition8', 'condition9', 'ConditionFailure', 'delta1_interval',
+    'delta2_interval',
     'DerivativeBounds', 'EMPTY', 'evaluate', 'evaluate_feedforward', 'EVERYTHING_POSITIVE',
     'FEEDFORWARD_LHS_UNITS', 'feedforward_conditions', 'feedforward_sigma_min',
     'FeedforwardReport', 'in_initial_region',

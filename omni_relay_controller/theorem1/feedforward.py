@@ -48,7 +48,9 @@ from dataclasses import dataclass
 from omni_msgs_config.params import Config
 from omni_relay_controller.theorem1.conditions import (condition10, condition8, condition9,
                                                        RotationCondition, TranslationCondition)
+from omni_relay_controller.theorem1.failure import ConditionFailure
 from omni_relay_controller.theorem1.inputs import theorem_inputs, TheoremInputs
+from omni_relay_controller.theorem1.report import section2_failures
 
 #: Units of the LHS of (8ff), (9ff), (10ff) (sigma in N, N, N*m).
 FEEDFORWARD_LHS_UNITS = ('N*s^3', 'N*s^3', 'N*m*s^2')
@@ -89,7 +91,7 @@ class FeedforwardReport:
     sigma: (N, N, N*m); residual_load: dm0 xi2max, dm0 eta2max, dI0 psi2max; lhs: the
     three left-hand sides (N*s^3, N*s^3, N*m*s^2, must be < 0); sigma_min: the infimum
     of each sigma; relay_sigma_min: the same for relay (7) alone ((8)-(10), in N), for
-    comparison; failures: readable reasons.
+    comparison; failures: readable reasons; failed: the same as :class:`ConditionFailure`.
     """
 
     inputs: TheoremInputs
@@ -103,6 +105,7 @@ class FeedforwardReport:
     conditions_hold: bool
     satisfied: bool
     failures: tuple
+    failed: tuple = ()
 
     def lines(self) -> list:
         """Return the report as text, one string per row (check_gains prints them)."""
@@ -130,7 +133,8 @@ class FeedforwardReport:
                 'sigma_min': list(self.sigma_min),
                 'relay_sigma_min': list(self.relay_sigma_min), 'v_gt_1': self.v_gt_1,
                 'bounds_ok': self.bounds_ok, 'conditions_hold': self.conditions_hold,
-                'satisfied': self.satisfied, 'failures': list(self.failures)}
+                'satisfied': self.satisfied, 'failures': list(self.failures),
+                'failed': [failure.as_dict() for failure in self.failed]}
 
 
 def evaluate_feedforward(config: Config) -> FeedforwardReport:
@@ -146,19 +150,23 @@ def evaluate_feedforward(config: Config) -> FeedforwardReport:
                                             relay[2].sigma_threshold(p.delta2)))
     v_gt_1 = p.v > 1.0
     bounds_ok = p.dm0 < p.m and p.dI0 < p.inertia
-    failures = []
+    failed = []
     if not v_gt_1:
-        failures.append(f'v = {p.v:g} does not satisfy v > 1')
-    if not bounds_ok:
-        failures.append('dm0 < m and dI0 < I (Section 2) do not both hold')
+        failed.append(ConditionFailure('gains.v', p.v, '>', 1.0, '',
+                                       f'v = {p.v:g} does not satisfy v > 1'))
+    failed += section2_failures(p)
+    units = ('N', 'N', 'N*m')
     for i, name in enumerate(('(8ff)', '(9ff)', '(10ff)')):
         if not lhs[i] < 0.0:
-            failures.append(f'{name} fails: law.feedforward_sigma[{i}] = {sigma[i]:g} must be '
-                            f'> {sigma_min[i]:.6g}')
+            failed.append(ConditionFailure(
+                f'law.feedforward_sigma[{i}]', sigma[i], '>', sigma_min[i], units[i],
+                f'{name} fails: law.feedforward_sigma[{i}] = {sigma[i]:g} must be '
+                f'> {sigma_min[i]:.6g}'))
     hold = all(x < 0.0 for x in lhs)
     return FeedforwardReport(p, sigma, tuple(c.reference_load for c in conds), lhs, sigma_min,
                              relay_min, v_gt_1, bounds_ok, hold,
-                             hold and v_gt_1 and bounds_ok, tuple(failures))
+                             hold and v_gt_1 and bounds_ok,
+                             tuple(failure.message for failure in failed), tuple(failed))
 
 
 __all__ = ['evaluate_feedforward', 'FEEDFORWARD_LHS_UNITS', 'feedforward_conditions',

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from omni_msgs_config.params import Config
 from omni_relay_controller.theorem1.conditions import lhs_si
+from omni_relay_controller.theorem1.failure import ConditionFailure
 from omni_relay_controller.theorem1.inputs import (LHS_UNITS, SIGMA_UNITS, theorem_inputs,
                                                    TheoremInputs)
 from omni_relay_controller.theorem1.inverse import sigma_min_newton
@@ -42,7 +43,8 @@ class TheoremReport:
     the infimum of each sigma over the values that satisfy its condition (the sigma
     must be strictly above it; clipped at 0 since sigma > 0), in ``sigma_unit`` and in
     ``sigma_min_newton`` (N, N, N*m). ``satisfied`` is v > 1, dm0 < m, dI0 < I and
-    lhs < 0 for all three; ``failures`` lists one readable reason per broken condition.
+    lhs < 0 for all three; ``failures`` lists one readable reason per broken condition,
+    ``failed`` the same as :class:`ConditionFailure` values (quantity, value, bound, unit).
     """
 
     inputs: TheoremInputs
@@ -63,6 +65,7 @@ class TheoremReport:
     sigma_min_newton: tuple
     sigma_unit: str
     failures: tuple
+    failed: tuple = ()
 
     def as_dict(self) -> dict:
         """JSON-ready mapping."""
@@ -70,6 +73,7 @@ class TheoremReport:
         data['inputs'] = self.inputs.as_dict()
         for key in ('lhs_unit', 'lhs_newton', 'sigma_min', 'sigma_min_newton', 'failures'):
             data[key] = list(data[key])
+        data['failed'] = [failure.as_dict() for failure in self.failed]
         return data
 
 
@@ -91,23 +95,23 @@ def evaluate(config: Config) -> TheoremReport:
     need = tuple(p.from_si(x) for x in need_newton)
     units = SIGMA_UNITS[p.sigma_unit]
     lhs_unit = LHS_UNITS[p.sigma_unit]
-    failures = []
+    failed = []
     if not p.v > 1.0:
-        failures.append(f'v = {p.v:g} does not satisfy v > 1 (Theorem 1\'s hypothesis): '
-                        f'(8)-(10) alone do not prove convergence')
+        failed.append(ConditionFailure(
+            'gains.v', p.v, '>', 1.0, '',
+            f'v = {p.v:g} does not satisfy v > 1 (Theorem 1\'s hypothesis): '
+            f'(8)-(10) alone do not prove convergence'))
+    failed += section2_failures(p)
     mass_ok = p.dm0 < p.m
     inertia_ok = p.dI0 < p.inertia
-    if not mass_ok:
-        failures.append(f'dm0 = {p.dm0:g} kg is not below m = {p.m:g} kg (Section 2)')
-    if not inertia_ok:
-        failures.append(f'dI0 = {p.dI0:g} kg*m^2 is not below I = {p.inertia:g} kg*m^2 '
-                        f'(Section 2)')
     for i, (number, value) in enumerate(zip((8, 9, 10), lhs)):
         if value < 0.0:
             continue
-        failures.append(f'({number}) fails: lhs{number} = {value:+.3g} {lhs_unit[i]} >= 0: '
-                        f'sigma{i + 1} = {p.sigma[i]:g} {units[i]} is not above the '
-                        f'{_fmt(need[i])} {units[i]} it needs')
+        failed.append(ConditionFailure(
+            f'gains.sigma[{i}]', p.sigma[i], '>', need[i], units[i],
+            f'({number}) fails: lhs{number} = {value:+.3g} {lhs_unit[i]} >= 0: '
+            f'sigma{i + 1} = {p.sigma[i]:g} {units[i]} is not above the '
+            f'{_fmt(need[i])} {units[i]} it needs'))
     conditions = all(value < 0.0 for value in lhs)
     return TheoremReport(
         inputs=p, lhs8=lhs[0], lhs9=lhs[1], lhs10=lhs[2],
@@ -116,4 +120,18 @@ def evaluate(config: Config) -> TheoremReport:
         inertia_bound_ok=inertia_ok, conditions_hold=conditions,
         satisfied=conditions and p.v > 1.0 and mass_ok and inertia_ok,
         sigma_min=need, sigma_min_newton=need_newton, sigma_unit=p.sigma_unit,
-        failures=tuple(failures))
+        failures=tuple(failure.message for failure in failed), failed=tuple(failed))
+
+
+def section2_failures(p: TheoremInputs) -> list:
+    """Section 2's dm0 < m and dI0 < I, each that fails as a :class:`ConditionFailure`."""
+    failed = []
+    if not p.dm0 < p.m:
+        failed.append(ConditionFailure(
+            'uncertainty.delta_mass_bound', p.dm0, '<', p.m, 'kg',
+            f'dm0 = {p.dm0:g} kg is not below m = {p.m:g} kg (Section 2)'))
+    if not p.dI0 < p.inertia:
+        failed.append(ConditionFailure(
+            'uncertainty.delta_inertia_bound', p.dI0, '<', p.inertia, 'kg*m^2',
+            f'dI0 = {p.dI0:g} kg*m^2 is not below I = {p.inertia:g} kg*m^2 (Section 2)'))
+    return failed
