@@ -233,12 +233,13 @@ class Monitor:
 
     def record(self, topic, msg_type, profile=None):
         """Record (receive ns, header stamp ns) of every message on ``topic``."""
-        from omni_msgs_config.ros import conversions, qos
+        from omni_msgs_config import decoding
+        from omni_msgs_config.ros import qos
 
         log = self.records.setdefault(topic, [])
 
         def on_message(data, log=log):
-            log.append((time.time_ns(), conversions.cdr_header_stamp_ns(data)))
+            log.append((time.time_ns(), decoding.cdr_header_stamp_ns(data)))
 
         self._subscriptions.append(self.node.create_subscription(
             msg_type, topic, on_message, profile or qos.CONTROL_QOS, raw=True))
@@ -252,13 +253,14 @@ class Monitor:
         arrived: neither depends on when this process's executor runs the callback, so a
         stream's jitter is measured at its publisher, not at this listener.
         """
-        from omni_msgs_config.ros import conversions, qos
+        from omni_msgs_config import decoding
+        from omni_msgs_config.ros import qos
 
         log = self.records.setdefault(topic, [])
 
         def on_message(data, info, log=log):
             log.append((info['source_timestamp'], info['received_timestamp'],
-                        conversions.cdr_header_stamp_ns(data)))
+                        decoding.cdr_header_stamp_ns(data)))
 
         self._subscriptions.append(self.node.create_subscription(
             msg_type, topic, on_message, profile or qos.CONTROL_QOS, raw=True))
@@ -267,11 +269,12 @@ class Monitor:
     def watch_diagnostics(self, topic='/diagnostics'):
         """Keep the newest {key: value} of every diagnostic status name."""
         from diagnostic_msgs.msg import DiagnosticArray
-        from omni_msgs_config.ros import conversions, qos
+        from omni_msgs_config import decoding
+        from omni_msgs_config.ros import qos
 
         def on_diagnostics(msg):
             now = time.time_ns()
-            for name, values in conversions.diagnostic_values(msg).items():
+            for name, values in decoding.diagnostic_values(msg).items():
                 self.diagnostics[name] = dict(values, _received_ns=now)
                 self.diagnostic_log.append((now, name, self.diagnostics[name]))
 

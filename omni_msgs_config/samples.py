@@ -54,7 +54,7 @@ class OdometrySample(NamedTuple):
 
     ``state`` is (xi, eta, psi, xi', eta', psi') in m, m, rad, m/s, m/s, rad/s;
     ``defect`` is non-empty when the message could not be decoded faithfully (e.g.
-    ``zero_quaternion``), set by ``omni_msgs_config.ros.conversions``.
+    ``zero_quaternion``), set by ``omni_msgs_config.decoding``.
     """
 
     stamp_ns: int

@@ -49,7 +49,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError
 from omni_msgs_config.ros import conversions, qos
 from omni_msgs_config.ros.node_main import run_node, StartupRefused
@@ -216,7 +216,7 @@ class ControllerNode(LifecycleNode):
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
         self._intake = ReferenceIntake(functools.partial(
-            conversions.cdr_to_reference, max_points=settings.max_reference_points))
+            decoding.cdr_to_reference, max_points=settings.max_reference_points))
         self._reference_ready = self.create_timer(
             REFERENCE_POLL_PERIOD_S, self._adopt_references,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -226,7 +226,7 @@ class ControllerNode(LifecycleNode):
         timer = self.trigger == TRIGGER_TIMER
         self._newest_odometry = None
         # Raw in both triggers: the core's fields are read from the bytes
-        # (conversions.cdr_odometry_to_sample), far cheaper than rclpy's decoder.
+        # (decoding.cdr_odometry_to_sample), far cheaper than rclpy's decoder.
         self._subscriptions_made = [
             self.create_subscription(Odometry, contract.ODOM_TOPIC,
                                      self._keep_newest_odometry if timer else self._on_odometry,
@@ -398,7 +398,7 @@ class ControllerNode(LifecycleNode):
     def pending_odometry_stamp_ns(self) -> int | None:
         """Timer trigger: the stamp of the raw sample the next tick will judge, if any."""
         pending = self._newest_odometry
-        return None if pending is None else conversions.cdr_header_stamp_ns(pending[0])
+        return None if pending is None else decoding.cdr_header_stamp_ns(pending[0])
 
     def _keep_newest_odometry(self, data: bytes):
         if self.tracker is None:
@@ -412,7 +412,7 @@ class ControllerNode(LifecycleNode):
     def _on_odometry(self, data: bytes, received_ns=None):
         if self.tracker is None:  # taken before cleanup or shutdown released the core
             return
-        sample = conversions.cdr_odometry_to_sample(data)
+        sample = decoding.cdr_odometry_to_sample(data)
         self._take_references()
         received_ns = self.now_ns() if received_ns is None else received_ns
         verdict, command = self.tracker.on_sample(sample, received_ns=received_ns)

@@ -70,7 +70,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
@@ -368,8 +368,8 @@ class PlantNode(Node):
 
     def _on_command(self, msg):
         try:
-            torques = conversions.joint_state_to_torques(msg, self.wheel_names)
-        except conversions.CommandError as error:
+            torques = decoding.joint_state_to_torques(msg, self.wheel_names)
+        except decoding.CommandError as error:
             if self.core.reject(error.cause):
                 self._log_once(error.cause, f'rejected wheel command ({error.cause}): {error}')
             return
@@ -378,7 +378,7 @@ class PlantNode(Node):
             self.core.on_command(torques, self._wall_ns())
             return
         step, publication = self.core.on_command(
-            torques, conversions.stamp_to_ns(msg.header.stamp), self._wall_ns())
+            torques, decoding.stamp_to_ns(msg.header.stamp), self._wall_ns())
         self._check_diverged()
         if step is not None:
             for listener in self.step_listeners:

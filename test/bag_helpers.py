@@ -354,7 +354,7 @@ def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
     def edit(topic, k, stamp, data):
         if topic != '/wheel_torques':
             return data
-        from omni_msgs_config.ros.conversions import stamp_to_ns
+        from omni_msgs_config.decoding import stamp_to_ns
 
         from omni_relay_controller.bags.typestore import deserialize
         msg = deserialize(data, 'sensor_msgs/msg/JointState')

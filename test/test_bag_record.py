@@ -302,7 +302,7 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
 
     from bag_helpers import LOCKSTEP_TOPICS, record_lockstep
 
-    from omni_msgs_config.ros import conversions
+    from omni_msgs_config import decoding
     from omni_msgs_config.params import load_config
     from omni_relay_controller.bags.deterministic_replay import deterministic_replay
     from omni_relay_controller.bags.provenance import config_of
@@ -320,7 +320,7 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     steps = run.counters['plant']['steps']
     retries = run.counters['plant'].get('odometry_retries', 0)
     assert steps == 300
-    odom_stamps = [conversions.stamp_to_ns(m.header.stamp) for m in decoded['/odom']]
+    odom_stamps = [decoding.stamp_to_ns(m.header.stamp) for m in decoded['/odom']]
     # Plant stamps: k * 1e9 / rate = k ms at 1 kHz; a re-send repeats the current one.
     assert odom_stamps == sorted(odom_stamps)
     assert sorted(set(odom_stamps)) == [k * 1_000_000 for k in range(steps)]
@@ -332,24 +332,24 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     assert run.published['/reference'] == run.counters['reference_published']
     # /clock (published before the odometry of its stamp, every clock_period): increasing
     # sample stamps from 0.
-    clocks = [conversions.stamp_to_ns(m.clock) for m in decoded['/clock']]
+    clocks = [decoding.stamp_to_ns(m.clock) for m in decoded['/clock']]
     assert clocks[0] == 0 and clocks == sorted(set(clocks)) and set(clocks) <= set(odom_stamps)
     # Positions go into the message as they are (conversions.sample_to_odometry): exact.
     first_of = {}
     for m in decoded['/odom']:
-        first_of.setdefault(conversions.stamp_to_ns(m.header.stamp), m)
+        first_of.setdefault(decoding.stamp_to_ns(m.header.stamp), m)
     for t_ns, state, _tau in run.steps:
         pose = first_of[t_ns].pose.pose.position
         assert (pose.x, pose.y) == (state[0], state[1])
 
     def bits(values):
         return struct.pack(f'<{len(values)}d', *values)
-    recorded = sorted((conversions.stamp_to_ns(m.header.stamp), bits(m.effort))
+    recorded = sorted((decoding.stamp_to_ns(m.header.stamp), bits(m.effort))
                       for m in decoded['/wheel_torques'])
     published = sorted((c.stamp_ns, bits(c.torques)) for c in run.commands)
     assert recorded == published
     assert len(decoded['/controller_state']) == len(run.commands)
-    assert conversions.stamp_to_ns(decoded['/reference'][0].header.stamp) == 0  # "on receipt"
+    assert decoding.stamp_to_ns(decoded['/reference'][0].header.stamp) == 0  # "on receipt"
     # The config is the controller's, read from its parameters, and the file matched.
     assert bag.run['config_source'] == ('node /controller (its parameters; --config '
                                         'config/default.yaml matches them)')

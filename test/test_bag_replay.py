@@ -195,7 +195,7 @@ _MSGTYPES = {'/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometr
 
 
 def _stamp_of(topic, data):
-    from omni_msgs_config.ros.conversions import stamp_to_ns
+    from omni_msgs_config.decoding import stamp_to_ns
     msg = deserialize(data, _MSGTYPES[topic])
     return stamp_to_ns(msg.clock if topic == '/clock' else msg.header.stamp)
 

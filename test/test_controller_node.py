@@ -40,7 +40,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
@@ -143,15 +143,15 @@ def test_engaged_torques_equal_the_pure_controller(loop):
     lp.spin_for_count(lp.torques, 1)
     # Independent path: the core fed the same (round-tripped) inputs, no node.
     core = TrackingController(Config(), odom_timeout_s=0.01)
-    core.on_reference(conversions.trajectory_to_reference(
+    core.on_reference(decoding.trajectory_to_reference(
         conversions.reference_to_trajectory(trajectory)))
-    core.on_odometry(conversions.odometry_to_sample(
+    core.on_odometry(decoding.odometry_to_sample(
         conversions.sample_to_odometry(5_000_000, STATE0)))
     expected = core.command(5_000_000)
     assert expected.engaged and any(t != 0.0 for t in expected.torques)
     msg = lp.torques[0]
     assert tuple(msg.effort) == expected.torques
-    assert conversions.stamp_to_ns(msg.header.stamp) == 5_000_000  # the sample's stamp
+    assert decoding.stamp_to_ns(msg.header.stamp) == 5_000_000  # the sample's stamp
     assert list(msg.name) == list(contract.DEFAULT_WHEEL_NAMES)
 
 
@@ -178,10 +178,10 @@ def test_bad_odometry_rejected_counted_never_a_torque(loop, case):
     lp.spin_for_count(lp.torques, 1)
     lp.executor.spin_once(timeout_sec=0.05)
     assert len(lp.torques) == 1
-    assert conversions.stamp_to_ns(lp.torques[0].header.stamp) == 6_000_000
+    assert decoding.stamp_to_ns(lp.torques[0].header.stamp) == 6_000_000
     lp.controller.publish_diagnostics()
     lp.spin_for_count(lp.diagnostics, 1)
-    values = next(iter(conversions.diagnostic_values(lp.diagnostics[-1]).values()))
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
     assert values[f'rejected_odometry.{cause}'] == '1'
 
 
@@ -232,7 +232,7 @@ def test_stale_odometry_gives_zero_torques_in_timer_mode(loop):
     lp.spin_until(lambda: list(lp.torques[-1].effort) == [0.0, 0.0, 0.0])
     lp.controller.publish_diagnostics()
     lp.spin_for_count(lp.diagnostics, 1)
-    values = next(iter(conversions.diagnostic_values(lp.diagnostics[-1]).values()))
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
     assert values['safe_stop'] == 'True' and values['state'] == 'odometry_timeout'
 
 
@@ -645,7 +645,7 @@ def test_counters_survive_a_parameter_change(loop):
     assert tracker.rejected_odometry == {'older_stamp': 1} and tracker.commands == 1
     lp.controller.publish_diagnostics()
     lp.spin_for_count(lp.diagnostics, 1)
-    values = next(iter(conversions.diagnostic_values(lp.diagnostics[-1]).values()))
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
     assert values['rejected_odometry.older_stamp'] == '1' and values['commands'] == '1'
 
 
@@ -662,7 +662,7 @@ def test_an_exhausted_horizon_warns_once_and_shows_in_diagnostics(loop):
     lp.controller.publish_diagnostics()
     lp.spin_for_count(lp.diagnostics, 1)
     status = lp.diagnostics[-1].status[0]
-    values = conversions.diagnostic_values(lp.diagnostics[-1])[status.name]
+    values = decoding.diagnostic_values(lp.diagnostics[-1])[status.name]
     assert values['reference_horizon_exhausted'] == 'True'
     assert 'horizon exhausted' in status.message and status.level == conversions.WARN
 
@@ -714,7 +714,7 @@ def test_controller_state_every_nth_command(loop):
     for _ in range(20):
         lp.executor.spin_once(timeout_sec=0.01)
     # Five commands, every second one with its state: the 2nd and the 4th.
-    stamps = [conversions.controller_state_to_dict(m)['stamp_nanosec'] for m in states]
+    stamps = [decoding.controller_state_to_dict(m)['stamp_nanosec'] for m in states]
     assert len(lp.torques) == 5 and stamps == [2_000_000.0, 4_000_000.0]
 
 

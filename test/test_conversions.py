@@ -27,7 +27,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions
@@ -41,8 +41,8 @@ MS = 1_000_000
 def test_time_round_trip_and_split():
     stamp = conversions.ns_to_stamp(12_345_678_901)
     assert (stamp.sec, stamp.nanosec) == (12, 345_678_901)
-    assert conversions.stamp_to_ns(stamp) == 12_345_678_901
-    assert conversions.duration_to_ns(conversions.ns_to_duration(1_500_000_000)) == 1.5e9
+    assert decoding.stamp_to_ns(stamp) == 12_345_678_901
+    assert decoding.duration_to_ns(conversions.ns_to_duration(1_500_000_000)) == 1.5e9
 
 
 @pytest.mark.parametrize('yaw', [0.0, 0.5, -2.0, math.pi, 3 * math.pi / 2])
@@ -50,15 +50,15 @@ def test_yaw_quaternion_round_trip_wraps(yaw):
     q = conversions.yaw_to_quaternion(yaw)
     # q = (0, 0, sin(yaw/2), cos(yaw/2)) by definition of a rotation about z.
     assert q[2] == pytest.approx(math.sin(yaw / 2)) and q[3] == pytest.approx(math.cos(yaw / 2))
-    back = conversions.quaternion_to_yaw(*q)
+    back = decoding.quaternion_to_yaw(*q)
     assert math.remainder(back - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
     assert -math.pi <= back <= math.pi
 
 
 def test_unnormalised_quaternion_and_zero_quaternion():
     q = [3 * c for c in conversions.yaw_to_quaternion(0.7)]
-    assert conversions.quaternion_to_yaw(*q) == pytest.approx(0.7)
-    assert math.isnan(conversions.quaternion_to_yaw(0.0, 0.0, 0.0, 0.0))
+    assert decoding.quaternion_to_yaw(*q) == pytest.approx(0.7)
+    assert math.isnan(decoding.quaternion_to_yaw(0.0, 0.0, 0.0, 0.0))
 
 
 def test_odometry_twist_is_body_frame():
@@ -68,7 +68,7 @@ def test_odometry_twist_is_body_frame():
     assert msg.child_frame_id == contract.BASE_FRAME
     assert msg.twist.twist.linear.x == pytest.approx(1.0)
     assert msg.twist.twist.linear.y == pytest.approx(0.0, abs=1e-15)
-    sample = conversions.odometry_to_sample(msg)
+    sample = decoding.odometry_to_sample(msg)
     assert sample.stamp_ns == 5 * MS and sample.defect == ''
     assert sample.state == pytest.approx((1.0, 2.0, math.pi / 2, 0.0, 1.0, 0.3))
 
@@ -80,14 +80,14 @@ def test_odometry_decoder_hand_case():
     o.z, o.w = math.sin(math.pi / 12), math.cos(math.pi / 12)
     msg.twist.twist.linear.x = 1.0
     msg.header.frame_id, msg.child_frame_id = 'odom', 'base_link'
-    state = conversions.odometry_to_sample(msg).state
+    state = decoding.odometry_to_sample(msg).state
     assert state[3:5] == pytest.approx((math.sqrt(3) / 2, 0.5))
 
 
 def test_zero_quaternion_is_flagged():
     msg = Odometry()
     msg.pose.pose.orientation.w = 0.0
-    sample = conversions.odometry_to_sample(msg)
+    sample = decoding.odometry_to_sample(msg)
     assert sample.defect == 'zero_quaternion' and math.isnan(sample.state[2])
 
 
@@ -95,9 +95,9 @@ def test_trajectory_round_trip_keeps_the_samples():
     circle = make_reference(Config().reference)
     core = TrajectoryReference.from_reference(circle, 2_000 * MS, 10 * MS, 50)
     msg = conversions.reference_to_trajectory(core)
-    assert conversions.stamp_to_ns(msg.header.stamp) == 2_000 * MS
-    assert len(msg.points) == 50 and msg.joint_names == [conversions.BASE_JOINT]
-    back = conversions.trajectory_to_reference(msg)
+    assert decoding.stamp_to_ns(msg.header.stamp) == 2_000 * MS
+    assert len(msg.points) == 50 and msg.joint_names == [decoding.BASE_JOINT]
+    back = decoding.trajectory_to_reference(msg)
     assert back.valid and back.start_ns == core.start_ns
     for t_ns in (2_000 * MS, 2_013 * MS, 2_400 * MS):
         a, b = core.sample(t_ns), back.sample(t_ns)
@@ -112,22 +112,22 @@ def test_trajectory_with_an_extra_transform_has_unequal_sizes():
     core = TrajectoryReference(0, [0, 10 * MS], [(0, 0, 0)] * 2, [(0, 0, 0)] * 2)
     msg = conversions.reference_to_trajectory(core)
     msg.points[1].transforms.append(msg.points[1].transforms[0])
-    assert conversions.trajectory_to_reference(msg).cause == 'unequal_sizes'
+    assert decoding.trajectory_to_reference(msg).cause == 'unequal_sizes'
 
 
 def test_joint_state_by_name_any_order_and_errors():
     names = contract.DEFAULT_WHEEL_NAMES
     msg = conversions.torques_to_joint_state(7, (1.0, -2.0, 3.0), names)
-    assert list(msg.name) == list(names) and conversions.stamp_to_ns(msg.header.stamp) == 7
+    assert list(msg.name) == list(names) and decoding.stamp_to_ns(msg.header.stamp) == 7
     shuffled = JointState(name=['wheel_2', 'wheel_0', 'wheel_1'], effort=[3.0, 1.0, -2.0])
-    assert conversions.joint_state_to_torques(shuffled, names) == (1.0, -2.0, 3.0)
+    assert decoding.joint_state_to_torques(shuffled, names) == (1.0, -2.0, 3.0)
     unnamed = JointState(effort=[1.0, 2.0, 3.0])
-    assert conversions.joint_state_to_torques(unnamed, names) == (1.0, 2.0, 3.0)
+    assert decoding.joint_state_to_torques(unnamed, names) == (1.0, 2.0, 3.0)
     for bad, cause in ((JointState(effort=[1.0, 2.0]), 'wrong_size'),
                        (JointState(effort=[1.0, math.nan, 2.0]), 'not_finite'),
                        (JointState(name=['a', 'b', 'c'], effort=[0.0] * 3), 'unknown_joint')):
-        with pytest.raises(conversions.CommandError) as info:
-            conversions.joint_state_to_torques(bad, names)
+        with pytest.raises(decoding.CommandError) as info:
+            decoding.joint_state_to_torques(bad, names)
         assert info.value.cause == cause
 
 
@@ -135,11 +135,11 @@ def test_controller_state_layout():
     out = ControlOutput((1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.4, 0.5, 0.6), (0.7, 0.8, 0.9))
     msg = conversions.command_to_controller_state(
         Command(3_000_000_005, (0.0,) * 3, True, 'engaged', out))
-    values = conversions.controller_state_to_dict(msg)
+    values = decoding.controller_state_to_dict(msg)
     assert list(values) == list(contract.CONTROLLER_STATE_FIELDS)
     assert (values['stamp_sec'], values['stamp_nanosec']) == (3.0, 5.0)
     assert values['x2'] == 0.2 and values['z3'] == 0.9 and values['u1'] == 1.0
-    idle = conversions.controller_state_to_dict(conversions.command_to_controller_state(
+    idle = decoding.controller_state_to_dict(conversions.command_to_controller_state(
         Command(0, (0.0,) * 3, False, 'no_reference')))
     assert idle['engaged'] == 0.0 and math.isnan(idle['x1'])
 
@@ -147,7 +147,7 @@ def test_controller_state_layout():
 def test_diagnostics_builders():
     status = conversions.diagnostic_status('c', conversions.WARN, 'm', {'a': 1, 'b': 'x'})
     msg = conversions.diagnostic_array(5, [status])
-    assert conversions.diagnostic_values(msg) == {'c': {'a': '1', 'b': 'x'}}
+    assert decoding.diagnostic_values(msg) == {'c': {'a': '1', 'b': 'x'}}
 
 
 def test_decoders_accept_rosbags_messages():
@@ -155,13 +155,13 @@ def test_decoders_accept_rosbags_messages():
     store = get_typestore(Stores.ROS2_JAZZY)
     odom = conversions.sample_to_odometry(9 * MS, (1.0, 2.0, 0.4, 0.1, 0.2, 0.3))
     decoded = store.deserialize_cdr(serialize_message(odom), 'nav_msgs/msg/Odometry')
-    assert conversions.odometry_to_sample(decoded) == conversions.odometry_to_sample(odom)
+    assert decoding.odometry_to_sample(decoded) == decoding.odometry_to_sample(odom)
     core = TrajectoryReference(4 * MS, [0, 10 * MS], [(0, 0, 0.1), (1, 1, 0.2)],
                                [(0, 0, 0), (1, 0, 0)])
     traj = conversions.reference_to_trajectory(core)
     decoded = store.deserialize_cdr(serialize_message(traj),
                                     'trajectory_msgs/msg/MultiDOFJointTrajectory')
-    a, b = conversions.trajectory_to_reference(decoded), conversions.trajectory_to_reference(traj)
+    a, b = decoding.trajectory_to_reference(decoded), decoding.trajectory_to_reference(traj)
     assert a.valid and a.positions == b.positions and a.start_ns == b.start_ns
     # A JointState with empty position/velocity does not survive serialize_message ->
     # rosbags here (rclpy appends 8 stray bytes; rosbags' strict size check refuses), so
@@ -172,24 +172,24 @@ def test_decoders_accept_rosbags_messages():
         stamp=store.types['builtin_interfaces/msg/Time'](sec=0, nanosec=1), frame_id='')
     native = js_type(header=header, name=list(names), position=np.array([]),
                      velocity=np.array([]), effort=np.array([1.0, 2.0, 3.0]))
-    assert conversions.joint_state_to_torques(native, names) == (1.0, 2.0, 3.0)
+    assert decoding.joint_state_to_torques(native, names) == (1.0, 2.0, 3.0)
 
 
 def test_reference_with_too_many_points_is_refused_before_decoding():
     msg = MultiDOFJointTrajectory()
     msg.header.frame_id = 'odom'
     msg.points = [MultiDOFJointTrajectoryPoint() for _ in range(11)]  # empty points
-    refused = conversions.trajectory_to_reference(msg, max_points=10)
+    refused = decoding.trajectory_to_reference(msg, max_points=10)
     assert not refused.valid and refused.cause == 'too_many_points'
     assert '11 points' in refused.defect
     # At the limit it is decoded (and here found defective for its empty points).
-    decoded = conversions.trajectory_to_reference(msg, max_points=11)
+    decoded = decoding.trajectory_to_reference(msg, max_points=11)
     assert decoded.cause != 'too_many_points'
 
 
 def test_header_stamp_read_from_cdr_bytes():
     msg = conversions.sample_to_odometry(12 * 10 ** 9 + 345, (0.0,) * 6)
-    assert conversions.cdr_header_stamp_ns(serialize_message(msg)) == 12_000_000_345
+    assert decoding.cdr_header_stamp_ns(serialize_message(msg)) == 12_000_000_345
 
 
 @pytest.mark.parametrize('frame_id, child', [('odom', 'base_link'), ('', ''), ('o', 'b'),
@@ -205,8 +205,8 @@ def test_raw_odometry_reader_gives_the_decoded_sample(frame_id, child):
         msg.twist.covariance = list(rng.normal(size=36))
         msg.pose.pose.position.z, msg.twist.twist.linear.z = rng.normal(size=2)
         data = serialize_message(msg)
-        decoded = conversions.odometry_to_sample(deserialize_message(data, Odometry))
-        raw = conversions.cdr_odometry_to_sample(data)
+        decoded = decoding.odometry_to_sample(deserialize_message(data, Odometry))
+        raw = decoding.cdr_odometry_to_sample(data)
         assert raw == decoded
         assert raw.frame_id == frame_id and raw.child_frame_id == child
 
@@ -215,12 +215,12 @@ def test_raw_odometry_reader_keeps_the_defects():
     msg = conversions.sample_to_odometry(5, (0.0,) * 6)
     q = msg.pose.pose.orientation
     q.x = q.y = q.z = q.w = 0.0
-    assert conversions.cdr_odometry_to_sample(serialize_message(msg)).defect == 'zero_quaternion'
+    assert decoding.cdr_odometry_to_sample(serialize_message(msg)).defect == 'zero_quaternion'
     msg.pose.pose.position.x = math.nan
-    raw = conversions.cdr_odometry_to_sample(serialize_message(msg))
+    raw = decoding.cdr_odometry_to_sample(serialize_message(msg))
     assert math.isnan(raw.state[0])
     with pytest.raises(ValueError, match='not a serialized nav_msgs/Odometry'):
-        conversions.cdr_odometry_to_sample(serialize_message(msg)[:40])
+        decoding.cdr_odometry_to_sample(serialize_message(msg)[:40])
 
 
 @pytest.mark.parametrize('names', [['left_arm_joint'], [], ['base', 'arm'], ['Base'],
@@ -229,12 +229,12 @@ def test_a_reference_for_another_joint_is_rejected_by_both_decoders(names):
     # The contract's one joint is the platform, 'base': any other list is refused whole.
     good = conversions.reference_to_trajectory(
         TrajectoryReference.from_reference(make_reference(Config().reference), 1, 10 ** 7, 5))
-    assert conversions.trajectory_to_reference(good).valid
-    assert conversions.cdr_to_reference(serialize_message(good), max_points=10).valid
+    assert decoding.trajectory_to_reference(good).valid
+    assert decoding.cdr_to_reference(serialize_message(good), max_points=10).valid
     bad = conversions.reference_to_trajectory(
         TrajectoryReference.from_reference(make_reference(Config().reference), 1, 10 ** 7, 5))
     bad.joint_names = names
-    for decoded in (conversions.trajectory_to_reference(bad),
-                    conversions.cdr_to_reference(serialize_message(bad), max_points=1000)):
+    for decoded in (decoding.trajectory_to_reference(bad),
+                    decoding.cdr_to_reference(serialize_message(bad), max_points=1000)):
         assert not decoded.valid and decoded.cause == 'wrong_joint'
         assert "expected ['base']" in decoded.defect and len(decoded.defect) < 300

@@ -32,8 +32,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
 import common  # noqa: E402, I100  (bench/common.py: node launcher, monitor)
 
-from omni_msgs_config import contract  # noqa: E402
-from omni_msgs_config.ros import conversions, qos  # noqa: E402
+from omni_msgs_config import contract, decoding  # noqa: E402
+from omni_msgs_config.ros import qos  # noqa: E402
 
 RATE = 100.0  # Hz: six node processes share two cores with the listener
 ROBOTS = {
@@ -63,12 +63,12 @@ def two_robots():
         for ns in ROBOTS:
             node.create_subscription(
                 Odometry, f'{ns}/{contract.ODOM_TOPIC}',
-                lambda m, ns=ns: odometry[ns].add(conversions.stamp_to_ns(m.header.stamp)),
+                lambda m, ns=ns: odometry[ns].add(decoding.stamp_to_ns(m.header.stamp)),
                 LISTENER_QOS)
             node.create_subscription(
                 JointState, f'{ns}/{contract.WHEEL_TORQUES_TOPIC}',
                 lambda m, ns=ns: commands[ns].append(
-                    (conversions.stamp_to_ns(m.header.stamp), tuple(m.effort))),
+                    (decoding.stamp_to_ns(m.header.stamp), tuple(m.effort))),
                 LISTENER_QOS)
         try:
             for ns, params in ROBOTS.items():

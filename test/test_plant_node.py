@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
@@ -111,8 +111,8 @@ def test_paused_lockstep_waits_then_publishes_initial_state(rig):
     assert r.odom == []
     r.plant.set_parameters([Parameter('paused', value=False)])
     r.spin_until(lambda: r.odom and r.clock)
-    sample = conversions.odometry_to_sample(r.odom[0])
-    assert sample.stamp_ns == 0 and conversions.stamp_to_ns(r.clock[0].clock) == 0
+    sample = decoding.odometry_to_sample(r.odom[0])
+    assert sample.stamp_ns == 0 and decoding.stamp_to_ns(r.clock[0].clock) == 0
     assert sample.state == pytest.approx(expected_initial(), abs=1e-12)
 
 
@@ -128,10 +128,10 @@ def test_lockstep_advances_only_on_the_matching_command(rig):
     wheels = WheelMapping.from_config(CONFIG)
     u = wheels.generalized_forces((1.5, -0.5, 20.0))
     expected = integrate_zoh(PlantModel.from_config(CONFIG), expected_initial(), u, 0.001, 1)
-    sample = conversions.odometry_to_sample(r.odom[-1])
+    sample = decoding.odometry_to_sample(r.odom[-1])
     assert sample.stamp_ns == 1_000_000 and r.plant.core.step_index == 1
     assert r.plant.state == expected  # bit-identical: same function, same inputs
-    assert conversions.stamp_to_ns(r.clock[-1].clock) == 1_000_000
+    assert decoding.stamp_to_ns(r.clock[-1].clock) == 1_000_000
 
 
 @pytest.mark.parametrize('torques, names, cause', [
@@ -156,17 +156,17 @@ def test_clock_is_published_every_clock_period(rig):
         r.spin_until(lambda: len(r.odom) > k)
         r.command(k * 1_000_000, (0.0, 0.0, 0.0))
     r.spin_until(lambda: len(r.odom) >= 8)
-    clock_stamps = [conversions.stamp_to_ns(m.clock) for m in r.clock]
+    clock_stamps = [decoding.stamp_to_ns(m.clock) for m in r.clock]
     # The first /clock (t = 0) may precede the probe's discovery (volatile QoS).
     assert [t for t in clock_stamps if t > 0] == [3_000_000, 6_000_000]
-    odom_stamps = sorted({conversions.stamp_to_ns(m.header.stamp) for m in r.odom})
+    odom_stamps = sorted({decoding.stamp_to_ns(m.header.stamp) for m in r.odom})
     assert odom_stamps == [k * 1_000_000 for k in range(8)]
 
 
 def test_unanswered_odometry_is_resent(rig):
     r = rig(time_mode='lockstep', retry_period=0.02)
     r.spin_until(lambda: len(r.odom) >= 3)
-    stamps = {conversions.stamp_to_ns(m.header.stamp) for m in r.odom}
+    stamps = {decoding.stamp_to_ns(m.header.stamp) for m in r.odom}
     assert stamps == {0} and r.plant.counters['odometry_retries'] >= 2
 
 
@@ -245,11 +245,11 @@ def test_driven_path_and_robot_markers(rig):
         return next(m.pose.position.x for m in array.markers if m.ns == 'body')
     # The timer publishes too: wait for the messages of the state after period 6.
     r.spin_until(lambda: paths and arrays and len(paths[-1].poses) == 3
-                 and conversions.stamp_to_ns(paths[-1].poses[-1].header.stamp) == 6_000_000
+                 and decoding.stamp_to_ns(paths[-1].poses[-1].header.stamp) == 6_000_000
                  and body_x(arrays[-1]) == r.plant.state[0])
     path = paths[-1]
     assert path.header.frame_id == contract.ODOM_FRAME
-    assert [conversions.stamp_to_ns(p.header.stamp) for p in path.poses] == \
+    assert [decoding.stamp_to_ns(p.header.stamp) for p in path.poses] == \
         [2_000_000, 4_000_000, 6_000_000]
     assert path.poses[-1].pose.position.x == r.plant.state[0]
     markers = {(m.ns, m.id): m for m in arrays[-1].markers}
@@ -397,10 +397,10 @@ def _drive(r, torques, periods):
     r.plant.diag_pub = types.SimpleNamespace(publish=diagnostics.append)
     for k in range(periods):
         r.spin_until(lambda: len(r.odom) > k)
-        r.command(conversions.odometry_to_sample(r.odom[-1]).stamp_ns, torques)
+        r.command(decoding.odometry_to_sample(r.odom[-1]).stamp_ns, torques)
     r.spin_until(lambda: r.plant.core.step_index == periods)
     r.plant.publish_diagnostics()
-    return conversions.diagnostic_values(diagnostics[-1])
+    return decoding.diagnostic_values(diagnostics[-1])
 
 
 @pytest.mark.parametrize('torque', [0.0, 20.0])

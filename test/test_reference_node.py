@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError, ReferenceSpec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
@@ -64,7 +64,7 @@ def receive(context, params, clock_ns=None):
     executor.shutdown(timeout_sec=1.0)
     node.destroy_node()
     probe.destroy_node()
-    return conversions.trajectory_to_reference(got[-1]), node
+    return decoding.trajectory_to_reference(got[-1]), node
 
 
 @pytest.mark.parametrize('kind', ['circle', 'figure_eight', 'constant'])
@@ -114,12 +114,12 @@ def test_reference_path_samples_the_reference_in_odom(context):
         assert len(path.poses) == 5
         core = make_reference(ReferenceSpec())
         for k, pose in enumerate(path.poses):
-            assert conversions.stamp_to_ns(pose.header.stamp) == k * 250_000_000
+            assert decoding.stamp_to_ns(pose.header.stamp) == k * 250_000_000
             x, y, yaw = core.sample(0.25 * k).position
             assert pose.pose.position.x == pytest.approx(x, abs=1e-12)
             assert pose.pose.position.y == pytest.approx(y, abs=1e-12)
             q = pose.pose.orientation
-            assert conversions.quaternion_to_yaw(q.x, q.y, q.z, q.w) == \
+            assert decoding.quaternion_to_yaw(q.x, q.y, q.z, q.w) == \
                 pytest.approx(math.remainder(yaw, 2 * math.pi), abs=1e-12)
     finally:
         executor.shutdown(timeout_sec=1.0)
@@ -152,7 +152,7 @@ def test_reference_node_publishes_diagnostics(context):
         spin_until(executor, lambda: node.diag_pub.get_subscription_count() > 0)
         node.publish_diagnostics()
         spin_until(executor, lambda: got)
-        values = conversions.diagnostic_values(got[-1])['/reference: reference']
+        values = decoding.diagnostic_values(got[-1])['/reference: reference']
         # One chunk at start; horizon 0.5 s at the 10 ms step: 51 points.
         assert values['published_chunks'] == '1' and values['points_per_chunk'] == '51'
         assert values['reference_type'] == 'circle' and values['step_s'] == '0.01'

@@ -35,9 +35,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
 import common  # noqa: E402, I100  (bench/common.py: node launcher, monitor)
 
-from omni_msgs_config import contract  # noqa: E402
+from omni_msgs_config import contract, decoding  # noqa: E402
 from omni_msgs_config.params import Config  # noqa: E402
-from omni_msgs_config.ros import conversions, qos  # noqa: E402
+from omni_msgs_config.ros import qos  # noqa: E402
 
 CONTROLLER_STATUS = '/controller: relay controller'
 # The listener keeps a deep history: a reader that falls more than CONTROL_QOS's 10
@@ -62,14 +62,14 @@ class Observer:
         node = monitor.node
 
         def on_odometry(msg):
-            self.odometry.append(conversions.odometry_to_sample(msg))
+            self.odometry.append(decoding.odometry_to_sample(msg))
 
         def on_torques(msg):
-            self.torques.append((time.monotonic(), conversions.stamp_to_ns(msg.header.stamp),
+            self.torques.append((time.monotonic(), decoding.stamp_to_ns(msg.header.stamp),
                                  tuple(msg.effort)))
 
         def on_reference(msg):
-            self.references.append(conversions.trajectory_to_reference(msg))
+            self.references.append(decoding.trajectory_to_reference(msg))
 
         self.subscriptions = [
             node.create_subscription(Odometry, contract.ODOM_TOPIC, on_odometry,

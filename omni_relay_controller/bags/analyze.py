@@ -15,7 +15,7 @@
 """``analyze_bag``: the metrics and plots of ``simulate`` from a recorded run.
 
 A bag from the simulated plant or from a real robot gives, per odometry sample: the
-state (``conversions.odometry_to_sample``), the reference sample in force at its stamp,
+state (``decoding.odometry_to_sample``), the reference sample in force at its stamp,
 the errors (4)
 and the sliding variables (13) (``relay_law.tracking_errors`` / ``sliding_variables``
 with the run's gains), and the wheel torques answering it, mapped to the generalized
@@ -45,20 +45,29 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import json
 import math
+from pathlib import Path
 import sys
 
 import numpy as np
 
+from omni_msgs_config import decoding
+from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
+from omni_msgs_config.samples import ACCEPTED
+from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              DEFAULT_ODOM_TIMEOUT_S,
                                                              deterministic_replay, NodeClock)
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
-from omni_relay_controller.bags.provenance import config_of, load_config_file
+from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
+                                                   machine_info, recorded_machine)
 from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.bags.salvage import write_recovered
 from omni_relay_controller.bags.typestore import deserialize
+from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
+from omni_relay_controller.metrics import tracking_metrics
+from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
 
 @dataclass
@@ -135,12 +144,6 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
                 torques_topic='wheel_torques', clock_topic='/clock', wheel_names=None
                 ) -> RecordedRun:
     """Pair odometry, reference and torques of a bag into samples (see module docstring)."""
-    from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
-    from omni_msgs_config.ros import conversions
-    from omni_msgs_config.samples import ACCEPTED
-    from omni_msgs_config.wheels import WheelMapping
-    from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
-    from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
     wheel_names = tuple(wheel_names or DEFAULT_WHEEL_NAMES)
     notes = []
     odom = resolve_topic(bag, odom_topic)
@@ -169,16 +172,16 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
         msg = deserialize(data, bag.topics[topic].msgtype,
                           f'{bag.path}: {topic} logged at {log_ns} ns')
         if topic == clock:
-            node_clock.sim_ns = conversions.stamp_to_ns(msg.clock)
+            node_clock.sim_ns = decoding.stamp_to_ns(msg.clock)
             plausible.stamp(topic, log_ns, node_clock.sim_ns)
         elif topic == ref:
             plausible.reference(topic, log_ns, msg)
-            verdict = core.on_reference(conversions.trajectory_to_reference(msg),
+            verdict = core.on_reference(decoding.trajectory_to_reference(msg),
                                         received_ns=node_clock.at(log_ns))
             rejected_reference += not verdict.accepted
         elif topic == odom:
             try:
-                sample = conversions.odometry_to_sample(msg)
+                sample = decoding.odometry_to_sample(msg)
             except (ValueError, ArithmeticError) as error:
                 plausible.refuse(topic, log_ns, f'odometry that does not convert ({error})')
             plausible.stamp(topic, log_ns, sample.stamp_ns)
@@ -190,13 +193,13 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
                 continue
             samples.append((sample, core.reference.sample(sample.stamp_ns)))
         else:
-            stamp_ns = conversions.stamp_to_ns(msg.header.stamp)
+            stamp_ns = decoding.stamp_to_ns(msg.header.stamp)
             plausible.stamp(topic, log_ns, stamp_ns)
             plausible.finite(topic, log_ns, 'torque', [float(v) for v in msg.effort])
             try:
-                torques[stamp_ns] = conversions.joint_state_to_torques(msg, wheel_names)
+                torques[stamp_ns] = decoding.joint_state_to_torques(msg, wheel_names)
                 plausible.torques(topic, log_ns, torques[stamp_ns])
-            except conversions.CommandError as error:
+            except decoding.CommandError as error:
                 notes.append(f'torques at {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}'
                              f' skipped: {error}')
     if rejected_reference:
@@ -260,7 +263,6 @@ def plot_sliding(run: RecordedRun, path, title: str = '') -> None:
 
 def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
     """Metrics of a bag as a JSON-ready dict (``simulate``'s metric names)."""
-    from omni_relay_controller.metrics import tracking_metrics
     run = extract_run(bag, config, **topics)
     window = config.simulation.metrics_window if window is None else window
     metrics = tracking_metrics(run.t, run.errors, run.u_applied, window).as_dict()
@@ -271,8 +273,6 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
                        f'non-finite metric{f", and {len(bad) - 1} more" if bad[1:] else ""}'
                        '); the bag holds values no run produces')
     consistency, flags = _consistency(bag, config, run, topics)
-    from omni_relay_controller.bags.provenance import (describe_machine, machine_info,
-                                                       recorded_machine)
     info = {k: v for k, v in bag.run.items() if k != 'config_yaml'}
     here = machine_info()
     return {'bag': str(bag.path), 'status': bag.status, 'notes': bag.notes + run.notes,
@@ -394,8 +394,6 @@ def main(argv=None) -> int:
 def _plot(run: RecordedRun, path: str, title: str) -> None:
     # simulate's figure (omni_relay_controller.plotting.plot_runs) takes any object with the
     # SimulationResult attributes it reads; RecordedRun has them.
-    from pathlib import Path
-
     from omni_relay_controller.plotting import plot_runs
     plot_runs([('recorded', run)], path, title=title)
     target = Path(path)

@@ -40,10 +40,15 @@ from dataclasses import dataclass, field
 import math
 import struct
 
+from omni_msgs_config import decoding
+from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
+from omni_msgs_config.samples import DUPLICATE
 from omni_relay_controller.bags.errors import BagError
+from omni_relay_controller.bags.provenance import machine_info, recorded_machine, same_machine
 from omni_relay_controller.bags.reader import Bag, resolve_topic
 from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
+from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
 #: Odometry timeout of the deterministic controller: the controller node's default.
 DEFAULT_ODOM_TIMEOUT_S = 0.01
@@ -63,8 +68,6 @@ def comparison_mode(bag: Bag, bit_exact: bool = False) -> tuple[str, str]:
     (``provenance.machine_info`` at record time) equals this one in
     ``provenance.MACHINE_IDENTITY_KEYS``; else within :data:`CROSS_MACHINE_ULP_BOUND`.
     """
-    from omni_relay_controller.bags.provenance import (machine_info, recorded_machine,
-                                                       same_machine)
     if bit_exact:
         return BIT_EXACT, '--bit-exact asked for it'
     same, why = same_machine(recorded_machine(bag.run), machine_info())
@@ -217,10 +220,6 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
     the core's ``shutdown`` command and no replayed command is left for them: counted
     as ``shutdown_zero``, not compared.
     """
-    from omni_msgs_config.ros import conversions
-    from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
-    from omni_msgs_config.samples import DUPLICATE
-    from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
     wheel_names = tuple(wheel_names or DEFAULT_WHEEL_NAMES)
     topics = {}
     for role, name in (('odom', odom_topic), ('reference', reference_topic),
@@ -265,7 +264,7 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                           f'{bag.path}: {topic} logged at {log_ns} ns')
         if role == 'odom':
             check.odometry += 1
-            verdict, command = controller.on_sample(conversions.odometry_to_sample(msg),
+            verdict, command = controller.on_sample(decoding.odometry_to_sample(msg),
                                                     received_ns=node_clock.at(log_ns))
             if not verdict.accepted:
                 check.rejected_odometry += 1
@@ -274,7 +273,7 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                 answer(command)
         elif role == 'reference':
             check.references += 1
-            controller.on_reference(conversions.trajectory_to_reference(msg),
+            controller.on_reference(decoding.trajectory_to_reference(msg),
                                     received_ns=node_clock.at(log_ns))
         elif role == 'state':
             values = [float(v) for v in msg.data]
@@ -284,16 +283,16 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                 states.setdefault(stamp, []).append(values[3:])
         elif role == 'clock':
             check.clock += 1
-            node_clock.sim_ns = conversions.stamp_to_ns(msg.clock)
+            node_clock.sim_ns = decoding.stamp_to_ns(msg.clock)
             command = controller.on_tick(node_clock.sim_ns)
             if command is not None:
                 check.stale_commands += 1
                 answer(command)
         else:
-            stamp = conversions.stamp_to_ns(msg.header.stamp)
+            stamp = decoding.stamp_to_ns(msg.header.stamp)
             try:
-                torques = conversions.joint_state_to_torques(msg, wheel_names)
-            except conversions.CommandError as error:
+                torques = decoding.joint_state_to_torques(msg, wheel_names)
+            except decoding.CommandError as error:
                 raise BagError(f'{bag.path}: recorded {topic} at {stamp} ns is not a '
                                f'command of {", ".join(wheel_names)}: {error}') from None
             recorded.setdefault(stamp, []).append(torques)

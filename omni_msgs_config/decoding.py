@@ -1,0 +1,271 @@
+# Copyright 2026 omni_relay_controller maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Messages decoded to the core types, by attribute or from raw CDR bytes: no message class.
+
+The decoders read a message's fields by attribute only, so they take rclpy messages and
+the messages ``rosbags`` deserializes from a bag (same field names) alike; the ``cdr_*``
+readers take the serialized bytes. Nothing here imports rclpy or a message package: the
+bag tools (``analyze_bag``, ``replay --deterministic``) decode with this module and run
+without ROS. The encoders, which build rclpy messages, are in
+:mod:`omni_msgs_config.ros.conversions`. Times are integer nanoseconds in the core.
+Frames follow REP-103/105: an Odometry pose is in ``odom``, its twist in ``base_link``;
+the core state is world-frame
+
+    xi' = cos(psi) vx - sin(psi) vy,   eta' = sin(psi) vx + cos(psi) vy,   psi' = wz.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import struct
+from typing import Sequence
+
+from rosbags.typesys import get_typestore, Stores
+
+from omni_msgs_config.contract import CONTROLLER_STATE_FIELDS
+from omni_msgs_config.samples import OdometrySample, TOO_MANY_POINTS, ZERO_QUATERNION
+from omni_msgs_config.trajectory import rejected_trajectory, TrajectoryReference, WRONG_JOINT
+
+#: Joint name of the planar base in a reference trajectory.
+BASE_JOINT = 'base'
+
+# Causes of a rejected wheel command (the plant counts them).
+WRONG_SIZE = 'wrong_size'
+NOT_FINITE = 'not_finite'
+UNKNOWN_JOINT = 'unknown_joint'
+
+
+class CommandError(ValueError):
+    """A wheel command that must not reach the motors; ``cause`` names the defect."""
+
+    def __init__(self, cause: str, message: str):
+        super().__init__(message)
+        self.cause = cause
+
+
+# --- time ---------------------------------------------------------------------------
+
+def stamp_to_ns(stamp) -> int:
+    """builtin_interfaces/Time (or Duration) -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+duration_to_ns = stamp_to_ns
+
+
+# --- angles -------------------------------------------------------------------------
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw in (-pi, pi] of a quaternion, not necessarily normalised.
+
+    yaw = atan2(2(wz + xy), w^2 + x^2 - y^2 - z^2), which scales out the norm. A zero or
+    non-finite quaternion has no yaw: NaN.
+    """
+    norm2 = x * x + y * y + z * z + w * w
+    if not (math.isfinite(norm2) and norm2 > 0.0):
+        return math.nan
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def _quaternion_defect(x: float, y: float, z: float, w: float) -> str:
+    norm2 = x * x + y * y + z * z + w * w
+    if norm2 == 0.0:
+        return ZERO_QUATERNION
+    if not math.isfinite(norm2):
+        return f'not_finite quaternion ({x}, {y}, {z}, {w})'
+    return ''
+
+
+def cdr_header_stamp_ns(cdr: bytes) -> int:
+    """Stamp (ns) of a serialized message whose first field is std_msgs/Header.
+
+    CDR: a 4-byte encapsulation header (byte 1: 0 big, 1 little endian), then the
+    header's builtin_interfaces/Time as int32 sec, uint32 nanosec. Reading it from the
+    raw bytes costs far less than decoding the message.
+    """
+    order = '<' if cdr[1] == 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+# --- odometry -----------------------------------------------------------------------
+
+def _sample(stamp_ns, frame_id, child_frame_id, px, py, qx, qy, qz, qw, vx, vy, wz):
+    """World-frame OdometrySample of an Odometry's fields (pose in odom, twist in base_link)."""
+    psi = quaternion_to_yaw(qx, qy, qz, qw)
+    c, s = math.cos(psi), math.sin(psi)
+    state = (px, py, psi, c * vx - s * vy, s * vx + c * vy, wz)
+    return OdometrySample(stamp_ns, state, frame_id, child_frame_id,
+                          _quaternion_defect(qx, qy, qz, qw))
+
+
+def odometry_to_sample(msg) -> OdometrySample:
+    """nav_msgs/Odometry -> world-frame OdometrySample (pose in odom, twist in base_link)."""
+    pose, twist = msg.pose.pose, msg.twist.twist
+    q = pose.orientation
+    return _sample(stamp_to_ns(msg.header.stamp), msg.header.frame_id, msg.child_frame_id,
+                   pose.position.x, pose.position.y, q.x, q.y, q.z, q.w,
+                   twist.linear.x, twist.linear.y, twist.angular.z)
+
+
+def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
+    """Decode a serialized nav_msgs/Odometry (CDR) to the sample of :func:`odometry_to_sample`.
+
+    Reads the fields the core needs straight from the bytes (rclpy's decoder, which builds
+    every nested message and both 36-double covariances, costs about 0.18 ms per message
+    here, this a few microseconds; bench/bench_realtime.py profile):
+    after the 4-byte encapsulation header come the stamp (int32 sec, uint32 nanosec), the
+    two frame ids (uint32 length with the terminating NUL, then the bytes, each aligned to
+    4), then 8-aligned doubles: position (3), orientation (4), the pose covariance (36),
+    linear (3) and angular (3) velocity. ValueError for bytes too short to be one.
+    """
+    order = '<' if cdr[1] == 1 else '>'
+    body = memoryview(cdr)[4:]  # CDR aligns relative to the end of the header
+    try:
+        sec, nanosec = struct.unpack_from(order + 'iI', body, 0)
+        offset, frames = 8, []
+        for _ in range(2):
+            offset = (offset + 3) & ~3
+            (length,) = struct.unpack_from(order + 'I', body, offset)
+            offset += 4
+            frames.append(bytes(body[offset:offset + max(length - 1, 0)]).decode())
+            offset += length
+        offset = (offset + 7) & ~7
+        px, py, _pz, qx, qy, qz, qw = struct.unpack_from(order + '7d', body, offset)
+        offset += (7 + 36) * 8
+        vx, vy, _vz, _wx, _wy, wz = struct.unpack_from(order + '6d', body, offset)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
+    return _sample(sec * 1_000_000_000 + nanosec, frames[0], frames[1], px, py, qx, qy, qz, qw,
+                   vx, vy, wz)
+
+
+# --- reference trajectory -----------------------------------------------------------
+
+def trajectory_to_reference(msg, max_points: int | None = None) -> TrajectoryReference:
+    """trajectory_msgs/MultiDOFJointTrajectory -> TrajectoryReference (never raises).
+
+    A message with more than ``max_points`` points is not decoded: the result is a
+    rejected trajectory (cause ``too_many_points``), so its cost is bounded.
+
+    The transforms, velocities and accelerations of all points are flattened in order,
+    so a point with a missing or extra entry shows as unequal sizes; a point without
+    accelerations drops them all (the cubic's are used). Yaw comes from the rotation
+    quaternion (NaN for a zero quaternion, which the trajectory rejects as not finite).
+
+    ``joint_names`` must be exactly ``[BASE_JOINT]`` (the platform is the one joint the
+    contract knows): any other list, empty or naming another joint, is rejected whole
+    (cause ``wrong_joint``) rather than driving the base with another joint's plan.
+    """
+    if max_points is not None and len(msg.points) > max_points:
+        return rejected_trajectory(TOO_MANY_POINTS, f'{len(msg.points)} points, more than '
+                                   f'max_reference_points = {max_points}',
+                                   msg.header.frame_id)
+    names = list(msg.joint_names)
+    if names != [BASE_JOINT]:
+        # A bounded excerpt: a hostile list may be long, its names huge.
+        shown = [name[:40] for name in names[:3]] + (['...'] if len(names) > 3 else [])
+        return rejected_trajectory(WRONG_JOINT, f'joint_names {shown} ({len(names)} names), '
+                                   f'expected [{BASE_JOINT!r}]', msg.header.frame_id)
+    times, positions, velocities, accelerations = [], [], [], []
+    all_have_acc = True
+    for point in msg.points:
+        times.append(duration_to_ns(point.time_from_start))
+        for tf in point.transforms:
+            q = tf.rotation
+            positions.append((tf.translation.x, tf.translation.y,
+                              quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+        for tw in point.velocities:
+            velocities.append((tw.linear.x, tw.linear.y, tw.angular.z))
+        if len(point.accelerations) == 0:
+            all_have_acc = False
+        for tw in point.accelerations:
+            accelerations.append((tw.linear.x, tw.linear.y, tw.angular.z))
+    return TrajectoryReference(stamp_to_ns(msg.header.stamp), times, positions, velocities,
+                               accelerations if all_have_acc else (), msg.header.frame_id)
+
+
+#: Bytes of one point in CDR with one transform, velocity and acceleration: 184. A
+#: message longer than ``max_points * MAX_POINT_BYTES`` (plus a header allowance) cannot
+#: hold ``max_points`` such points and is refused before decoding.
+MAX_POINT_BYTES = 256
+_HEADER_BYTES = 4096
+_TRAJECTORY_TYPE = 'trajectory_msgs/msg/MultiDOFJointTrajectory'
+
+
+@functools.lru_cache(maxsize=1)
+def _jazzy_typestore():
+    # Built on first use (a fraction of a second), not at import.
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def cdr_to_reference(data: bytes, max_points: int) -> TrajectoryReference:
+    """Decode a serialized MultiDOFJointTrajectory (CDR) to a TrajectoryReference; never raise.
+
+    The size is checked before anything is decoded; the decoder is rosbags' pure-Python
+    one, so a worker thread decoding a large message leaves the interpreter to the
+    control thread at every switch interval (rclpy's C decoder would hold it throughout).
+    """
+    if len(data) > max_points * MAX_POINT_BYTES + _HEADER_BYTES:
+        return rejected_trajectory(TOO_MANY_POINTS, f'{len(data)} bytes: more than '
+                                   f'max_reference_points = {max_points} points can take')
+    try:
+        msg = _jazzy_typestore().deserialize_cdr(bytes(data), _TRAJECTORY_TYPE)
+    except Exception as error:  # noqa: B902 -- any undecodable message is one rejection
+        return rejected_trajectory('undecodable', f'not a {_TRAJECTORY_TYPE}: '
+                                   f'{type(error).__name__}: {error}')
+    return trajectory_to_reference(msg, max_points)
+
+
+# --- wheel torques, controller state, diagnostics ------------------------------------
+
+def joint_state_to_torques(msg, wheel_names: Sequence[str]) -> tuple:
+    """sensor_msgs/JointState -> torques in ``wheel_names`` order; CommandError if unsafe.
+
+    Named efforts are matched by name (any order); an unnamed message must list one
+    effort per wheel in order. Wrong size, unknown or missing names and NaN/inf raise
+    :class:`CommandError` with the cause.
+    """
+    effort = [float(e) for e in msg.effort]
+    names = list(msg.name)
+    if names:
+        if len(names) != len(effort):
+            raise CommandError(WRONG_SIZE, f'{len(names)} names but {len(effort)} efforts')
+        if len(names) != len(wheel_names):
+            raise CommandError(WRONG_SIZE, f'{len(names)} joints for {len(wheel_names)} wheels')
+        by_name = dict(zip(names, effort))
+        missing = [n for n in wheel_names if n not in by_name]
+        extra = [n for n in names if n not in wheel_names]
+        if missing or extra or len(by_name) != len(names):
+            raise CommandError(UNKNOWN_JOINT, f'joint names {names} do not match wheel_names '
+                               f'{list(wheel_names)}')
+        effort = [by_name[n] for n in wheel_names]
+    elif len(effort) != len(wheel_names):
+        raise CommandError(WRONG_SIZE, f'{len(effort)} efforts for {len(wheel_names)} wheels')
+    if not all(math.isfinite(e) for e in effort):
+        raise CommandError(NOT_FINITE, f'effort not finite: {effort}')
+    return tuple(effort)
+
+
+def controller_state_to_dict(msg) -> dict:
+    """controller_state -> {label: value}, reading the labels from the layout."""
+    labels = msg.layout.dim[0].label.split() if msg.layout.dim else CONTROLLER_STATE_FIELDS
+    return dict(zip(labels, msg.data))
+
+
+def diagnostic_values(msg) -> dict:
+    """{status name: {key: value}} of a DiagnosticArray (for tests and tools)."""
+    return {s.name: {kv.key: kv.value for kv in s.values} for s in msg.status}
