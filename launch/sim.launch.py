@@ -42,7 +42,7 @@ ARGUMENTS = (
     ('law', '', 'Control law, the controller\'s law.name (empty: config_file\'s, relay by '
      'default)'),
     ('engine', '', 'Plant physics, the plant\'s plant.engine: model2 or mujoco (a MuJoCo '
-     'contact model, docs/mujoco.md; empty: config_file\'s, model2 by default)'),
+     'contact model, docs/guide/mujoco.md; empty: config_file\'s, model2 by default)'),
     ('wheel_model', '', 'Wheels of the mujoco engine, plant.wheel_model: rollers or '
      'anisotropic (empty: config_file\'s, rollers by default)'),
 )

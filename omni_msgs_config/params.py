@@ -236,7 +236,7 @@ class PlantDeviation(ParameterSection):
     coulomb_speed: float = spec(0.05, 'Wheel speed omega_s of the tanh smoothing of the '
                                 'Coulomb friction (reaches 76 % of tau_c at omega_s)', 'rad/s',
                                 minimum=0.0, exclusive_minimum=True)
-    # The plant's physics (omni_sim_plant.mujoco_engine, docs/mujoco.md); model2 by default.
+    # The plant's physics (omni_sim_plant.mujoco_engine, docs/guide/mujoco.md); model2 by default.
     engine: str = spec('model2', 'Plant physics: model2 (RK4 of model (2)) or mujoco (a '
                        'MuJoCo contact model with wheels on a floor)',
                        choices=('model2', 'mujoco'))
@@ -328,7 +328,7 @@ class LawSettings(ParameterSection):
     ``relay`` (the default) uses the ``gains`` section alone. ``boundary_layer``,
     ``feedforward_relay`` and ``super_twisting`` use the sliding variables (13) with the
     gains' v, mu1, mu2; ``boundary_layer`` also takes sigma from ``gains``. Pairs are
-    (translation: z1, z2 or x1, x2; rotation: z3 or x3); docs/laws.md gives each equation.
+    (translation: z1, z2 or x1, x2; rotation: z3 or x3); docs/paper/laws.md gives each equation.
     """
 
     SECTION = 'law'

@@ -17,7 +17,7 @@
 They live beside the parameters rather than in the plant package because both sides use
 them: the reference publisher and the simulator sample them, and the controller's
 Theorem 1 tool needs their bounds |d/dt ref| <= ref1_max, |d2/dt2 ref| <= ref2_max
-(docs/reading.md, "Theorem 1": the printed bounds after (3) are bounds on derivatives).
+(docs/paper/reading.md, "Theorem 1": the printed bounds after (3) are bounds on derivatives).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Wheel mapping: generalized forces u <-> wheel-shaft torques tau (docs/reading.md, "Inputs").
+"""Wheel mapping: generalized forces u <-> wheel-shaft torques tau (docs/paper/reading.md, 4).
 
 Wheel i sits at body angle theta_i = theta0 + 2*pi*i/N at distance L and drives along
 d_i = (-sin theta_i, cos theta_i), so its traction force f_i contributes
@@ -27,7 +27,8 @@ cross sums vanish, so B B^T = diag(N/2, N/2, N L^2) and B^+ = B^T diag(2/N, 2/N,
     f_i = (2/N) (-sin theta_i u1 + cos theta_i u2) + u3 / (N L).
 
 Every entry is one libm sin or cos and a few correctly rounded operations, so the rows
-are the same on every CPU whose libm gives the same sin and cos (docs/reproducibility.md).
+are the same on every CPU whose libm gives the same sin and cos
+(docs/reference/reproducibility.md).
 An SVD through LAPACK, and numpy's SIMD sin and cos, give last bits that depend on the
 kernels the CPU selects: they moved every replayed torque by 1-3 ulp between machines.
 

@@ -18,7 +18,7 @@ The controller's step (reference sample, law, wheel torques, saturation) is plai
 floats: +, -, *, /, sqrt and fmod are correctly rounded by IEEE 754 on every CPU, so the
 only operations whose last bit can depend on the machine are libm's sin, cos and atan2
 (glibc selects an FMA or a non-FMA variant on x86-64 and uses generic code on aarch64;
-each is within about one ulp of the true value). docs/reproducibility.md says which
+each is within about one ulp of the true value). docs/reference/reproducibility.md says which
 operations those are and why nothing else on the path depends on the CPU.
 
 A recorded command is therefore compared with a replayed one

@@ -28,7 +28,7 @@ from omni_msgs_config.params import RelayGains
 def sigma_generalized(gains: RelayGains, kappa: float) -> tuple:
     """Relay amplitudes in N, N, N*m, converting a volt reading by kappa = n k2 / (R Ra).
 
-    docs/reading.md, "Gains": with sigma read as motor volts, sigma_force = kappa * sigma.
+    docs/paper/reading.md, "Gains": with sigma read as motor volts, sigma_force = kappa * sigma.
     The paper's printed units (sigma2 in N*m, sigma3 in N) are garbled themselves; the
     volt reading applies kappa to all three numbers, the yaw one included.
     """

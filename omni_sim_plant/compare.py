@@ -44,7 +44,7 @@ differ per run through the batch's per-run defects and a stacked reference), and
 (``simulate``) gives, up to the last bits of numpy's trigonometry.
 
 ``--engines model2 mujoco`` runs the matrix on the MuJoCo contact model too
-(docs/mujoco.md; ``--wheel-model``): one ``simulate`` per run (no batch), without the
+(docs/guide/mujoco.md; ``--wheel-model``): one ``simulate`` per run (no batch), without the
 ``friction`` condition (a defect of model (2)); its cells carry the rms wheel slip.
 Keep that matrix small: a MuJoCo run is about 100x slower than a batch's.
 
@@ -517,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='Coulomb torque per wheel of the friction condition, N*m (0.5)')
     p.add_argument('--engines', nargs='+', default=['model2'], metavar='ENGINE',
                    help='plant physics: model2 (batches) and/or mujoco (one simulate per '
-                   'run, no friction condition; docs/mujoco.md). Default: model2')
+                   'run, no friction condition; docs/guide/mujoco.md). Default: model2')
     p.add_argument('--wheel-model', choices=('rollers', 'anisotropic'), default=None,
                    help="wheels of the mujoco engine (default: the config's plant.wheel_model)")
     p.add_argument('--jobs', type=int, default=None,

@@ -14,7 +14,7 @@
 
 """The MJCF (MuJoCo XML) of the robot, generated from a Config; plain text, no mujoco import.
 
-The model (docs/mujoco.md, issue 18):
+The model (docs/guide/mujoco.md, issue 18):
 
 - a chassis on a free joint over a floor plane; the whole tree weighs m0 + dm and has the
   yaw inertia Iz + dI about the vertical axis through its centre of mass (the wheels'

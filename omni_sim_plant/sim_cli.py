@@ -26,7 +26,7 @@ declares NAME (``config_file`` to all three, ``gains.v`` to the controller,
 ``-p NODE:NAME:=VALUE`` (NODE one of controller, plant, reference) to one node only; a
 name no node declares refuses the start. ``-p engine:=mujoco`` and ``-p wheel_model:=...``
 are short for ``plant.engine`` and ``plant.wheel_model``: the plant then drives the MuJoCo
-contact model (docs/mujoco.md; without the mujoco module the start is refused with one
+contact model (docs/guide/mujoco.md; without the mujoco module the start is refused with one
 line), and RViz's markers and path follow its state as they follow model (2)'s.
 ``--params-file config/sim.params.yaml`` (one section per node, ``/**/controller`` ...)
 works as for separate processes.

@@ -331,7 +331,7 @@ def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
     """Copy a lockstep bag with its torques replaced by what this machine replays.
 
     The recorded /wheel_torques of a bag recorded elsewhere differ from this machine's
-    in the last bits (docs/bags.md); the copy holds, for each recorded command, the
+    in the last bits (docs/reference/bags.md); the copy holds, for each recorded command, the
     command the deterministic replay computes here (the k-th replayed command of a stamp
     for its k-th recorded one), so it replays bit for bit here. ``machine``: record this
     machine's provenance (``provenance.machine_info``), so that ``replay`` compares bit

@@ -14,7 +14,7 @@
 
 """Errors of the bag CLIs: the exit status, exactly one line on stderr, no traceback.
 
-One set of exit codes (docs/bags.md): 2 usage or config error, 1 runtime or data error,
+One set of exit codes (docs/reference/bags.md): 2 usage or config error, 1 runtime or data error,
 3 the deterministic replay differs (test_bag_replay.py checks 3). Each case runs the CLI
 in a subprocess; the regression bag is only read.
 """

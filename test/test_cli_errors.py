@@ -19,7 +19,7 @@ real process the way a user runs it, with a bounded time-out: the exit status mu
 stderr must carry exactly one ``<tool>: error: ...`` line and no ``Traceback``. The
 offline tools (check_gains, simulate, demo, figures) print nothing else on stderr; the
 ROS nodes may log other lines (rcl warnings), which start with ``[``. The exit codes
-themselves are documented in docs/cli.md.
+themselves are documented in docs/reference/cli.md.
 """
 
 import os

@@ -90,7 +90,7 @@ def test_draws_are_reproducible_from_the_seed():
 
 
 def test_sampling_band_by_hand():
-    # docs/reading.md's derived values: m = 20.43304, m_d = 0.43304, h = 205.911, c_F = 73.5,
+    # docs/paper/reading.md's derived values: m = 20.43304, m_d = 0.43304, h = 205.911, c_F = 73.5,
     # kappa = 5.739 N/V, 2L^2h = 18.596; I = 0.34011. Circle (26): r w = 0.4, r w^2 = 0.32,
     # varpi = pi/6. D1 = 25.43304 * 0.32 + 205.911 * 0.4 + (0.43304 pi/6 + 73.5) * 0.4
     # = 8.1386 + 82.3644 + 29.4907 = 119.994 N; D3 = 18.596 * pi/6 = 9.737 N*m.
@@ -109,7 +109,7 @@ def test_sampling_band_by_hand():
 
 def test_relay_dominates_only_in_the_volt_reading(repo_root):
     # Volt reading: sigma1 = 172.2 N > D1 = 120.0 N and sigma3 = 28.7 > D3 = 9.74 N*m;
-    # newton reading: 30 N < 120 N (docs/reading.md: about 82 N along the path from h alone).
+    # newton reading: 30 N < 120 N (docs/paper/reading.md: about 82 N along the path from h alone).
     from omni_msgs_config.params import load_config
     assert sampling_band(CONFIG).relay_dominates
     newton = load_config(repo_root / 'config' / 'paper_newton.yaml')

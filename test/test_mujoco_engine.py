@@ -173,7 +173,7 @@ def test_coast_down_at_the_designed_damping(model):
 
     Tolerances: 3 % on the translational rate over 0.2 s, 8 % on the yaw rate over 40 ms
     (time constant 24 ms, 24 physics steps: implicitfast's damping and the soft contacts
-    move it by a few %, docs/mujoco.md).
+    move it by a few %, docs/guide/mujoco.md).
     """
     plant = _plant(model)
     state = (0.0, 0.0, 0.3, 0.5 * math.cos(0.7), 0.5 * math.sin(0.7), 0.0)
@@ -258,7 +258,7 @@ def test_continuous_laws_agree_with_model_2(law, model, position_mm, heading_rad
     """Same law, same start: the MuJoCo robot stays within a few mm of model (2)'s n_wheel.
 
     2 s at 500 Hz from the default initial error (0.36 m, 0.3 rad). Measured: super-twisting
-    0.8 mm / 0.0015 rad, boundary layer 3.1 mm / 0.0011 rad apart at most (docs/mujoco.md).
+    0.8 mm / 0.0015 rad, boundary layer 3.1 mm / 0.0011 rad apart at most (docs/guide/mujoco.md).
     """
     pytest.importorskip('mujoco', reason='mujoco-core is not installed (make setup installs it)')
     from omni_sim_plant.offline_simulator import simulate

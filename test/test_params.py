@@ -30,7 +30,7 @@ def test_derived_coefficients_match_hand_calculation():
     # I = 4 * 196 * 7.07e-6 * 0.2125^2 / 0.0064 + 0.301 = 0.0391087 + 0.301 = 0.3401087
     # h = 2*14*0.38/0.08 + 2*196*0.0364*0.0363/(0.0064*1.11) = 133 + 72.91068 = 205.91068
     # c_F = 2*14*0.21/0.08 = 73.5 ; 2 L^2 h = 2 * 0.04515625 * 205.91068 = 18.59631
-    # kappa = 14 * 0.0364 / (0.08 * 1.11) = 5.738739 N/V (docs/reading.md: 5.739)
+    # kappa = 14 * 0.0364 / (0.08 * 1.11) = 5.738739 N/V (docs/paper/reading.md: 5.739)
     c = Config().coefficients
     assert c.m_d == pytest.approx(0.4330375, rel=1e-9)
     assert c.mass == pytest.approx(20.4330375, rel=1e-9)
@@ -43,7 +43,7 @@ def test_derived_coefficients_match_hand_calculation():
 
 def test_n_wheel_coefficients_scale_with_wheel_count():
     # For N = 3 the factor 2 of the printed m_d, h, c_F becomes N/2 = 1.5 and the 4 of I
-    # becomes N = 3 (docs/reading.md): m_d = 0.75 * 0.4330375, h = 0.75 * 205.91068, ...
+    # becomes N = 3 (docs/paper/reading.md): m_d = 0.75 * 0.4330375, h = 0.75 * 205.91068, ...
     robot = RobotParameters(coefficient_model='n_wheel')
     c = model_coefficients(robot, WheelGeometry(count=3))
     assert c.m_d == pytest.approx(0.75 * 0.4330375, rel=1e-9)

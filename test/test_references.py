@@ -44,7 +44,8 @@ def test_circle_26_closed_form():
 
 
 def test_circle_bounds_are_the_printed_derivative_bounds():
-    # docs/reading.md: xi1 = eta1 = r w = 0.4, xi2 = eta2 = r w^2 = 0.32, psi1 = pi/6, psi2 = 0.
+    # docs/paper/reading.md: xi1 = eta1 = r w = 0.4, xi2 = eta2 = r w^2 = 0.32, psi1 = pi/6,
+    # psi2 = 0.
     bounds = make_reference(ReferenceSpec()).bounds()
     assert bounds == pytest.approx((0.4, 0.4, math.pi / 6, 0.32, 0.32, 0.0))
 

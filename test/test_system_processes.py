@@ -204,7 +204,7 @@ def test_realtime_processes_converge_and_stop_cleanly():
     # 100 Hz and a 100 ms odometry timeout (10 periods): the nodes and this listener share
     # two cores with other work; at 500 Hz with the default 10 ms timeout two thirds of
     # the commands were stale-odometry zeros and at 250 Hz the controller missed half its
-    # periods (measured; see docs/performance_ros.md), which is not what this checks.
+    # periods (measured; see docs/reference/performance.md), which is not what this checks.
     rate, run_s = 100.0, 8.0
     procs = []
     with common.Monitor('test_realtime_monitor') as monitor:

@@ -14,7 +14,7 @@
 
 """Tests of omni_relay_controller.theorem1: conditions (8)-(10) and the inverse problems.
 
-Expected values are hand calculations from Section 4's printed parameters (docs/reading.md,
+Expected values are hand calculations from Section 4's printed parameters (docs/paper/reading.md,
 "Derived values"), written out below, or the literal transcription of (8)-(10) in
 test/theorem1_oracle.py (the independent oracle); they do not use the package's formulas.
 
@@ -71,7 +71,7 @@ def shipped(repo_root):
 
 
 def test_hand_constants_are_section4():
-    # The constants above reproduce docs/reading.md's figures (163.4 N, 28.5 V, 9.79 N*m).
+    # The constants above reproduce docs/paper/reading.md's figures (163.4 N, 28.5 V, 9.79 N*m).
     assert SIGMA1_MIN_N == pytest.approx(163.36009, abs=1e-4)
     assert SIGMA1_MIN_N / KAPPA == pytest.approx(28.4662, abs=1e-4)
     assert SIGMA3_MIN_NM == pytest.approx(9.787004, abs=1e-6)

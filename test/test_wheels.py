@@ -42,7 +42,7 @@ def test_single_wheel_force_directions():
 
 
 def test_inverse_by_hand():
-    # f_i = (2/3)(-sin theta_i u1 + cos theta_i u2) + u3/(3L) (docs/reading.md).
+    # f_i = (2/3)(-sin theta_i u1 + cos theta_i u2) + u3/(3L) (docs/paper/reading.md).
     # u = (1, 0, 0): f = (0, -1/s3, 1/s3); u = (0, 1, 0): f = (2/3, -1/3, -1/3);
     # u = (0, 0, 3L): f = (1, 1, 1).
     wm = mapping()
@@ -97,7 +97,7 @@ def test_closed_form_inverse_equals_an_svd_pseudo_inverse(count, theta0):
 
 def test_torque_rows_are_built_without_numpy(monkeypatch):
     # The rows must not come from numpy kernels, whose last bits depend on the CPU's SIMD
-    # level (docs/reproducibility.md): with numpy's linalg and trigonometry broken the
+    # level (docs/reference/reproducibility.md): with numpy's linalg and trigonometry broken the
     # mapping still builds, to the same bits.
     before = mapping(theta0=0.3).torque_rows
 

@@ -16,7 +16,7 @@
 
 Independent of :mod:`omni_relay_controller.theorem1.conditions`, which writes (8)-(10)
 once as affine forms (using max(|a + b|, |a - b|) = |a| + b). Here every term is written
-in the order printed in the paper (docs/reading.md's reading: the +- term is the larger over
+in the order printed in the paper (docs/paper/reading.md's reading: the +- term is the larger over
 both signs, taken by an explicit max; ``a`` is L, so ``2a^2 h`` is h_rotation = 2L^2h;
 ``2n mu_F / R`` is c_F). Nothing is factored or simplified, so a slip in the production
 algebra shows up as a disagreement with these functions.

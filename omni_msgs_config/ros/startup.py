@@ -28,7 +28,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-#: Exit status of an executable stopped by Ctrl-C (128 + SIGINT), as in docs/cli.md.
+#: Exit status of an executable stopped by Ctrl-C (128 + SIGINT), as in docs/reference/cli.md.
 INTERRUPTED = 130
 
 

@@ -37,7 +37,7 @@ exit 1. A metric that comes out non-finite is refused the same way. Whether the 
 CRCs cover it is reported (``integrity``), and the recorded torques are checked against
 what the controller computes from the recorded inputs (``consistency``, the check of
 ``replay --deterministic``): a difference is a flag (a warning line and ``flags``), not
-a refusal, since a real-time run may legitimately differ (docs/bags.md).
+a refusal, since a real-time run may legitimately differ (docs/reference/bags.md).
 """
 
 from __future__ import annotations

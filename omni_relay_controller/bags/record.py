@@ -29,7 +29,7 @@ controller's parameters (``--controller-node``, its parameter services, a bounde
 of ``--controller-wait`` s) are read and stored as the run's config; a ``--config`` is
 checked against them (``run_config``). Exit status: 0 done, 1 runtime error, 2 usage or
 config error (an invalid ``--config``, or one that differs from the controller's
-parameters). See docs/bags.md.
+parameters). See docs/reference/bags.md.
 """
 
 from __future__ import annotations

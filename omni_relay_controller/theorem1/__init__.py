@@ -14,7 +14,7 @@
 
 """Theorem 1 of the paper: conditions (8)-(10), the region (12) and inverse problems.
 
-Reading (docs/reading.md, "Theorem 1"), checked against the proof (14)-(17):
+Reading (docs/paper/reading.md, "Theorem 1"), checked against the proof (14)-(17):
 
 * (8)-(10) are the bounds on V1', V2' of the proof evaluated at V1 = delta1, V2 = delta2
   and multiplied through by mu1 mu2 (m + dm) (for V1) and mu2 (I + dI) (for V2); they

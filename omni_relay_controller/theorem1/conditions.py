@@ -14,7 +14,7 @@
 
 """Conditions (8)-(10) of Theorem 1: the one implementation of their left-hand sides.
 
-Reading (docs/reading.md, "Theorem 1"), checked against the proof (14)-(17): (8)-(10) are the
+Reading (docs/paper/reading.md, "Theorem 1"), checked against the proof (14)-(17): (8)-(10) are the
 bounds on V1', V2' evaluated at V1 = delta1, V2 = delta2 and multiplied through by
 mu1 mu2 (m + dm) (for V1) and mu2 (I + dI) (for V2); each left-hand side (LHS) must be
 strictly negative. ``a`` is L, ``2n mu_F / R`` is c_F and ``2a^2 h`` is the yaw damping
