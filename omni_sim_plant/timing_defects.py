@@ -37,6 +37,8 @@ publisher's samples arrive in sequence and one executor takes them in turn. A sa
 ``odometry_dropouts`` per sample not in one, geometric length of mean ``dropout_burst``.
 During a drop-out the held sample's age grows linearly, one period per period.
 
+The parameters are :class:`omni_msgs_config.timing.TimingDefects` (section ``timing``).
+
 **Distributions.** Each lateness or delay is given by five quantiles (min, p50, p90, p99,
 max) in s; a draw u ~ U[0, 1) maps through the piecewise-linear inverse CDF through
 (0, min), (0.5, p50), (0.9, p90), (0.99, p99), (1, max) (:data:`QUANTILE_LEVELS`). That
@@ -56,83 +58,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
-from omni_msgs_config.params import ConfigError, ParameterSection, spec
+from omni_msgs_config.timing import (load_timing, QUANTILE_LEVELS, QUANTILE_NAMES,
+                                     timing_from_mapping, timing_yaml, TimingDefects)
 
-#: Probability levels of the five quantiles of a timing distribution.
-QUANTILE_LEVELS = (0.0, 0.5, 0.9, 0.99, 1.0)
-#: Names of the five quantiles, in order (the YAML comment and analyze_bag's report).
-QUANTILE_NAMES = ('min', 'p50', 'p90', 'p99', 'max')
 #: Random stream of each quantity (the second word of the rng's seed).
 STREAMS = {'tick_jitter': 1, 'missed_ticks': 2, 'odometry_jitter': 3, 'odometry_delay': 4,
            'odometry_dropouts': 5}
-_NONE = (0.0, 0.0, 0.0, 0.0, 0.0)
-#: Largest lateness or delay a timing config may hold (s): beyond it, odometry is gone.
-MAX_TIMING_S = 10.0
-
-
-def _quantiles(description: str):
-    return spec(_NONE, description + ': quantiles min, p50, p90, p99, max (non-decreasing)',
-                's', minimum=0.0, length=5)
-
-
-@dataclass(frozen=True)
-class TimingDefects(ParameterSection):
-    """Real timing of the loop (module docstring); all off by default."""
-
-    SECTION = 'timing'
-    tick_jitter: tuple = _quantiles('Lateness of a control tick behind its due time k T '
-                                    '(below one period)')
-    missed_ticks: float = spec(0.0, 'Probability that a burst of missed control ticks starts '
-                               'at a tick', '', minimum=0.0, maximum=0.5)
-    missed_burst: float = spec(1.0, 'Mean length of a burst of missed ticks (geometric)',
-                               'periods', minimum=1.0, maximum=1000.0)
-    odometry_phase: float = spec(0.0, 'Offset of the plant\'s sampling grid behind the '
-                                 'controller\'s (below one period)', 's', minimum=0.0,
-                                 maximum=1.0)
-    odometry_jitter: tuple = _quantiles('Lateness of an odometry capture behind its grid time '
-                                        '(below one period); the stamp is the capture time')
-    odometry_delay: tuple = _quantiles('Delay from an odometry sample\'s stamp to its '
-                                       'delivery to the controller')
-    odometry_dropouts: float = spec(0.0, 'Probability that a drop-out of odometry samples '
-                                    'starts at a sample', '', minimum=0.0, maximum=0.5)
-    dropout_burst: float = spec(1.0, 'Mean length of an odometry drop-out (geometric)',
-                                'samples', minimum=1.0, maximum=1000.0)
-    seed: int = spec(0, 'Seed of the timing draws (independent of simulation.seed)',
-                     minimum=0)
-
-    def _check(self):
-        for name in ('tick_jitter', 'odometry_jitter', 'odometry_delay'):
-            values = getattr(self, name)
-            if any(b < a for a, b in zip(values, values[1:])):
-                raise ConfigError(f'timing.{name}: quantiles must not decrease, got '
-                                  f'{list(values)}')
-            if values[-1] > MAX_TIMING_S:
-                raise ConfigError(f'timing.{name}: must be <= {MAX_TIMING_S:g} s, got '
-                                  f'{values[-1]:g}')
-
-    @property
-    def active(self) -> bool:
-        """Whether any timing defect is on (else the schedule is the ideal loop's)."""
-        return any(v > 0.0 for v in (*self.tick_jitter, *self.odometry_jitter,
-                                     *self.odometry_delay)) \
-            or self.missed_ticks > 0.0 or self.odometry_phase > 0.0 \
-            or self.odometry_dropouts > 0.0
-
-    def check_rate(self, rate_hz: float) -> None:
-        """Raise ConfigError unless the phase and the jitters stay below one period."""
-        period = 1.0 / float(rate_hz)
-        for name, value in (('odometry_phase', self.odometry_phase),
-                            ('tick_jitter', self.tick_jitter[-1]),
-                            ('odometry_jitter', self.odometry_jitter[-1])):
-            if not value < period:
-                raise ConfigError(f'timing.{name}: must be below one control period '
-                                  f'({period:g} s at {rate_hz:g} Hz), got {value:g} s '
-                                  '(a longer lateness is a missed period)')
 
 
 def draw_quantiles(quantiles, uniforms) -> np.ndarray:
@@ -256,38 +190,6 @@ def ideal_schedule(rate_hz: float, ticks: int) -> TimingSchedule:
     return schedule(TimingDefects(), rate_hz, ticks)
 
 
-# --- files ------------------------------------------------------------------------------
-
-def timing_from_mapping(data: Mapping[str, Any] | None) -> TimingDefects:
-    """Build the section from a mapping (a YAML ``timing:`` section); ConfigError by name."""
-    return TimingDefects.from_mapping(data)
-
-
-def load_timing(path) -> TimingDefects:
-    """Read a timing config: a YAML file with a ``timing:`` section (other keys ignored).
-
-    ConfigError (one line) for a file that cannot be read or parsed or that breaks a rule.
-    """
-    try:
-        with open(path, encoding='utf-8') as stream:
-            text = stream.read(1 << 20)
-    except OSError as error:
-        raise ConfigError(f'{path}: {error.strerror}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        line = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise ConfigError(f'{path}: not YAML ({line})') from None
-    if not isinstance(data, Mapping) or not isinstance(data.get('timing'), Mapping):
-        raise ConfigError(f'{path}: expected a mapping with a timing: section')
-    try:
-        return timing_from_mapping(data['timing'])
-    except ConfigError as error:
-        raise ConfigError(f'{path}: {error}') from None
-
-
-def timing_yaml(timing: TimingDefects, comment: str = '') -> str:
-    """YAML text of a timing config (``load_timing`` reads it back to an equal section)."""
-    head = ''.join(f'# {line}\n' for line in comment.splitlines())
-    return head + yaml.safe_dump({'timing': timing.to_mapping()}, sort_keys=False,
-                                 default_flow_style=None)
+__all__ = ['bursts', 'draw_quantiles', 'ideal_schedule', 'load_timing', 'period_ns_of',
+           'QUANTILE_LEVELS', 'QUANTILE_NAMES', 'schedule', 'STREAMS', 'TimingDefects',
+           'timing_from_mapping', 'timing_yaml', 'TimingSchedule']
