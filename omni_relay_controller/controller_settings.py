@@ -25,10 +25,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from omni_msgs_config import contract
+from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_period_spec,
+                                            executor_spec, lock_memory_spec,
+                                            realtime_priority_spec)
 from omni_msgs_config.params import ParameterSection, spec
-from omni_msgs_config.ros.node_main import diagnostics_period_spec, executor_spec
-from omni_msgs_config.ros.realtime import (cpu_affinity_spec, lock_memory_spec,
-                                           realtime_priority_spec)
+from omni_relay_controller.odometry_freshness import DEFAULT_GRACE_PERIODS, grace_ns_of
 
 #: Config sections the controller uses: the robot's geometry, its gains and what
 #: Theorem 1 needs (uncertainty bounds, region, reference bounds).
@@ -50,10 +51,18 @@ class ControllerSettings(ParameterSection):
     trigger: str = spec('auto', 'What runs the law: timer (control_rate), odometry (each '
                         'sample), auto (odometry under use_sim_time, else timer)',
                         choices=('auto', 'timer', 'odometry'), read_only=True)
-    odom_timeout: float = spec(0.01, 'Odometry whose stamp or receipt is older than this '
-                               'gives zero torques (at least 1 ms: in odometry trigger the '
-                               'watchdog wakes every odom_timeout / 2)', 's',
+    odom_timeout: float = spec(0.5, 'Odometry whose stamp or receipt is older than this is '
+                               'gone: zero torques, reason odometry_timeout, diagnostics '
+                               'ERROR (as ros2_controllers\' 0.5 s command timeouts; at least '
+                               '1 ms: in odometry trigger the watchdog wakes every '
+                               'min(grace, odom_timeout) / 2)', 's',
                                minimum=MIN_ODOM_TIMEOUT_S, maximum=3600.0)
+    odom_grace_periods: int = spec(DEFAULT_GRACE_PERIODS, 'Odometry up to this many control '
+                                   'periods (1/control_rate) old still drives the law (the '
+                                   'newest sample held: a zero-order hold); older, the robot '
+                                   'is stopped: zero torques, reason odometry_late, until '
+                                   'odom_timeout. A grace of odom_timeout or more is capped '
+                                   'at it (no late regime)', minimum=1, maximum=100000)
     max_clock_skew: float = spec(0.05, 'Odometry stamped further ahead of the node clock '
                                  'is rejected (future_stamp); must exceed the plant\'s '
                                  'clock_period in lockstep', 's', minimum=0.0, maximum=3600.0)
@@ -86,3 +95,17 @@ class ControllerSettings(ParameterSection):
     realtime_priority: int = realtime_priority_spec()
     lock_memory: bool = lock_memory_spec()
     cpu_affinity: int = cpu_affinity_spec()
+
+
+def odom_grace_s(settings: ControllerSettings) -> float:
+    """Return the grace (s) of ``settings``: odom_grace_periods control periods.
+
+    Not capped here: the tracking core caps it at odom_timeout (and the node says so).
+    """
+    return grace_ns_of(settings.odom_grace_periods, settings.control_rate) / 1e9
+
+
+def freshness_options(settings: ControllerSettings) -> dict:
+    """Return the stale-odometry keyword arguments of ``TrackingController`` for ``settings``."""
+    return {'odom_timeout_s': settings.odom_timeout, 'odom_grace_s': odom_grace_s(settings),
+            'max_clock_skew_s': settings.max_clock_skew}

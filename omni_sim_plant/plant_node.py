@@ -43,7 +43,7 @@ geometry in ``omni_sim_plant.markers``), all in odom. The loop pays one comparis
 period for the path; ``visualization_rate: 0`` turns both off.
 
 ``plant.engine: mujoco`` steps the MuJoCo robot (``omni_sim_plant.mujoco_engine``,
-docs/mujoco.md) instead of model (2), behind the same core: the defects, the lockstep
+docs/guide/mujoco.md) instead of model (2), behind the same core: the defects, the lockstep
 protocol and the watchdog apply on top. Its MJCF is built at start, so a run-time change
 of what the MJCF is written from (robot, dm, dI, friction) is refused. /diagnostics then
 carries each wheel's slip speed and floor normal force (last sample, rms, min/max, share
@@ -71,13 +71,14 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from omni_msgs_config import contract, decoding
+from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_period_spec,
+                                            executor_spec, lock_memory_spec,
+                                            realtime_priority_spec)
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
-from omni_msgs_config.ros.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
-from omni_msgs_config.ros.realtime import (cpu_affinity_spec, lock_memory_spec,
-                                           realtime_priority_spec)
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
 from omni_sim_plant.defects import DefectSettings, odometry_covariance

@@ -43,10 +43,11 @@ from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract
+from omni_msgs_config.node_settings import diagnostics_period_spec, executor_spec
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import conversions, qos
-from omni_msgs_config.ros.node_main import diagnostics_period_spec, executor_spec, run_node
+from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.trajectory import TrajectoryReference
 

@@ -14,18 +14,26 @@
 
 """The import rules of the three packages, checked on the source of every module.
 
-- ``omni_msgs_config`` (the contract, parameters, node plumbing) imports nothing of ours
-  but itself;
-- ``omni_relay_controller`` (the controller side) imports only ``omni_msgs_config``;
+- ``omni_msgs_config`` (the contract and, in ``omni_msgs_config.ros``, the shared ROS
+  shell) imports nothing of ours but itself;
+- ``omni_relay_controller`` (the controller side) imports only ``omni_msgs_config``, never
+  ``omni_sim_plant``;
 - ``omni_sim_plant`` (the simulated robot, the harness) may import both;
-- only the ROS shell (the modules in :data:`ROS_SHELL`) imports rclpy or ROS message and
-  service packages; everything else is the pure core.
+- only the ROS shell (the modules in :data:`ROS_SHELL`) imports ROS (:func:`is_ros`:
+  rclpy, launch, ament, rosbag2_py, tf2, rosidl, message and service packages);
+  everything else is the pure core, and a pure module may not reach the shell either,
+  directly or through any chain of our own modules (reported with the chain).
 
 Every ``import`` and ``from ... import`` counts, also inside functions and under
-``if TYPE_CHECKING``: an import hidden in a function is still a dependency.
+``if TYPE_CHECKING``, and so do ``importlib.import_module('name')`` and
+``__import__('name')`` with a literal name: an import hidden in a function is still a
+dependency. ``from package import module`` names the module, and importing a module runs
+its packages' ``__init__`` too, so both are edges of the import graph.
 """
 
 import ast
+from collections import deque
+import functools
 from pathlib import Path
 
 import pytest
@@ -38,25 +46,41 @@ ALLOWED = {
     'omni_relay_controller': {'omni_msgs_config', 'omni_relay_controller'},
     'omni_sim_plant': {'omni_msgs_config', 'omni_relay_controller', 'omni_sim_plant'},
 }
-#: Modules that talk to ROS: nodes, their ``main``, parameters, messages, the recorder and
-#: the timed player. Everything else must run without rclpy.
+#: The modules that talk to ROS (a name covers the modules under it): the shared shell
+#: package, the nodes and the one-process composers, the recorder and the timed player,
+#: and the executables (their entry points start through ``omni_msgs_config.ros.startup``;
+#: ``replay`` chooses between the timed player and the pure deterministic replay).
+#: Everything else must run without rclpy.
 ROS_SHELL = {
-    'omni_msgs_config.ros.conversions',
-    'omni_msgs_config.ros.node_main',
-    'omni_msgs_config.ros.parameters',
-    'omni_msgs_config.ros.qos',
-    'omni_msgs_config.ros.rclpy_adapter',
+    'omni_msgs_config.ros',
     'omni_relay_controller.controller_node',
+    'omni_relay_controller.executables',
     'omni_relay_controller.bags.record',
     'omni_relay_controller.bags.dds_playback',
+    'omni_relay_controller.bags.replay_cli',
     'omni_sim_plant.plant_node',
     'omni_sim_plant.reference_node',
     'omni_sim_plant.harness',
     'omni_sim_plant.sim_cli',
+    'omni_sim_plant.demo',
+    'omni_sim_plant.executables',
 }
-#: Top-level names of ROS client libraries and interface packages.
-ROS_ROOTS = {'rclpy', 'rosidl_runtime_py', 'builtin_interfaces', 'std_srvs', 'rosgraph_msgs'}
-ROS_SUFFIXES = ('_msgs', '_interfaces')
+#: Top-level names of ROS client libraries, tools and interface packages.
+ROS_ROOTS = {'rclpy', 'rcl', 'launch', 'launch_ros', 'ament_index_python', 'rosbag2_py',
+             'tf2_ros', 'tf2_py', 'message_filters', 'rpyutils', 'builtin_interfaces'}
+ROS_PREFIXES = ('rosidl_', 'rcl_', 'ros2')
+ROS_SUFFIXES = ('_msgs', '_interfaces', '_srvs')
+
+
+def is_ros(name: str) -> bool:
+    """Tell whether the dotted module ``name`` belongs to ROS."""
+    root = name.split('.')[0]
+    return root in ROS_ROOTS or root.startswith(ROS_PREFIXES) or root.endswith(ROS_SUFFIXES)
+
+
+def in_shell(module: str) -> bool:
+    """Tell whether ``module`` is one of :data:`ROS_SHELL` or under one of them."""
+    return any(module == s or module.startswith(s + '.') for s in ROS_SHELL)
 
 
 def module_name(path: Path) -> str:
@@ -67,8 +91,30 @@ def module_name(path: Path) -> str:
     return '.'.join(parts)
 
 
+def _literal_import(node: ast.Call):
+    """Return the literal name of ``importlib.import_module('x')`` or ``__import__('x')``."""
+    func = node.func
+    name = func.id if isinstance(func, ast.Name) else \
+        func.attr if isinstance(func, ast.Attribute) else None
+    if name not in ('import_module', '__import__') or not node.args:
+        return None
+    arg = node.args[0]
+    if isinstance(arg, ast.Constant) and isinstance(arg.value, str) and arg.value:
+        return arg.value
+    return None
+
+
 def imported_modules(source: str, module: str, is_package: bool) -> list:
-    """Every module named by an import statement anywhere in ``source`` (relative resolved)."""
+    """Every module named by an import anywhere in ``source`` (relative resolved).
+
+    ``from a import b`` gives ``a`` and ``a.b`` (``b`` may be a module; the graph keeps
+    only names that are modules of ours).
+    """
+    return list(_imported_modules(source, module, is_package))
+
+
+@functools.lru_cache(maxsize=None)
+def _imported_modules(source: str, module: str, is_package: bool) -> tuple:
     names = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
@@ -79,42 +125,120 @@ def imported_modules(source: str, module: str, is_package: bool) -> list:
                 if not is_package:
                     base = base[:-1]
                 base = base[:len(base) - (node.level - 1)]
-                names.append('.'.join(base + ([node.module] if node.module else [])))
+                base = '.'.join(base + ([node.module] if node.module else []))
             else:
-                names.append(node.module)
-    return names
+                base = node.module
+            names.append(base)
+            names.extend(f'{base}.{alias.name}' for alias in node.names if alias.name != '*')
+        elif isinstance(node, ast.Call):
+            literal = _literal_import(node)
+            if literal is not None:
+                names.append(literal)
+    return tuple(names)
+
+
+class ImportGraph:
+    """The import graph of a set of our modules: ``{module: (source, is_package)}``."""
+
+    def __init__(self, modules: dict):
+        self.modules = set(modules)
+        self.imports = {}  # module -> every name it imports (ours, ROS, others)
+        self.edges = {}  # module -> our modules it runs on import (parents included)
+        for module, (source, is_package) in modules.items():
+            names = imported_modules(source, module, is_package)
+            self.imports[module] = names
+            targets = set()
+            for name in names:
+                parts = name.split('.')
+                for k in range(1, len(parts) + 1):
+                    prefix = '.'.join(parts[:k])
+                    if prefix in self.modules and prefix != module:
+                        targets.add(prefix)
+            self.edges[module] = sorted(targets)
+
+    @classmethod
+    def of_tree(cls, replace: dict | None = None) -> 'ImportGraph':
+        """Graph of the real source tree, with ``replace`` ({module: (source, is_package)})."""
+        return cls({**_tree_sources(), **(replace or {})})
+
+    def violations(self, module: str) -> list:
+        """Return the broken rules of one module as readable lines (empty: it keeps them)."""
+        package = module.split('.')[0]
+        found = []
+        for name in self.imports[module]:
+            root = name.split('.')[0]
+            if root in PACKAGES and root not in ALLOWED[package]:
+                found.append(f'{module} imports {name}: {package} may import only '
+                             f'{", ".join(sorted(ALLOWED[package]))}')
+        if in_shell(module):
+            return found
+        for name in self.imports[module]:
+            if is_ros(name):
+                found.append(f'{module} imports {name}: only the ROS shell may import ROS')
+        found.extend(self._reaches_shell(module))
+        return found
+
+    def _reaches_shell(self, start: str) -> list:
+        """Chains from the pure ``start`` to a shell module or to a pure one importing ROS."""
+        came_from = {start: None}
+        queue = deque([start])
+        found = []
+        while queue:
+            module = queue.popleft()
+            for target in self.edges[module]:
+                if target in came_from:
+                    continue
+                came_from[target] = module
+                chain = [target]
+                while chain[-1] != start:
+                    chain.append(came_from[chain[-1]])
+                chain = ' -> '.join(reversed(chain))
+                if in_shell(target):
+                    found.append(f'{start} reaches the ROS shell: {chain}')
+                    continue  # the shell may import ROS; the break is reaching it
+                ros = [name for name in self.imports[target] if is_ros(name)]
+                if ros:
+                    found.append(f'{start} reaches ROS: {chain} imports {ros[0]}')
+                queue.append(target)
+        return found
+
+
+@functools.lru_cache(maxsize=1)
+def _tree_sources() -> dict:
+    """Return {module: (source, is_package)} of every module of the three packages."""
+    modules = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob('*.py')):
+            modules[module_name(path)] = (path.read_text(), path.name == '__init__.py')
+    return modules
 
 
 def violations(source: str, module: str, is_package: bool = False) -> list:
-    """Return the broken rules of one module as readable lines (empty: it keeps them all)."""
-    package = module.split('.')[0]
-    found = []
-    for name in imported_modules(source, module, is_package):
-        root = name.split('.')[0]
-        if root in PACKAGES and root not in ALLOWED[package]:
-            found.append(f'{module} imports {name}: {package} may import only '
-                         f'{", ".join(sorted(ALLOWED[package]))}')
-        is_ros = root in ROS_ROOTS or root.endswith(ROS_SUFFIXES)
-        if is_ros and module not in ROS_SHELL:
-            found.append(f'{module} imports {name}: only the ROS shell may import ROS')
-    return found
+    """Return the broken rules of ``module`` with ``source``, in the real tree around it."""
+    is_package = _tree_sources().get(module, (None, is_package))[1]
+    return ImportGraph.of_tree({module: (source, is_package)}).violations(module)
 
 
-def all_modules():
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob('*.py')):
-            yield path
+TREE = ImportGraph.of_tree()
 
 
-@pytest.mark.parametrize('path', list(all_modules()), ids=lambda p: module_name(p))
-def test_module_keeps_the_import_rules(path):
-    assert violations(path.read_text(), module_name(path), path.name == '__init__.py') == []
+@pytest.mark.parametrize('module', sorted(TREE.modules))
+def test_module_keeps_the_import_rules(module):
+    assert TREE.violations(module) == []
 
 
 def test_every_shell_module_exists():
     # A renamed shell module must not leave a stale exemption behind.
-    existing = {module_name(p) for p in all_modules()}
-    assert ROS_SHELL <= existing, ROS_SHELL - existing
+    assert ROS_SHELL <= TREE.modules, ROS_SHELL - TREE.modules
+
+
+def test_the_contract_outside_ros_is_pure_and_the_bag_tools_too():
+    # What the issue promises by name, so a widened shell cannot quietly exempt it.
+    pure = [m for m in TREE.modules if m.startswith('omni_msgs_config')
+            and not m.startswith('omni_msgs_config.ros')]
+    pure += ['omni_relay_controller.bags.analyze',
+             'omni_relay_controller.bags.deterministic_replay']
+    assert len(pure) > 8 and not any(in_shell(m) for m in pure)
 
 
 @pytest.mark.parametrize('source, module, expected', [
@@ -124,22 +248,97 @@ def test_every_shell_module_exists():
     # The controller importing the plant.
     ('import omni_sim_plant.plant_node\n', 'omni_relay_controller.harness',
      'omni_relay_controller may import only'),
+    ('from omni_sim_plant import dynamics\n', 'omni_relay_controller.tracking',
+     'omni_relay_controller may import only'),
     # A core module importing rclpy or a message package.
     ('from rclpy.node import Node\n', 'omni_relay_controller.tracking', 'only the ROS shell'),
     ('from nav_msgs.msg import Odometry\n', 'omni_sim_plant.dynamics', 'only the ROS shell'),
+    # The other ROS libraries and interface packages.
+    ('from launch_ros.actions import Node\n', 'omni_sim_plant.dynamics', 'only the ROS shell'),
+    ('from launch import LaunchDescription\n', 'omni_msgs_config.params',
+     'only the ROS shell'),
+    ('from ament_index_python.packages import get_package_share_directory\n',
+     'omni_msgs_config.contract', 'only the ROS shell'),
+    ('from rosbag2_py import Reader\n', 'omni_relay_controller.bags.reader',
+     'only the ROS shell'),
+    ('from tf2_ros import Buffer\n', 'omni_relay_controller.tracking', 'only the ROS shell'),
+    ('import message_filters\n', 'omni_relay_controller.tracking', 'only the ROS shell'),
+    ('from rosidl_runtime_py import message_to_ordereddict\n', 'omni_sim_plant.dynamics',
+     'only the ROS shell'),
+    ('from std_srvs.srv import Trigger\n', 'omni_sim_plant.dynamics', 'only the ROS shell'),
+    ('from example_interfaces.msg import Int32\n', 'omni_sim_plant.dynamics',
+     'only the ROS shell'),
+    # Imports by a literal name at run time.
+    ('import importlib\ndef f():\n    return importlib.import_module("rclpy")\n',
+     'omni_relay_controller.bags.analyze', 'only the ROS shell'),
+    ('from importlib import import_module\nrclpy = import_module("rclpy.node")\n',
+     'omni_relay_controller.bags.analyze', 'only the ROS shell'),
+    ('def f():\n    return __import__("rclpy")\n', 'omni_sim_plant.dynamics',
+     'only the ROS shell'),
+    # A pure module importing a shell module of ours (which itself may import ROS).
+    ('from omni_msgs_config.ros import conversions\n', 'omni_msgs_config.wheels',
+     'reaches the ROS shell: omni_msgs_config.wheels -> omni_msgs_config.ros'),
+    ('def f():\n    from omni_msgs_config.ros.qos import CONTROL_QOS\n',
+     'omni_relay_controller.bags.analyze', 'reaches the ROS shell'),
+    ('from .record import x\n', 'omni_relay_controller.bags.analyze',
+     'reaches the ROS shell: omni_relay_controller.bags.analyze -> '
+     'omni_relay_controller.bags.record'),
     # A relative import that climbs into another package's rules.
     ('from ..tracking import x\n', 'omni_relay_controller.bags.analyze', None),
+    # The shell may import ROS.
+    ('import rclpy\nfrom launch_ros.actions import Node\n', 'omni_sim_plant.plant_node', None),
 ])
 def test_checker_catches_each_kind_of_break(source, module, expected):
     found = violations(source, module)
     if expected is None:
         assert found == []
     else:
-        assert found and expected in found[0], found
+        assert found and any(expected in line for line in found), found
+
+
+def test_checker_follows_imports_through_our_modules():
+    # A probe graph: pure a -> pure b -> pure c -> the shell's node; d -> e, e imports tf2.
+    graph = ImportGraph({
+        'omni_relay_controller.a': ('from omni_relay_controller import b\n', False),
+        'omni_relay_controller.b': ('def f():\n    import omni_relay_controller.c\n', False),
+        'omni_relay_controller.c': ('from .controller_node import Node\n', False),
+        'omni_relay_controller.controller_node': ('import rclpy\n', False),
+        'omni_relay_controller.d': ('from . import e\n', False),
+        'omni_relay_controller.e': ('import tf2_ros\n', False),
+        'omni_relay_controller.f': ('import numpy\nfrom omni_relay_controller import a\n',
+                                    False),
+        'omni_relay_controller': ('', True),
+        'omni_msgs_config.x': ('from omni_msgs_config.ros import startup\n', False),
+        'omni_msgs_config.ros': ('', True),
+        'omni_msgs_config.ros.startup': ('import importlib\n', False),
+        'omni_msgs_config': ('', True),
+    })
+    chain = ('omni_relay_controller.a -> omni_relay_controller.b -> omni_relay_controller.c'
+             ' -> omni_relay_controller.controller_node')
+    assert graph.violations('omni_relay_controller.a') == [
+        f'omni_relay_controller.a reaches the ROS shell: {chain}']
+    assert graph.violations('omni_relay_controller.f') == [
+        'omni_relay_controller.f reaches the ROS shell: omni_relay_controller.f -> '
+        + chain.split(' -> ', 1)[1].replace('omni_relay_controller.b', 'omni_relay_controller.a'
+                                            ' -> omni_relay_controller.b')]
+    assert graph.violations('omni_relay_controller.d') == [
+        'omni_relay_controller.d reaches ROS: omni_relay_controller.d -> '
+        'omni_relay_controller.e imports tf2_ros']
+    assert graph.violations('omni_relay_controller.e') == [
+        'omni_relay_controller.e imports tf2_ros: only the ROS shell may import ROS']
+    # Even a shell module that imports no ROS is the shell: a pure module may not reach it.
+    assert graph.violations('omni_msgs_config.x') == [
+        'omni_msgs_config.x reaches the ROS shell: omni_msgs_config.x -> omni_msgs_config.ros',
+        'omni_msgs_config.x reaches the ROS shell: omni_msgs_config.x -> '
+        'omni_msgs_config.ros.startup']
+    # The shell itself may import the shell and ROS.
+    assert graph.violations('omni_relay_controller.controller_node') == []
+    assert graph.violations('omni_msgs_config.ros.startup') == []
 
 
 def test_relative_imports_resolve_to_their_package():
     assert imported_modules('from .params import x\n', 'omni_msgs_config.references',
-                            False) == ['omni_msgs_config.params']
+                            False) == ['omni_msgs_config.params', 'omni_msgs_config.params.x']
     assert imported_modules('from . import bagio\n', 'omni_relay_controller.bags',
-                            True) == ['omni_relay_controller.bags']
+                            True) == ['omni_relay_controller.bags',
+                                      'omni_relay_controller.bags.bagio']

@@ -25,6 +25,8 @@ import pytest
 import rclpy
 from rclpy.context import Context
 
+from omni_msgs_config.node_settings import executor_spec
+from omni_msgs_config.ros.node_main import EXECUTORS
 from omni_relay_controller import controller_node
 from omni_sim_plant import plant_node, reference_node
 
@@ -234,3 +236,8 @@ def test_a_params_file_that_is_not_one_is_a_one_line_error(tmp_path, capsys, con
 def test_a_real_params_file_is_still_taken(repo_root):
     from omni_msgs_config.ros.params_files import params_file_problem
     assert params_file_problem(repo_root / 'config' / 'controller.params.yaml') is None
+
+
+def test_the_executor_setting_offers_exactly_the_executors_node_main_builds():
+    # The field is pure schema (node_settings), the executors are rclpy's (node_main).
+    assert executor_spec().metadata['choices'] == tuple(EXECUTORS) == ('single', 'events')

@@ -38,7 +38,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from omni_msgs_config.params import Config, ConfigError, SECTIONS, spec
+from omni_msgs_config.params import Config, ConfigError, SECTIONS
 from omni_msgs_config.ros.params_files import params_file_problem
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.ros.realtime import apply_realtime
@@ -48,24 +48,9 @@ REALTIME_SWITCH_INTERVAL_S = 0.0002
 
 #: The rclpy executors a node can spin in, by the name of the ``executor`` setting.
 #: ``events`` is rclpy's experimental C++ EventsExecutor: it does not rebuild a wait set
-#: on every ``spin_once``; ``single`` is the standard SingleThreadedExecutor.
+#: on every ``spin_once``; ``single`` is the standard SingleThreadedExecutor. The names are
+#: the choices of ``node_settings.executor_spec``.
 EXECUTORS = {'single': SingleThreadedExecutor, 'events': EventsExecutor}
-
-
-def executor_spec():
-    """Field of every node's settings: the rclpy executor its executable spins."""
-    # events is the default: the lockstep loop of three processes runs at 1.4x the
-    # two-process ping-pong floor with it and at 0.6x with single, whose Python wait set is
-    # rebuilt over every entity of a lifecycle node on each spin (bench/bench_lockstep.py).
-    return spec('events', 'rclpy executor of the executable: events (rclpy.experimental.'
-                'EventsExecutor, several times faster per callback) or single '
-                '(SingleThreadedExecutor)', choices=tuple(EXECUTORS), read_only=True)
-
-
-def diagnostics_period_spec():
-    """Field of the node settings that publish /diagnostics."""
-    return spec(1.0, 'Period of /diagnostics (wall clock)', 's', minimum=0.0,
-                exclusive_minimum=True, read_only=True)
 
 
 class StartupRefused(RuntimeError):

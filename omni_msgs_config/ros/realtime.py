@@ -30,7 +30,7 @@ needs (Linux, PAM limits)::
     # and: sudo groupadd -f realtime && sudo usermod -aG realtime $USER
     # check with: ulimit -r (rtprio), ulimit -l (memlock)
 
-No rclpy here.
+No rclpy here. The settings fields are in ``omni_msgs_config.node_settings``.
 """
 
 from __future__ import annotations
@@ -39,28 +39,9 @@ import ctypes
 import errno
 import os
 
-from omni_msgs_config.params import spec
-
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 _LIMITS_HINT = ('add "@realtime - rtprio 98" and "@realtime - memlock unlimited" to '
                 '/etc/security/limits.conf and join the realtime group (see docs/realtime.md)')
-
-
-def realtime_priority_spec():
-    """Return the settings field: SCHED_FIFO priority of the executor thread (0: off)."""
-    return spec(0, 'SCHED_FIFO priority of the executor thread (0: off)', minimum=0,
-                maximum=99, read_only=True)
-
-
-def lock_memory_spec():
-    """Return the settings field: mlockall at start."""
-    return spec(False, 'mlockall the process memory at start', read_only=True)
-
-
-def cpu_affinity_spec():
-    """Return the settings field: the CPU to pin the process to (-1: any)."""
-    return spec(-1, 'CPU to pin the process to (-1: any)', minimum=-1, maximum=1023,
-                read_only=True)
 
 
 def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) -> list:
