@@ -16,7 +16,7 @@ SOURCES := $(shell find omni_relay_controller omni_sim_plant omni_msgs_config co
 DEPS_STAMP := $(VENV)/.omni-deps
 DEV_STAMP := $(VENV)/.omni-dev-deps
 # uv installs the pinned wheels in parallel: a fresh set-up takes seconds instead of the
-# minute and a half pip takes for the same pins (README, "Set up and run").
+# minute and a half pip takes for the same pins (docs/guide/install.md).
 UV_VERSION := 0.13.15
 UV := $(BIN)/uv pip install --quiet --python $(BIN)/python
 

@@ -17,7 +17,7 @@
 Times :func:`omni_sim_plant.monte_carlo.run_monte_carlo` (draws, the batch, the verdict)
 and, as the baseline measured in the same run, one scalar :func:`simulate` of the same
 length: the ratio says how much faster a run is inside the batch than on its own.
-Prints the success rate and its Clopper-Pearson bound too (the figures of the README).
+Prints the success rate and its Clopper-Pearson bound too (the figures of docs/paper/results.md).
 
     .venv/bin/python bench/bench_monte_carlo.py                       # 1000 x 30 s, 3 repeats
     .venv/bin/python bench/bench_monte_carlo.py --runs 200 --repeats 1

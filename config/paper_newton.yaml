@@ -1,5 +1,5 @@
 # The paper's Section 4 gains read literally (sigma1 = sigma2 = 30 N, sigma3 = 5 N*m), v = 1:
-# far below what (8)-(10) need, and the heading drifts away (README, "The newton reading").
+# far below what (8)-(10) need, and the heading drifts away (docs/paper/results.md).
 name: paper_newton
 description: Section 4 exactly (v = 1), sigma read literally in newtons; violates (8)-(10)
 robot:
