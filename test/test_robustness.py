@@ -14,7 +14,8 @@
 
 """Robustness map: the feed-forward band by hand, the guarantee's edges, a small map.
 
-Hand values use README's coefficients: m = 20.433 kg, I = 0.34011 kg*m^2, dm0 = 5 kg,
+Hand values use the coefficients of docs/paper/reading.md (3.): m = 20.433 kg,
+I = 0.34011 kg*m^2, dm0 = 5 kg,
 dI0 = 0.1 kg*m^2, mu1 = 3.5 s, mu2 = 2 s, v = 1.05; circle (26): xi2max = r omega^2 =
 0.5 * 0.8^2 = 0.32 m/s^2 and psi2max = 0, so the residual loads are 1.6 N, 1.6 N, 0.
 """
