@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import functools
 import sys
+from time import perf_counter_ns
 
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import ChangeState
@@ -51,16 +52,18 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import cdr, conversions, qos
 from omni_msgs_config.ros.node_main import run_node, StartupRefused
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.ros.rclpy_adapter import RCLError
-from omni_msgs_config.samples import ENGAGED, INTERNAL_ERROR
+from omni_msgs_config.samples import INTERNAL_ERROR
 from omni_relay_controller.check_gains import law_verdict
+from omni_relay_controller.controller_diagnostics import controller_status, safe_stop_state
 # Re-exported: the executables, harness and tests import the settings from the node.
 from omni_relay_controller.controller_settings import (  # noqa: F401
     CONTROLLER_SECTIONS, ControllerSettings, MIN_ODOM_TIMEOUT_S)
 from omni_relay_controller.reference_intake import ReferenceIntake
+from omni_relay_controller.tick_statistics import diagnostic_values, TickStatistics
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY, TRIGGER_TIMER
 
 #: How often decoded references are looked for (wall time) while no sample or tick comes;
@@ -100,6 +103,15 @@ class ControllerNode(LifecycleNode):
         self.odometry_received = 0  # timer trigger: raw samples taken
         self.superseded_odometry = 0  # of those, replaced by a newer one before a tick
         self._state_count = 0  # commands since the last controller_state
+        # Per-tick cost (tick duration, odometry age at commands, missed and late periods),
+        # summarised per /diagnostics window; the period is set at activate.
+        self.tick_statistics = TickStatistics()
+        # The clock read on every tick: rcl's clock directly (rclpy's Clock.now() also
+        # builds a Time object, about 5 us per call here).
+        self._clock_handle = self.get_clock().handle
+        # Pre-serialized CDR of the per-period messages (omni_msgs_config.ros.cdr), laid
+        # out at configure: each command writes only the stamp and the numbers.
+        self._torques_cdr = self._commands_cdr = self._state_cdr = None
         self.last_command = None
         self.tracker = None
         self.theorem_satisfied, self.theorem_failures = None, ()
@@ -212,6 +224,11 @@ class ControllerNode(LifecycleNode):
             if settings.publish_wheel_commands else None
         self.state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, contract.CONTROLLER_STATE_TOPIC, qos.MONITOR_QOS)
+        self._torques_cdr = cdr.JointStateEncoder(self.wheel_names, contract.BASE_FRAME)
+        self._commands_cdr = cdr.Float64ArrayEncoder(len(self.wheel_names)) \
+            if settings.publish_wheel_commands else None
+        self._state_cdr = cdr.Float64ArrayEncoder(
+            cdr.CONTROLLER_STATE_SIZE, ' '.join(contract.CONTROLLER_STATE_FIELDS))
         # References arrive as raw CDR and are decoded in a worker thread (their cost grows
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
@@ -247,6 +264,8 @@ class ControllerNode(LifecycleNode):
         # wake every period: twice per odom_timeout bounds the detection delay.
         self.control_timer = self.create_timer(self._timer_period(self.params.settings),
                                                self._on_timer)
+        self.tick_statistics.set_period(self.control_timer.timer_period_ns
+                                        if self.trigger == TRIGGER_TIMER else 0)
         result = super().on_activate(state)
         self._label = 'active'
         self._publish_ready()
@@ -375,6 +394,8 @@ class ControllerNode(LifecycleNode):
                 self.tracker.set_max_clock_skew(settings.max_clock_skew)
         if self.control_timer is not None:
             self.control_timer.timer_period_ns = int(round(self._timer_period(settings) * 1e9))
+            if self.trigger == TRIGGER_TIMER:
+                self.tick_statistics.set_period(self.control_timer.timer_period_ns)
         self.theorem_satisfied, self.theorem_failures = verdict
         if self.theorem_satisfied:
             self.get_logger().info(f'parameters changed: {", ".join(names)}; Theorem 1 holds')
@@ -386,7 +407,7 @@ class ControllerNode(LifecycleNode):
 
     def now_ns(self) -> int:
         """Return the node clock (sim time under use_sim_time) in ns."""
-        return self.get_clock().now().nanoseconds
+        return self._clock_handle.get_now().nanoseconds
 
     def _log_once(self, key: str, text: str):
         if key not in self._logged:
@@ -412,15 +433,22 @@ class ControllerNode(LifecycleNode):
     def _on_odometry(self, data: bytes, received_ns=None):
         if self.tracker is None:  # taken before cleanup or shutdown released the core
             return
+        started = perf_counter_ns()
         sample = decoding.cdr_odometry_to_sample(data)
         self._take_references()
+        paced = received_ns is None  # from the subscription (odometry trigger), not a tick
         received_ns = self.now_ns() if received_ns is None else received_ns
         verdict, command = self.tracker.on_sample(sample, received_ns=received_ns)
+        commanded = False
         if not verdict.accepted:
             self._log_once(f'odom.{verdict.reason}',
                            f'rejected odometry: {verdict.reason}: {verdict.detail}')
         elif command is not None and self.active:
             self.publish_command(command)
+            self.tick_statistics.command_age(received_ns - command.stamp_ns)
+            commanded = True
+        if paced:
+            self.tick_statistics.tick(received_ns, perf_counter_ns() - started, commanded)
 
     @_guarded
     def _on_reference(self, data: bytes):
@@ -450,6 +478,7 @@ class ControllerNode(LifecycleNode):
 
     @_guarded
     def _on_timer(self):
+        started = perf_counter_ns()
         now = self.now_ns()
         self._take_references()
         if self._newest_odometry is not None:
@@ -458,9 +487,12 @@ class ControllerNode(LifecycleNode):
         command = self.tracker.on_tick(now)
         if command is not None:
             self.publish_command(command)
+            self.tick_statistics.command_age(now - command.stamp_ns)
         if self.tracker.horizon_exhausted(now):
             self._log_once('horizon', 'the reference horizon has run out: holding its last '
                            'pose')
+        if self.trigger == TRIGGER_TIMER:  # else a watchdog tick, not a control period
+            self.tick_statistics.tick(now, perf_counter_ns() - started, command is not None)
 
     def _on_internal_error(self, where: str, error: Exception):
         """Zero torques after an unexpected exception; log once per cause; count it."""
@@ -481,16 +513,15 @@ class ControllerNode(LifecycleNode):
         self._state_count += 1
         if self._state_count >= self.params.settings.controller_state_every:
             self._state_count = 0
-            self.state_pub.publish(conversions.command_to_controller_state(command))
+            self.state_pub.publish(self._state_cdr.encode(cdr.controller_state_values(command)))
         for listener in self.command_listeners:
             listener(command)
 
     def _send_torques(self, command):
         self.last_command = command
-        self.torque_pub.publish(conversions.torques_to_joint_state(
-            command.stamp_ns, command.torques, self.wheel_names))
+        self.torque_pub.publish(self._torques_cdr.encode(command.stamp_ns, command.torques))
         if self.commands_pub is not None:
-            self.commands_pub.publish(conversions.torques_to_commands(command.torques))
+            self.commands_pub.publish(self._commands_cdr.encode(command.torques))
 
     def _publish_zero(self, command, reason: str):
         """Publish the last zero of a stop, acknowledged (bounded) before publishers close."""
@@ -509,34 +540,27 @@ class ControllerNode(LifecycleNode):
 
     def safe_stop_state(self) -> str:
         """'engaged' or the reason of the zero torques now."""
-        last = self.last_command
-        return 'no command yet' if last is None else (
-            ENGAGED if last.engaged else last.reason)
+        return safe_stop_state(self.last_command)
 
     @_guarded
     def publish_diagnostics(self):
         """One DiagnosticArray: lifecycle state, input ages, safe stop, counters, Theorem 1."""
         now = self.now_ns()
-        status = self.tracker.status(now) if self.tracker is not None else {}
-        state = self.safe_stop_state()
-        level = conversions.OK if state == ENGAGED else conversions.WARN
-        if self.theorem_satisfied is False or (
-                self.tracker is not None and self.tracker.horizon_exhausted(now)):
-            level = conversions.WARN
-        values = {'lifecycle_state': self.lifecycle_state(), 'safe_stop': str(state != ENGAGED),
-                  'state': state, 'trigger': self.trigger, **status,
-                  'internal_errors': str(self.internal_errors),
-                  'refused_transitions': str(self.refused_transitions),
-                  'superseded_odometry': str(self.superseded_odometry),
-                  'theorem1_satisfied': str(self.theorem_satisfied),
-                  'theorem1_failures': ' | '.join(self.theorem_failures)}
-        message = 'tracking' if state == ENGAGED else f'zero torques: {state}'
-        if status.get('reference_horizon_exhausted') == 'True':
-            message += '; reference horizon exhausted'
+        tracker = self.tracker
+        status = controller_status(
+            lifecycle_state=self.lifecycle_state(), last_command=self.last_command,
+            trigger=self.trigger, tracker_status=tracker.status(now) if tracker else {},
+            horizon_exhausted=tracker is not None and tracker.horizon_exhausted(now),
+            internal_errors=self.internal_errors,
+            refused_transitions=self.refused_transitions,
+            superseded_odometry=self.superseded_odometry,
+            theorem_satisfied=self.theorem_satisfied, theorem_failures=self.theorem_failures,
+            tick_values=diagnostic_values(self.tick_statistics.window()))
         self.diag_pub.publish(conversions.diagnostic_array(now, [
             conversions.diagnostic_status(
-                f'{self.get_fully_qualified_name()}: relay controller', level, message,
-                values)]))
+                f'{self.get_fully_qualified_name()}: relay controller',
+                conversions.WARN if status.warn else conversions.OK, status.message,
+                status.values)]))
 
 
 def main(args=None) -> int:
