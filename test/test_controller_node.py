@@ -236,6 +236,44 @@ def test_stale_odometry_gives_zero_torques_in_timer_mode(loop):
     assert values['safe_stop'] == 'True' and values['state'] == 'odometry_timeout'
 
 
+def test_tick_cost_diagnostics_count_ticks_ages_and_missed_periods(loop):
+    # Sim time at 100 Hz (10 ms periods), driven by /clock: ticks at 1.00, 1.01, 1.02 s,
+    # then the clock jumps to 1.07 s: one tick after a 50 ms gap, 4 periods without one.
+    lp = loop(trigger='timer', use_sim_time=True, control_rate=100.0, odom_timeout=1.0,
+              diagnostics_period=3600.0)
+    send_reference(lp, circle_trajectory(start_ns=1_000_000_000))
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    stats = lp.controller.tick_statistics
+
+    def tick_at(ns, ticks):
+        lp.clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(ns)))
+        lp.spin_until(lambda: stats.ticks == ticks)
+
+    tick_at(1_000_000_000, 1)  # no odometry yet: a zero stamped now, age 0
+    receive(lp, 1_000_000_000)
+    tick_at(1_010_000_000, 2)
+    tick_at(1_020_000_000, 3)
+    tick_at(1_070_000_000, 4)
+    lp.controller.publish_diagnostics()
+    lp.spin_for_count(lp.diagnostics, 1)
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
+    assert values['ticks'] == '4' and values['tick_duration_ms.samples'] == '4'
+    assert values['missed_periods.timer_late'] == '4'
+    assert values['missed_periods.no_command'] == '0'
+    assert values['late_commands'] == '0'
+    # Ages at the four commands: 0, 10, 20, 70 ms (nearest rank: p50 is the 2nd).
+    assert values['command_odometry_age_ms.samples'] == '4'
+    assert values['command_odometry_age_ms.p50'] == '10.000'
+    assert values['command_odometry_age_ms.max'] == '70.000'
+    assert float(values['tick_duration_ms.max']) > 0.0
+    # A new window: nothing since.
+    lp.controller.publish_diagnostics()
+    lp.spin_for_count(lp.diagnostics, 2)
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
+    assert values['tick_duration_ms.samples'] == '0'
+    assert values['tick_duration_ms.p50'] == 'none'
+
+
 def test_parameter_set_is_validated(loop):
     lp = loop()
     node = lp.controller
