@@ -60,6 +60,7 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, Reference
 from omni_msgs_config.samples import OdometrySample
 from omni_msgs_config.wheels import WheelMapping
+from omni_relay_controller.controller_settings import ControllerSettings
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.interface import ControlLaw, tracking_errors
 from omni_relay_controller.tracking import TrackingController, TRIGGER_TIMER
@@ -111,18 +112,24 @@ class ClosedFormTrajectory:
         return self.reference.sample(local * 1e-9 if t is None else t)
 
 
-def controller_options(overrides: dict | None = None) -> dict:
+def controller_options(overrides: dict | None = None,
+                       control_rate_hz: float | None = None) -> dict:
     """Keyword arguments of ``TrackingController`` as the controller node builds it.
 
-    The node's defaults (``controller_settings.ControllerSettings``: ``odom_timeout`` and
-    ``max_clock_skew``, the stale-odometry limits), then ``overrides`` (TrackingController
-    keyword names, e.g. ``{'odom_timeout_s': 0.05}``).
+    The node's defaults (``controller_settings.ControllerSettings``: ``odom_timeout``,
+    ``max_clock_skew`` and, where the settings have it, the grace ``odom_grace_periods``
+    periods at ``control_rate_hz``, default the node's ``control_rate``), then
+    ``overrides`` (TrackingController keyword names, e.g. ``{'odom_timeout_s': 0.05}``).
     """
-    from omni_relay_controller.controller_settings import ControllerSettings
-
     settings = ControllerSettings()
     options = {'odom_timeout_s': settings.odom_timeout,
                'max_clock_skew_s': settings.max_clock_skew}
+    periods = getattr(settings, 'odom_grace_periods', None)
+    if periods is not None:
+        from omni_relay_controller.odometry_freshness import grace_ns_of
+
+        rate = settings.control_rate if control_rate_hz is None else control_rate_hz
+        options['odom_grace_s'] = grace_ns_of(int(periods), float(rate)) / 1e9
     options.update(overrides or {})
     return options
 
@@ -203,7 +210,7 @@ def simulate_timed(config: Config, timing: TimingDefects | None = None, *,
     state = tuple(float(s) for s in state)
     times_s = {}
     core = TrackingController(config, law, trigger=TRIGGER_TIMER,
-                              **controller_options(controller))
+                              **controller_options(controller, rate))
     core.on_reference(ClosedFormTrajectory(reference, times_s), received_ns=0)
 
     sensor = Sensor(defects.noise, 0, defects.seed) if defects.noisy else None
