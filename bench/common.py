@@ -36,6 +36,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def claim_ros_domain() -> int:
     """Lock a free ROS_DOMAIN_ID (from 100 down) and export it with a LOCALHOST range."""
+    if str(ROOT / 'test') not in sys.path:  # ros_env lives beside the tests (test/ros_env.py)
+        sys.path.insert(0, str(ROOT / 'test'))
     from ros_env import claim_ros_domain as claim
 
     try:
