@@ -60,7 +60,7 @@ def run_one(law: str, condition: str, rate: float, duration: float, window: floa
             workdir: Path) -> dict:
     """One law and condition: the three nodes, ``record``, then ``analyze_bag``."""
     bag = workdir / f'{law}_{condition}'
-    controller = {'law.name': law, 'law.control_rate': rate, 'control_rate': rate}
+    controller = {'law.name': law, 'control_rate': rate}
     plant = {'time_mode': 'realtime', 'simulation.control_rate': rate,
              **plant_defects(condition, rate)}
     load_before = os.getloadavg()

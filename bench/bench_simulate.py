@@ -83,7 +83,7 @@ def solve_ivp_loop(config: Config, duration: float, rtol: float, atol: float):
     errors = []
     started = time.perf_counter()
     for k in range(steps):
-        out = law.compute(state, reference.sample(k * period))
+        out = law.compute(state, reference.sample(k * period), period)
         applied = wheels.generalized_forces(wheels.saturate(wheels.torques(out.u)))
         errors.append(out.errors)
         sol = solve_ivp(lambda t, y: state_derivative(model, y, applied),

@@ -43,7 +43,6 @@
       centre: [0.0, 0.0]
     law:
       name: relay
-      control_rate: 1000.0
       boundary_layer_width: [0.05, 0.25]
       feedforward_sigma: [60.0, 60.0, 2.0]
       super_twisting_k1: [100.0, 5.0]

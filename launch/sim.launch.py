@@ -37,7 +37,7 @@ ARGUMENTS = (
     ('time_mode', 'realtime', 'realtime (wall clock) or lockstep (the plant owns simulated '
      'time and publishes /clock; controller and reference use_sim_time)'),
     ('control_rate', '', 'Loop rate in Hz: the plant\'s simulation.control_rate and the '
-     'controller\'s control_rate and law.control_rate (empty: config_file\'s '
+     'controller\'s control_rate, the one rate its law runs at (empty: config_file\'s '
      'simulation.control_rate for the plant, 500 Hz for the controller)'),
     ('law', '', 'Control law, the controller\'s law.name (empty: config_file\'s, relay by '
      'default)'),
@@ -71,7 +71,6 @@ def node_configs(values: dict) -> list:
         rate = number('control_rate', values['control_rate'])
         plant['simulation.control_rate'] = rate
         controller['control_rate'] = rate
-        controller['law.control_rate'] = rate
     if values['law']:
         controller['law.name'] = values['law']
     # The plant's physics; RViz's markers come from the plant's state on either engine.

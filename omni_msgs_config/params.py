@@ -117,9 +117,14 @@ def _coerce_field(section: str, fld: dataclasses.Field, value: Any) -> Any:
 
 
 class ParameterSection:
-    """Validation shared by every parameter section (a mixin for frozen dataclasses)."""
+    """Validation shared by every parameter section (a mixin for frozen dataclasses).
+
+    ``RETIRED`` maps a key the section no longer has to what replaced it: a config that
+    still sets it is refused with that one line (:meth:`from_mapping`).
+    """
 
     SECTION = ''
+    RETIRED: dict = {}
 
     def __post_init__(self):
         for fld in dataclasses.fields(self):
@@ -134,6 +139,9 @@ class ParameterSection:
     def from_mapping(cls, data: Mapping[str, Any] | None):
         """Build the section from a mapping, refusing unknown keys by name."""
         data = dict(data or {})
+        for key in data:
+            if key in cls.RETIRED:
+                raise ConfigError(f'{cls.SECTION}.{key}: {cls.RETIRED[key]}')
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(map(str, set(data) - names))
         if unknown:
@@ -302,8 +310,11 @@ class SimulationSettings(ParameterSection):
     """Settings of the simulated loop: sampling, integration and initial state."""
 
     SECTION = 'simulation'
-    control_rate: float = spec(1000.0, 'Control (sampling) rate of the zero-order hold', 'Hz',
-                               minimum=0.0, exclusive_minimum=True, maximum=100000.0)
+    control_rate: float = spec(1000.0, 'Control (sampling) rate of the offline runs only '
+                               '(simulate, the Monte Carlo, compare): the zero-order hold and '
+                               'the period the law is given; the controller node runs at its '
+                               'own control_rate', 'Hz', minimum=0.0, exclusive_minimum=True,
+                               maximum=100000.0)
     integration_substep: float = spec(0.001, 'Largest RK4 step inside one control period', 's',
                                       minimum=0.0, exclusive_minimum=True)
     duration: float = spec(60.0, 'Simulated time', 's', minimum=0.0, exclusive_minimum=True)
@@ -332,12 +343,11 @@ class LawSettings(ParameterSection):
     """
 
     SECTION = 'law'
+    RETIRED = {'control_rate': "removed: a law runs at its runner's rate, the controller "
+                               "node's control_rate online and simulation.control_rate "
+                               'offline (delete law.control_rate)'}
     name: str = spec('relay', 'Control law: relay (7), boundary_layer, feedforward_relay, '
                      'super_twisting or computed_torque_pd', choices=LAW_NAMES)
-    control_rate: float = spec(1000.0, 'Rate of the samples the law is run on; super_twisting '
-                               'integrates its w over dt = 1/control_rate (the offline '
-                               'simulator passes its own rate)', 'Hz', minimum=0.0,
-                               exclusive_minimum=True, maximum=100000.0)
     boundary_layer_width: tuple = spec((0.05, 0.25), 'boundary_layer: widths eps of '
                                        'sat(z/eps) for z1, z2 and for z3; the errors settle '
                                        'in |x| <= eps/v', 'm, rad', minimum=0.0,
@@ -493,6 +503,24 @@ class Config:
                 raise ConfigError(f'{key}: expected a string, got {data[key]!r}')
         return cls(**sections, name=data.get('name', 'default'),
                    description=data.get('description', ''))
+
+
+def drop_retired(data):
+    """Return a config mapping without the keys the schema retired, and their names.
+
+    For a config recorded before a key was retired (a bag's stored config): the key no
+    longer means anything, so a replay or an analysis reads the rest. A config a user
+    gives is not passed through this: there a retired key is refused by name.
+    """
+    if not isinstance(data, Mapping):
+        return data, []
+    data, dropped = dict(data), []
+    for section, section_cls in SECTIONS.items():
+        values = data.get(section)
+        if isinstance(values, Mapping) and any(k in section_cls.RETIRED for k in values):
+            dropped += [f'{section}.{k}' for k in values if k in section_cls.RETIRED]
+            data[section] = {k: v for k, v in values.items() if k not in section_cls.RETIRED}
+    return data, dropped
 
 
 #: A config file larger than this is refused before it is parsed (bytes): a config is a

@@ -25,14 +25,27 @@ for bit only because there is one copy of these rules:
 - **Trigger** (:meth:`on_sample`, :meth:`on_tick`): ``odometry`` answers each accepted
   sample (and a duplicate, the lockstep plant's re-send) at the sample's own stamp;
   ``timer`` answers each tick of the control timer.
-- **Freshness**: odometry is stale when its stamp is older than ``odom_timeout_s`` or, in
-  timer trigger, when its time of receipt is; a sample stamped more than
+- **Freshness** (:mod:`omni_relay_controller.odometry_freshness`): by the age of the
+  newest accepted sample (now - stamp; in timer trigger also now - receipt) it is *held*
+  (age <= ``odom_grace_s``: the law runs on it, counted ``held`` when the sample is used
+  again), *late* (up to ``odom_timeout_s``: zero torques, ``odometry_late``) or *gone*
+  (zero torques, ``odometry_timeout``); without a grace the grace is the timeout (no
+  late regime, the policy before the grace existed). A sample stamped more than
   ``max_clock_skew_s`` ahead of the clock is rejected, so one future-stamped sample
   cannot disable the timeout. (In odometry trigger the clock is a simulated one whose
   value at receipt depends on the order of /clock and odometry messages, which a bag
   cannot reproduce; there the stamp alone decides, and a stamp accepted within the skew
   can delay the zero by at most ``max_clock_skew_s``.) In odometry trigger a stale
-  episode is answered by one zero command; a new sample ends it.
+  episode is answered by one zero command per cause (late, then gone); a new sample
+  ends it.
+- **Law state and period**: the law runs with ``period_s`` = the difference of the stamps
+  of the samples it runs on, bounded to [0, grace] (0 for a sample used again: a
+  zero-order hold), so a replay stays deterministic. A stateful law keeps its state
+  through a gap up to the grace (a held tick, a missed tick, a superseded sample, a
+  duplicate) and is reset only on a real disengage: a zero command (late, gone, no
+  reference, an error, shutdown), a gap past the grace, a re-activation, or a reference
+  that does not continue the held one (:func:`continues`; the reference node's
+  republished chunks on the same grid do). Counted in ``law_resets`` by cause.
 - **Safety**: no reference, no odometry, stale odometry, a law that raises or returns a
   non-finite value give zero torques with the reason; after :meth:`shutdown` nothing but
   its one zero command.
@@ -42,9 +55,10 @@ for bit only because there is one copy of these rules:
   the sample is, so the timer's command and the odometry-trigger watchdog give zero
   torques, counted like the other zero reasons, until a sample fresh for the new clock.
 
-One step is the offline simulator's (``omni_sim_plant.offline_simulator``): law -> wheel torques
--> saturation, evaluated at the odometry sample's stamp. Given the same calls it returns
-bit-identical torques: it reads no clock.
+The step is :func:`omni_relay_controller.control_step.control_step` (law -> wheel torques ->
+saturation), the function the offline simulator's loops call too, evaluated at the
+odometry sample's stamp. Given the same calls it returns bit-identical torques: it reads
+no clock.
 """
 
 from __future__ import annotations
@@ -59,8 +73,10 @@ from omni_msgs_config.samples import (ACCEPTED, Command, DUPLICATE, ENGAGED, FUT
                                       Verdict, WRONG_FRAME, ZERO_QUATERNION)
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_msgs_config.wheels import WheelMapping
+from omni_relay_controller import control_step
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.interface import ControlLaw
+from omni_relay_controller.odometry_freshness import ODOMETRY_LATE, OdometryFreshness
 
 #: What runs the law: each accepted odometry sample, or each control-timer tick.
 TRIGGER_ODOMETRY = 'odometry'
@@ -68,29 +84,61 @@ TRIGGER_TIMER = 'timer'
 TRIGGERS = (TRIGGER_ODOMETRY, TRIGGER_TIMER)
 #: Zero reason: the clock is more than max_clock_skew behind the held sample's stamp.
 CLOCK_BEHIND = 'clock_behind'
+#: Why a stateful law was reset (``TrackingController.law_resets``): its first engage or
+#: one after zero commands, a gap past the grace between the samples it ran on, a new
+#: reference, a lifecycle re-activation.
+RESET_ENGAGE, RESET_GAP, RESET_REFERENCE, RESET_RESTART = ('engage', 'gap', 'reference',
+                                                           'restart')
+#: A reference continues the held one when, at its start, its pose and velocity are the
+#: held one's within this (m, rad, m/s, rad/s): the reference node's chunks sample one
+#: grid, so they agree to rounding (~1e-9 at a 10 ms step).
+CONTINUATION_TOLERANCE = 1e-6
+
+
+def continues(held: TrajectoryReference | None, new: TrajectoryReference) -> bool:
+    """Whether ``new`` continues ``held``: it starts inside it, agreeing there.
+
+    Yaw is compared modulo 2 pi (each chunk unwraps its own yaw).
+    """
+    if held is None or not held.start_ns <= new.start_ns <= held.end_ns:
+        return False
+    before, after = held.sample(new.start_ns), new.sample(new.start_ns)
+    (x0, y0, yaw0), (x1, y1, yaw1) = before.position, after.position
+    yaw_difference = math.remainder(yaw1 - yaw0, 2.0 * math.pi)
+    return max(abs(x1 - x0), abs(y1 - y0), abs(yaw_difference),
+               *(abs(a - b) for a, b in zip(before.velocity, after.velocity))
+               ) <= CONTINUATION_TOLERANCE
+
+
+#: set_odom_timeout without a grace: keep the one given before.
+_KEEP = object()
 
 
 class TrackingController:
     """Relay law (7) for a stream of odometry samples and references; see the module doc.
 
-    ``odom_timeout_s``: odometry whose stamp or receipt is older than this gives zero
-    torque. ``max_clock_skew_s``: a sample or reference stamped further ahead of the
-    receiving clock is rejected (``future_stamp``). ``law`` defaults to the config's
-    ``law.name`` (relay law (7) unless set), built by ``laws.make_law``. A law with state
-    (``reset()``) is reset whenever an engaged command follows a zero one.
+    ``odom_timeout_s``: odometry whose stamp or receipt is older than this is gone (zero
+    torque). ``odom_grace_s``: the oldest a sample may be and still drive the law (None:
+    ``odom_timeout_s``, no late regime; capped at it). ``max_clock_skew_s``: a sample or
+    reference stamped further ahead of the receiving clock is rejected
+    (``future_stamp``). ``law`` defaults to the config's ``law.name`` (relay law (7)
+    unless set), built by ``laws.make_law``. A law with state (``reset()``) is reset on a
+    real disengage only (module doc, "Law state and period").
     """
 
     def __init__(self, config: Config, law: ControlLaw | None = None, *,
                  odom_timeout_s: float, trigger: str = TRIGGER_ODOMETRY,
                  max_clock_skew_s: float = 0.05, odom_frame: str = 'odom',
-                 base_frame: str = 'base_link'):
+                 base_frame: str = 'base_link', odom_grace_s: float | None = None):
         if trigger not in TRIGGERS:
             raise ValueError(f'trigger must be one of {", ".join(TRIGGERS)}, got {trigger!r}')
         self.config = config
         self.law = law or make_law(config)
         self.wheels = WheelMapping.from_config(config)
+        self._chain = control_step.wheel_chain(self.wheels)
         self.trigger = trigger
-        self.set_odom_timeout(odom_timeout_s)
+        self.freshness = OdometryFreshness.from_seconds(odom_timeout_s, odom_grace_s)
+        self._grace_s = odom_grace_s
         self.set_max_clock_skew(max_clock_skew_s)
         self.odom_frame = odom_frame
         self.base_frame = base_frame
@@ -100,22 +148,40 @@ class TrackingController:
         self.rejected_odometry: Counter = Counter()
         self.rejected_reference: Counter = Counter()
         self.duplicates = 0
+        self.held = 0  # engaged commands on a sample the law had already run on
+        self.law_resets: Counter = Counter()
         self.commands = 0
         self.engaged_commands = 0
         self.saturated_commands = 0
         self.zero_reasons: Counter = Counter()
         self.internal_errors: Counter = Counter()
         self.stopped = False
-        self._stale_answered = False
-        self._law_engaged = False
+        self._stale_answered = set()  # odometry trigger: zero reasons of this stale episode
+        # Why the law must start afresh at its next engaged command (None: it continues
+        # from the sample stamped _law_stamp_ns).
+        self._reset_cause = RESET_ENGAGE
+        self._law_stamp_ns = None
 
     # --- settings -------------------------------------------------------------------
 
-    def set_odom_timeout(self, seconds: float):
-        """Set the odometry timeout (s, > 0)."""
-        if not (math.isfinite(seconds) and seconds > 0.0):
-            raise ValueError(f'odom_timeout_s must be finite and > 0, got {seconds}')
-        self.odom_timeout_ns = int(round(seconds * 1e9))
+    def set_odom_timeout(self, seconds: float, grace_s: float | None | object = _KEEP):
+        """Set the odometry timeout (s, > 0) and the grace (s; None: the timeout).
+
+        Without ``grace_s`` the grace given before is kept (capped at the new timeout).
+        """
+        grace_s = self._grace_s if grace_s is _KEEP else grace_s
+        self.freshness = OdometryFreshness.from_seconds(seconds, grace_s)
+        self._grace_s = grace_s
+
+    @property
+    def odom_timeout_ns(self) -> int:
+        """Past this age (ns) odometry is gone."""
+        return self.freshness.timeout_ns
+
+    @property
+    def odom_grace_ns(self) -> int:
+        """Up to this age (ns) the newest sample drives the law."""
+        return self.freshness.grace_ns
 
     def set_max_clock_skew(self, seconds: float):
         """Set how far ahead of the receiving clock a stamp may be (s, >= 0)."""
@@ -127,11 +193,12 @@ class TrackingController:
         """Keep another core's inputs and counters (a new core after a parameter change)."""
         self.odometry, self.odometry_received_ns = other.odometry, other.odometry_received_ns
         self.reference = other.reference
-        self.stopped, self._stale_answered = other.stopped, other._stale_answered
+        self.stopped, self._stale_answered = other.stopped, set(other._stale_answered)
         for name in ('rejected_odometry', 'rejected_reference', 'zero_reasons',
-                     'internal_errors'):
+                     'internal_errors', 'law_resets'):
             setattr(self, name, getattr(other, name))
-        for name in ('duplicates', 'commands', 'engaged_commands', 'saturated_commands'):
+        for name in ('duplicates', 'held', 'commands', 'engaged_commands',
+                     'saturated_commands'):
             setattr(self, name, getattr(other, name))
 
     @property
@@ -187,7 +254,7 @@ class TrackingController:
         verdict = self.on_odometry(sample, received_ns)
         if not verdict.accepted:
             return verdict, None
-        self._stale_answered = False
+        self._stale_answered.clear()
         if self.trigger != TRIGGER_ODOMETRY or self.stopped:
             return verdict, None
         # Just received, so fresh by definition: evaluated at the held sample's stamp.
@@ -213,6 +280,8 @@ class TrackingController:
             if received_ns is None:
                 received_ns = self.odometry.stamp_ns if self.odometry is not None else 0
             trajectory = trajectory.started_at(received_ns)
+        if self.reference is not None and not continues(self.reference, trajectory):
+            self._reset_cause = self._reset_cause or RESET_REFERENCE  # a new plan
         self.reference = trajectory
         return Verdict(True, ACCEPTED)
 
@@ -236,9 +305,13 @@ class TrackingController:
         return age
 
     def is_stale(self, now_ns: int) -> bool:
-        """Whether the held odometry is older than the timeout at ``now_ns``."""
+        """Whether the held odometry is older than the grace at ``now_ns`` (late or gone)."""
         age = self.odometry_age_ns(now_ns)
-        return age is not None and age > self.odom_timeout_ns
+        return age is not None and age > self.freshness.grace_ns
+
+    def regime(self, now_ns: int) -> str:
+        """``held``, ``late``, ``gone`` or ``none`` at ``now_ns`` (odometry_freshness)."""
+        return self.freshness.regime(self.odometry_age_ns(now_ns))
 
     def clock_behind(self, now_ns: int) -> bool:
         """Whether ``now_ns`` is more than max_clock_skew behind the held sample (age < -skew)."""
@@ -249,16 +322,24 @@ class TrackingController:
         """Answer a tick of the control timer at ``now_ns``: the command to publish, if any.
 
         Timer trigger: a command every tick. Odometry trigger: the timer only watches
-        for stale odometry and answers a stale episode with one zero command.
+        for stale odometry and answers a stale episode with one zero command per cause
+        (``odometry_late``, then ``odometry_timeout``; ``clock_behind``).
         """
         if self.stopped:
             return None
         if self.trigger == TRIGGER_TIMER:
             return self.command(now_ns)
-        if (self.is_stale(now_ns) or self.clock_behind(now_ns)) and not self._stale_answered:
-            self._stale_answered = True
+        reason = self._stale_reason(now_ns)
+        if reason is not None and reason not in self._stale_answered:
+            self._stale_answered.add(reason)
             return self.command(now_ns)
         return None
+
+    def _stale_reason(self, now_ns: int) -> str | None:
+        reason = self.freshness.zero_reason(self.odometry_age_ns(now_ns))
+        if reason is None and self.clock_behind(now_ns):
+            reason = CLOCK_BEHIND
+        return reason
 
     def command(self, now_ns: int, *, fresh: bool = False) -> Command:
         """Torques for the held odometry sample at ``now_ns``, or zero torques with the reason.
@@ -272,25 +353,37 @@ class TrackingController:
             reason = NO_REFERENCE
         elif sample is None:
             reason = NO_ODOMETRY
-        elif not fresh and self.is_stale(now_ns):
-            reason = ODOMETRY_TIMEOUT
-        elif not fresh and self.clock_behind(now_ns):
-            reason = CLOCK_BEHIND
-        else:
+        elif fresh or (reason := self._stale_reason(now_ns)) is None:
             return self._engaged(sample)
         return self._zero(sample, now_ns, reason)
 
-    def _engaged(self, sample: OdometrySample) -> Command:
-        if not self._law_engaged:
-            # Re-engaging after zero commands: a law with state starts afresh.
+    def _law_period_s(self, sample: OdometrySample) -> float:
+        """Return the law's period for ``sample``; reset a stateful law on a disengage."""
+        cause = self._reset_cause
+        if cause is None and self.freshness.breaks_law_state(self._law_stamp_ns,
+                                                             sample.stamp_ns):
+            cause = RESET_GAP
+        if cause is not None:
+            self._reset_cause = None
+            self.law_resets[cause] += 1
             reset = getattr(self.law, 'reset', None)
             if reset is not None:
                 reset()
+            self._law_stamp_ns = sample.stamp_ns
+            return 0.0
+        if sample.stamp_ns == self._law_stamp_ns:
+            self.held += 1  # the same sample again: a zero-order hold
+        period_s = self.freshness.law_period_s(self._law_stamp_ns, sample.stamp_ns)
+        self._law_stamp_ns = sample.stamp_ns
+        return period_s
+
+    def _engaged(self, sample: OdometrySample) -> Command:
+        period_s = self._law_period_s(sample)
         try:
             reference = self.reference.sample(sample.stamp_ns)
-            # The offline simulator's step, in its order (simulator._step).
-            out = self.law.compute(sample.state, reference)
-            tau = self.wheels.saturate(self.wheels.torques(out.u))
+            # The one control step (control_step.py), as the offline loops run it.
+            out, tau, _ = control_step.control_step(self.law, self._chain, sample.state,
+                                                    reference, period_s)
             if not all(math.isfinite(t) for t in tau):
                 raise FloatingPointError(f'law output not finite: u = {out.u}')
         except Exception as error:  # noqa: B902 -- any failure must end in zero torques
@@ -298,7 +391,6 @@ class TrackingController:
             self.internal_errors[type(error).__name__] += 1
             return self._zero(sample, sample.stamp_ns, INTERNAL_ERROR, detail)
         self.engaged_commands += 1
-        self._law_engaged = True
         limit = self.wheels.torque_limit
         if any(abs(t) >= limit for t in tau):
             self.saturated_commands += 1
@@ -306,7 +398,7 @@ class TrackingController:
 
     def _zero(self, sample, now_ns: int, reason: str, detail: str = '') -> Command:
         self.zero_reasons[reason] += 1
-        self._law_engaged = False
+        self._reset_cause = self._reset_cause or RESET_ENGAGE
         stamp = sample.stamp_ns if sample is not None else int(now_ns)
         return Command(stamp, self.zero_torques, False, reason, detail=detail)
 
@@ -329,7 +421,8 @@ class TrackingController:
     def restart(self):
         """Allow commands again after :meth:`shutdown` (a lifecycle re-activation)."""
         self.stopped = False
-        self._stale_answered = False
+        self._stale_answered.clear()
+        self._reset_cause = RESET_RESTART
 
     # --- status ---------------------------------------------------------------------
 
@@ -354,6 +447,12 @@ class TrackingController:
             'commands': str(self.commands),
             'engaged_commands': str(self.engaged_commands),
             'duplicate_odometry': str(self.duplicates),
+            'odometry_regime': self.regime(now_ns),
+            'odometry_grace_s': f'{self.freshness.grace_ns * 1e-9:g}',
+            'odometry_timeout_s': f'{self.freshness.timeout_ns * 1e-9:g}',
+            'held_commands': str(self.held),
+            'late_zeros': str(self.zero_reasons[ODOMETRY_LATE]),
+            'gone_zeros': str(self.zero_reasons[ODOMETRY_TIMEOUT]),
             'saturation_share': f'{self.saturation_share:.4f}',
             **{f'rejected_odometry.{k}': str(v) for k, v in sorted(
                 self.rejected_odometry.items())},
@@ -362,4 +461,5 @@ class TrackingController:
             **{f'zero_torque.{k}': str(v) for k, v in sorted(self.zero_reasons.items())},
             **{f'internal_error.{k}': str(v) for k, v in sorted(
                 self.internal_errors.items())},
+            **{f'law_reset.{k}': str(v) for k, v in sorted(self.law_resets.items())},
         }

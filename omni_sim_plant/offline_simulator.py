@@ -14,10 +14,13 @@
 
 """Offline closed loop: sampled control law, wheel mapping, model (2) under zero-order hold.
 
-One control period k: sample the state at t_k = k / control_rate, compute u from the law
-(7), map it to wheel torques tau (saturated at the torque limit), apply the generalized
-forces those torques produce, and integrate (2) over the period with RK4. This is the
-same sequence the ROS plant and controller nodes run in lockstep, so the two agree.
+One control period k: sample the state at t_k = k / control_rate, run the control step
+(:func:`omni_relay_controller.control_step.control_step`: the law, here relay (7) unless
+``law.name`` says otherwise, then wheel torques tau saturated at the torque limit and the
+generalized forces they produce), and integrate (2) over the period with RK4. The
+controller node runs that same function on each odometry sample, so the two agree.
+``control_rate`` is ``simulation.control_rate`` (the offline runs' rate) unless given: the
+law receives its period, 1/control_rate (0.0 on its first sample), from the loop.
 
 Plant defects (``plant.odometry_noise``, ``measurement_delay``, ``actuator_lag``,
 ``coulomb_friction``; :mod:`omni_sim_plant.defects`): with all of them off (the default)
@@ -46,6 +49,8 @@ from omni_msgs_config.numerics import ARRAY, SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, Reference, ReferenceSample
 from omni_msgs_config.wheels import WheelMapping
+from omni_relay_controller import control_step
+from omni_relay_controller.control_step import wheel_chain
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.interface import ControlLaw, tracking_errors
 from omni_relay_controller.laws.relay import RelayLaw
@@ -53,7 +58,7 @@ from omni_relay_controller.metrics import (chattering, control_effort, position_
                                            settling_time, tracking_metrics, TrackingMetrics)
 
 from .defects import ActuatorLag, DefectSettings, friction_function, Sensor
-from .dynamics import integrate_zoh, PlantModel, substeps_for, zoh_stepper
+from .dynamics import PlantModel, substeps_for, zoh_stepper
 
 #: Most control periods :func:`simulate` records: it keeps every period (about
 #: :data:`BYTES_PER_PERIOD` while it runs), so a longer run is refused before it starts
@@ -111,54 +116,6 @@ class SimulationResult:
         return float(np.mean(np.any(np.abs(self.torques) >= self.torque_limit, axis=1)))
 
 
-def wheel_chain(wheels: WheelMapping, ops=SCALAR):
-    """``chain(u) -> (tau, applied)``: torques, saturation and generalized forces in one call.
-
-    The same three steps as ``wheels.saturate(wheels.torques(u))`` then
-    ``wheels.generalized_forces(tau)``, with the same products in the same order (so the
-    same bits; ``test_simulator`` checks it); for the scalar path of three wheels they are
-    written out on the components, which is three times faster than the generic methods.
-    """
-    if ops is not SCALAR or wheels.geometry.count != 3:
-        def chain(u):
-            tau = wheels.saturate(wheels.torques(u), ops)
-            return tau, wheels.generalized_forces(tau)
-        return chain
-    # The mapping's own rows: tau = R B^-1 u and u = B tau / R (omni_msgs_config.wheels).
-    (a1, b1, c1), (a2, b2, c2), (a3, b3, c3) = wheels.torque_rows
-    (f11, f12, f13), (f21, f22, f23), (f31, f32, f33) = wheels.force_rows
-    high = wheels.torque_limit
-    low = -high
-
-    def chain(u):
-        u1, u2, u3 = u
-        t1 = a1 * u1 + b1 * u2 + c1 * u3
-        t2 = a2 * u1 + b2 * u2 + c2 * u3
-        t3 = a3 * u1 + b3 * u2 + c3 * u3
-        # Saturation as numerics.SCALAR.clip: a motor driver's current limit.
-        t1 = low if t1 < low else (high if t1 > high else t1)
-        t2 = low if t2 < low else (high if t2 > high else t2)
-        t3 = low if t3 < low else (high if t3 > high else t3)
-        return (t1, t2, t3), (f11 * t1 + f12 * t2 + f13 * t3, f21 * t1 + f22 * t2 + f23 * t3,
-                              f31 * t1 + f32 * t2 + f33 * t3)
-
-    return chain
-
-
-def _step(model, law, wheels, ref_sample, state, period, substeps, ops):
-    """One control period; returns the law output, torques, applied u and next state.
-
-    The reference order of one period (the ROS plant and controller nodes follow it):
-    sample the state at t_k -> law -> WheelMapping.torques -> saturate ->
-    generalized_forces -> integrate_zoh over the period. The loops below run the same
-    sequence with the per-run work (stepper, wheel rows) done once.
-    """
-    out = law.compute(state, ref_sample, ops)
-    tau = wheels.saturate(wheels.torques(out.u), ops)
-    applied = wheels.generalized_forces(tau)
-    return out, tau, applied, integrate_zoh(model, state, applied, period, substeps, ops)
-
-
 def _run_length(config: Config, duration, control_rate):
     """Period (s), number of periods and RK4 sub-steps per period of a run."""
     sim = config.simulation
@@ -195,8 +152,8 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
                          f'GB; at most {MAX_RECORDED_PERIODS} periods '
                          f'({MAX_RECORDED_PERIODS * BYTES_PER_PERIOD / 1e9:.2g} GB)')
     model = PlantModel.from_config(config)
-    # The config's law.name; a stateful law integrates with this run's period.
-    law = law or make_law(config, control_rate=rate)
+    # The config's law.name; the loop passes it this run's period.
+    law = law or make_law(config)
     reference = make_reference(config.reference)
     wheels = WheelMapping.from_config(config)
     state = state0 if state0 is not None else initial_state(
@@ -214,7 +171,7 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
                                  period, steps, substeps, progress)
     advance = zoh_stepper(model, period, substeps, SCALAR)
     chain = wheel_chain(wheels, SCALAR)
-    compute, sample = law.compute, reference.sample
+    step, sample = control_step.control_step, reference.sample
     # One flat buffer of doubles, a row per period (state, reference pose, errors, rates,
     # z, u, applied u, torques): no per-period tuple stays alive, and the columns are
     # views of one array (1.5x faster than lists of tuples, bit for bit the same values).
@@ -224,8 +181,9 @@ def simulate(config: Config, law: ControlLaw | None = None, *, duration: float |
     try:
         for k in range(steps):
             ref_sample = sample(k * period)
-            out = compute(state, ref_sample, SCALAR)
-            tau, applied = chain(out.u)
+            # The law's period: since its previous sample (none before k = 0).
+            out, tau, applied = step(law, chain, state, ref_sample, period if k else 0.0,
+                                     SCALAR)
             extend(state + ref_sample.position + out.errors + out.rates + out.sliding + out.u
                    + applied + tau)
             state = advance(state, applied)
@@ -278,7 +236,7 @@ def _simulate_defects(config, law, reference, wheels, model, state, defects, rat
     advance = zoh_stepper(model, period, substeps, SCALAR, friction)
     chain = wheel_chain(wheels, SCALAR)
     forces = wheels.generalized_forces
-    compute, sample, measure = law.compute, reference.sample, sensor.measure
+    step, sample, measure = control_step.control_step, reference.sample, sensor.measure
     exact = not sensor.noisy and sensor.delay == 0
     delay = sensor.delay
     zero_u, nan3 = (0.0, 0.0, 0.0), (math.nan,) * 3
@@ -287,22 +245,26 @@ def _simulate_defects(config, law, reference, wheels, model, state, defects, rat
     states, refs, errs, rates, zs, ucmd, uapp, taus = rows
     collecting = gc.isenabled()
     gc.disable()
+    last_used = None  # the period whose sample the law used last
     started = time.perf_counter()
     try:
         for k in range(steps):
             ref_sample = sample(k * period)
             measured = measure(state)
             if measured is None:
-                out = None
+                # Nothing has arrived yet: zero torque, the law not run.
                 u, true_errors, rate_row, z = zero_u, None, nan3, nan3
+                tau, applied = chain(u)
             else:
                 acted_on = ref_sample if delay == 0 else sample((k - delay) * period)
-                out = compute(measured, acted_on, SCALAR)
+                # The law's period: the time since the sample it used last.
+                since = 0.0 if last_used is None else (k - last_used) * period
+                last_used = k
+                out, tau, applied = step(law, chain, measured, acted_on, since, SCALAR)
                 u, rate_row, z = out.u, out.rates, out.sliding
                 true_errors = out.errors if exact else None
             if true_errors is None:
                 true_errors = tracking_errors(state, ref_sample, SCALAR)[0]
-            tau, applied = chain(u)
             if lag is not None:
                 tau_applied = lag.apply(tau, period)
                 applied_taus.append(tau_applied)
@@ -366,8 +328,13 @@ class BatchResult:
     details: dict | None = None
 
 
-def _per_run_step(law, stateful, sensor, reference, measured, ref_sample, k, period):
-    """Law output of a batch with per-run delays (zero where k < d_r; see simulate_batch)."""
+def _per_run_step(law, chain, sensor, reference, measured, ref_sample, k, period):
+    """Control step of a batch with per-run delays d_r: ``(tau, applied)`` (simulate_batch).
+
+    Run r acts on y_{k-d_r} with the reference at t_{k-d_r}. Its law period is 0 until
+    its first sample has been used (k <= d_r), so a stateful law's state stays as it was,
+    and its torque is zero while k < d_r, as the single run does not call the law then.
+    """
     acted_on = None
     for d in sensor.distinct:
         sample = ref_sample if d == 0 else reference.sample(max(k - d, 0) * period)
@@ -375,16 +342,13 @@ def _per_run_step(law, stateful, sensor, reference, measured, ref_sample, k, per
         acted_on = sample if acted_on is None else tuple(
             tuple(np.where(mask, a, b) for a, b in zip(new, old))
             for new, old in zip(sample, acted_on))
+    since = np.where(sensor.delays < k, period, 0.0)
+    out, tau, applied = control_step.control_step(law, chain, measured,
+                                                  ReferenceSample(*acted_on), since, ARRAY)
     started = sensor.started
-    everyone = bool(started.all())
-    if stateful and not everyone:
-        before = law.w
-    u = law.compute(measured, ReferenceSample(*acted_on), ARRAY).u
-    if everyone:
-        return u
-    if stateful:
-        law.w = tuple(np.where(started, new, old) for new, old in zip(law.w, before))
-    return tuple(np.where(started, c, 0.0) for c in u)
+    if bool(started.all()):
+        return tau, applied
+    return chain(tuple(np.where(started, c, 0.0) for c in out.u))
 
 
 def _batch_array(value, runs: int) -> np.ndarray:
@@ -397,7 +361,7 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
                    progress=None, noise=None, actuator_lag=None, coulomb_friction=None,
                    measurement_delay=None, reference=None, details: bool = False,
                    law: ControlLaw | None = None) -> BatchResult:
-    """R closed loops at once, vectorized over runs with numpy (same step as :func:`simulate`).
+    """R closed loops at once, vectorized over runs with numpy (the step of :func:`simulate`).
 
     ``delta_mass``, ``delta_inertia``: (R,) true deviations; ``initial_error``,
     ``initial_velocity_error``: (R, 3). Only the last ``window`` seconds of errors are
@@ -424,7 +388,7 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     initial_velocity_error = np.asarray(initial_velocity_error, dtype=float)
     runs = len(delta_mass)
     model = PlantModel.from_config(config, delta_mass, delta_inertia)
-    law = law or make_law(config, control_rate=rate)
+    law = law or make_law(config)
     reference = reference or make_reference(config.reference)
     wheels = WheelMapping.from_config(config)
     state = initial_state(reference, initial_error.T, initial_velocity_error.T)
@@ -444,7 +408,6 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     if not sensor.noisy and sensor.delay == 0:
         sensor = None
     per_run = sensor is not None and sensor.per_run
-    stateful = getattr(law, 'stateful', False)
     lag = ActuatorLag(lag_s, wheels.geometry.count, runs) if np.any(lag_s > 0.0) else None
     friction = friction_function(wheels, coulomb, defects.coulomb_speed, ARRAY) \
         if np.any(coulomb > 0.0) else None
@@ -457,24 +420,28 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
         limit = wheels.torque_limit
     zero_u = (np.zeros(runs),) * 3
     delay = 0 if sensor is None else sensor.delay
+    step = control_step.control_step
     started = time.perf_counter()
     for k in range(steps):
         ref_sample = reference.sample(k * period)
         if sensor is None:
-            out = law.compute(state, ref_sample, ARRAY)
-            u, errors = out.u, out.errors
+            # The law's period: since its previous sample (none before k = 0).
+            out, tau, applied = step(law, chain, state, ref_sample, period if k else 0.0,
+                                     ARRAY)
+            errors = out.errors
         else:
             measured = sensor.measure(state)
             if per_run:
-                u = _per_run_step(law, stateful, sensor, reference, measured, ref_sample,
-                                  k, period)
+                tau, applied = _per_run_step(law, chain, sensor, reference, measured,
+                                             ref_sample, k, period)
             elif measured is None:
-                u = zero_u
+                tau, applied = chain(zero_u)  # nothing has arrived yet: zero torque
             else:
                 acted_on = ref_sample if delay == 0 else reference.sample((k - delay) * period)
-                u = law.compute(measured, acted_on, ARRAY).u
+                # The law's first sample is the one of period k = delay.
+                _, tau, applied = step(law, chain, measured, acted_on,
+                                       period if k > delay else 0.0, ARRAY)
             errors = tracking_errors(state, ref_sample, ARRAY)[0]
-        tau, applied = chain(u)
         row = k - (steps - kept)
         if row >= 0:
             pos_err[row] = np.hypot(errors[0], errors[1])
@@ -510,4 +477,4 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
 
 
 __all__ = ['simulate', 'simulate_batch', 'SimulationResult', 'BatchResult', 'relay_law_for',
-           'initial_state', 'position_error']
+           'initial_state', 'position_error', 'wheel_chain']

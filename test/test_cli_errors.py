@@ -183,6 +183,9 @@ CASES = [
     ('controller', ['--ros-args', '-p', 'odom_timeout:=1e300'], 'odom_timeout: must be <= 3600'),
     ('controller', ['--ros-args', '-p', 'reference.type:=spiral'], 'must be one of'),
     ('controller', ['--ros-args', '-p', 'bogus:=1'], 'unknown parameter(s) bogus'),
+    ('controller', ['--ros-args', '-p', 'law.control_rate:=500.0'],
+     "law.control_rate: removed: a law runs at its runner's rate, the controller node's "
+     'control_rate online'),
     ('controller', ['--bogus-flag'], 'unknown argument(s) --bogus-flag'),
     ('reference', ['stray', '--ros-args', '-p', 'step:=0.01'], 'unknown argument(s) stray'),
     ('controller', ['--ros-args', '-p', 'gains.v:=1e308'], 'computed with these magnitudes'),

@@ -199,10 +199,10 @@ def test_simulated_law_acts_on_the_state_and_reference_of_d_periods_ago():
                               plant={'measurement_delay': d / rate})
     run = simulate(config, duration=0.1)
     assert np.all(run.u_command[:d] == 0.0) and np.all(np.isnan(run.sliding[:d]))
-    law = make_law(config, control_rate=rate)
+    law = make_law(config)
     reference = make_reference(config.reference)
     for k in (d, d + 1, 20, 49):
-        out = law.compute(tuple(run.state[k - d]), reference.sample((k - d) / rate))
+        out = law.compute(tuple(run.state[k - d]), reference.sample((k - d) / rate), 1.0 / rate)
         assert tuple(run.u_command[k]) == out.u
     # The recorded errors are the true ones, at t_k.
     truth = run.state[:-1, :2] - run.reference[:, :2]
@@ -272,11 +272,12 @@ def _lockstep_drive(config, steps):
                           rate_hz=rate, substep_s=config.simulation.integration_substep,
                           retry_period_ns=10**9, clock_period_ns=0,
                           defects=DefectSettings.from_config(config))
-    law, chain = make_law(config, control_rate=rate), wheel_chain(wheels)
+    law, chain = make_law(config), wheel_chain(wheels)
     publication = plant.poll(0)
     states = []
     while plant.step_index < steps:
-        out = law.compute(publication.state, reference.sample(publication.stamp_ns * 1e-9))
+        out = law.compute(publication.state, reference.sample(publication.stamp_ns * 1e-9),
+                          1.0 / rate)
         step, publication = plant.on_command(chain(out.u)[0], publication.stamp_ns, 0)
         states.append(step.state_before)
     return plant, np.array(states)

@@ -61,17 +61,18 @@ def test_boundary_layer_by_hand():
     # eps = (0.6, 0.6, 0.05): sat(0.3/0.6) = 0.5 -> -10*0.5 = -5; sat(-0.45/0.6) = -0.75 ->
     # -20*(-0.75) = 15; sat(-0.025/0.05) = -0.5 -> -3*(-0.5) = 1.5.
     law = BoundaryLayerLaw(GAINS, kappa=float('nan'), width=(0.6, 0.05))
-    assert law.compute(STATE, REF).u == pytest.approx((-5.0, 15.0, 1.5), abs=1e-12)
+    assert law.compute(STATE, REF, 0.0).u == pytest.approx((-5.0, 15.0, 1.5), abs=1e-12)
     # Outside the layer (eps small) it is relay law (7) bit for bit.
     narrow = BoundaryLayerLaw(GAINS, kappa=float('nan'), width=(1e-3, 1e-3))
-    assert narrow.compute(STATE, REF).u == RelayLaw(GAINS, float('nan')).compute(STATE, REF).u
+    assert narrow.compute(STATE, REF, 0.0).u == \
+        RelayLaw(GAINS, float('nan')).compute(STATE, REF, 0.0).u
 
 
 def test_laws_rotate_the_world_force_into_the_body_frame():
     # psi = psi0 = pi/2 (x3 = 0 again): u1 = cos fx + sin fy = fy, u2 = -sin fx + cos fy = -fx.
     state = STATE[:2] + (math.pi / 2,) + STATE[3:]
     ref = ReferenceSample((0.0, 0.0, math.pi / 2), REF.velocity, REF.acceleration)
-    out = BoundaryLayerLaw(GAINS, float('nan'), (0.6, 0.05)).compute(state, ref)
+    out = BoundaryLayerLaw(GAINS, float('nan'), (0.6, 0.05)).compute(state, ref, 0.0)
     assert out.u == pytest.approx((15.0, 5.0, 1.5), abs=1e-12)
 
 
@@ -81,7 +82,7 @@ def test_feedforward_relay_by_hand():
     # f2 = 20*(-0.5) + 200*0.1 - (-69.9)*0.1 - 7 sign(-0.45) = -10 + 20 + 6.99 + 7 = 23.99
     # u3 = 0.4*0 + 18*0.2 - 1 sign(-0.025) = 3.6 + 1 = 4.6
     law = FeedforwardRelayLaw(GAINS, COEFF, (6.0, 7.0, 1.0))
-    out = law.compute(STATE, REF)
+    out = law.compute(STATE, REF, 0.0)
     assert out.u == pytest.approx((17.01, 23.99, 4.6), abs=1e-12)
     assert out.sliding == pytest.approx((0.3, -0.45, -0.025))
 
@@ -94,28 +95,36 @@ def test_computed_torque_pd_by_hand():
     # f2 = 20*21.5 + 200*0 - (-69.95)*0.3 = 430 + 20.985 = 450.985
     # u3 = 0.4*1 + 18*0.1 = 2.2
     law = ComputedTorquePDLaw(GAINS, COEFF, (100.0, 50.0), (20.0, 10.0))
-    assert law.compute(STATE, REF).u == pytest.approx((-210.0, 450.985, 2.2), abs=1e-12)
+    assert law.compute(STATE, REF, 0.0).u == pytest.approx((-210.0, 450.985, 2.2), abs=1e-12)
 
 
 def test_super_twisting_by_hand_with_duplicates_and_reset():
-    # k1 = (2, 0.5), k2 = (10, 4), dt = 1/100 s. Step 0 (w = 0):
-    # f1 = -2 sqrt(0.3), f2 = +2 sqrt(0.45), u3 = +0.5 sqrt(0.025);
-    # then w = -k2 dt sign z = (-0.1, +0.1, +0.04).
-    law = SuperTwistingLaw(GAINS, (2.0, 0.5), (10.0, 4.0), control_rate=100.0)
+    # k1 = (2, 0.5), k2 = (10, 4), period 1/100 s. Sample 0 (the first after a reset,
+    # period 0, w = 0): f1 = -2 sqrt(0.3), f2 = +2 sqrt(0.45), u3 = +0.5 sqrt(0.025).
+    # Each later sample first integrates over its period with the previous sign of z:
+    # w1 = -k2 * 0.01 * sign z0 = (-0.1, +0.1, +0.04).
+    law = SuperTwistingLaw(GAINS, (2.0, 0.5), (10.0, 4.0))
     first = (-2 * math.sqrt(0.3), 2 * math.sqrt(0.45), 0.5 * math.sqrt(0.025))
-    assert law.compute(STATE, REF).u == pytest.approx(first, abs=1e-15)
-    assert law.w == pytest.approx((-0.1, 0.1, 0.04), abs=1e-15)
-    # The same state object again (a re-answered duplicate): the same step, w unchanged.
-    assert law.compute(STATE, REF).u == pytest.approx(first, abs=1e-15)
-    assert law.w == pytest.approx((-0.1, 0.1, 0.04), abs=1e-15)
-    # A new sample with equal values: the next step, with w1 = (-0.1, 0.1, 0.04).
-    second = law.compute(tuple(list(STATE)), REF)
+    assert law.compute(STATE, REF, 0.0).u == pytest.approx(first, abs=1e-15)
+    assert law.w == (0.0, 0.0, 0.0)
+    # The same sample again (a re-answered duplicate: period 0): the same output.
+    assert law.compute(STATE, REF, 0.0).u == pytest.approx(first, abs=1e-15)
+    assert law.w == (0.0, 0.0, 0.0)
+    # A new sample with equal values 10 ms later: the next step, with w1.
+    second = law.compute(tuple(list(STATE)), REF, 0.01)
     assert second.u == pytest.approx((first[0] - 0.1, first[1] + 0.1, first[2] + 0.04),
                                      abs=1e-15)
+    assert law.w == pytest.approx((-0.1, 0.1, 0.04), abs=1e-15)
+    law.compute(tuple(list(STATE)), REF, 0.01)
     assert law.w == pytest.approx((-0.2, 0.2, 0.08), abs=1e-15)
+    # The period is the runner's: 2 ms integrates k2 * 2 ms = (0.02, 0.02, 0.008).
+    law.compute(tuple(list(STATE)), REF, 0.002)
+    assert law.w == pytest.approx((-0.22, 0.22, 0.088), abs=1e-15)
     law.reset()
     assert law.w == (0.0, 0.0, 0.0)
-    assert law.compute(tuple(list(STATE)), REF).u == pytest.approx(first, abs=1e-15)
+    # After a reset the first sample integrates nothing, whatever period it is given.
+    assert law.compute(tuple(list(STATE)), REF, 0.5).u == pytest.approx(first, abs=1e-15)
+    assert law.w == (0.0, 0.0, 0.0)
 
 
 def test_moreno_osorio_condition_by_hand():
@@ -145,7 +154,7 @@ def test_boundary_layer_band_of_the_defaults():
     # eps = (0.05 m, 0.25 rad), v = 1.05: band eps/v = 0.047619 m, 0.238095 rad. At 1 kHz
     # the smallest stable width is T sigma mu / (2 M_min) = 1e-3 * 172.162 * 3.5 /
     # (2 * 15.4330) = 0.019522 m and 1e-3 * 28.6937 * 2 / (2 * 0.2401087) = 0.119503 rad.
-    band = boundary_layer_band(Config())
+    band = boundary_layer_band(Config(), 1000.0)
     assert band.band == pytest.approx((0.047619, 0.047619, 0.238095), rel=1e-5)
     assert band.min_width == pytest.approx((0.019522, 0.119503), rel=1e-4)
     assert band.width_ok
@@ -159,7 +168,8 @@ def test_boundary_layer_band_of_the_defaults():
     ({'super_twisting_k2': [1.0]}, ['law.super_twisting_k2', '2 values']),
     ({'pd_stiffness': [1.0, 'x']}, ['law.pd_stiffness[1]', 'number']),
     ({'pd_damping': [0.0, 1.0]}, ['law.pd_damping[0]', '> 0']),
-    ({'control_rate': 0.0}, ['law.control_rate', '> 0']),
+    ({'control_rate': 500.0}, ['law.control_rate', 'removed', "controller node's control_rate",
+                               'simulation.control_rate']),
 ])
 def test_law_parameters_are_validated(values, words):
     with pytest.raises(ConfigError) as error:
@@ -237,6 +247,24 @@ def test_super_twisting_tracking_controller_equals_simulator_bit_for_bit():
         assert verdict.reason == 'duplicate' and again.torques == command.torques
 
 
+def test_tracking_controller_at_500_hz_integrates_w_over_2_ms():
+    # The node at control_rate 500 Hz (lockstep): samples stamped 2 ms apart. Errors
+    # x = +0.1 on every axis with zero error rates give z = v x > 0, sign z = +1. The first
+    # sample after the reset integrates nothing; each later one w -= k2 * 2 ms with
+    # k2 = (600, 600, 25): (1.2, 1.2, 0.05) per sample, whatever simulation.control_rate is.
+    config = _st_config().replace(simulation={'control_rate': 1000.0})
+    reference = make_reference(config.reference)
+    ctl = TrackingController(config, odom_timeout_s=0.1)
+    ctl.on_reference(TrajectoryReference.from_reference(reference, 0, 2_000_000, 11),
+                     received_ns=0)
+    for k in range(10):
+        pos, vel, _ = reference.sample(k * 0.002)
+        state = tuple(p + 0.1 for p in pos) + tuple(vel)
+        _, command = ctl.on_sample(OdometrySample(k * 2_000_000, state))
+        assert command.engaged and all(z > 0.0 for z in command.output.sliding)
+        assert ctl.law.w == pytest.approx((-1.2 * k, -1.2 * k, -0.05 * k), rel=1e-12), k
+
+
 def _libm_elementwise(function):
     def apply(values):
         values = np.asarray(values, dtype=float)
@@ -255,10 +283,10 @@ def test_super_twisting_array_path_equals_scalar_path_bit_for_bit(monkeypatch):
     config = _st_config()
     result = simulate(config, duration=1.0)
     reference = make_reference(config.reference)
-    law = make_law(config, control_rate=1000.0)
+    law = make_law(config)
     for k in range(len(result.t)):
         state = tuple(np.full(2, v) for v in result.state[k])
-        out = law.compute(state, reference.sample(k * 1e-3), ARRAY)
+        out = law.compute(state, reference.sample(k * 1e-3), 1e-3 if k else 0.0, ARRAY)
         for i in range(3):
             assert np.all(out.u[i] == result.u_command[k, i]), (k, i)
 
@@ -291,7 +319,8 @@ def test_tracking_controller_resets_the_integrator_on_re_engage():
     fresh = make_law(config)
     expected = WheelMapping.from_config(config)
     tau = expected.saturate(expected.torques(fresh.compute(sample.state,
-                                                           grid.sample(201_000_000)).u))
+                                                           grid.sample(201_000_000),
+                                                           0.0).u))
     assert command.engaged and command.torques == tau
 
 

@@ -51,7 +51,7 @@ def test_law_at_zero_heading_is_minus_sigma_sign_z():
     # Measured heading 0, reference heading -0.05: x3 = 0.05 > 0.
     law = RelayLaw(NEWTON, kappa=float('nan'))
     ref = ReferenceSample((0.0, 0.0, -0.05), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    out = law.compute((0.1, -0.1, 0.0, 0.0, 0.0, 0.0), ref)
+    out = law.compute((0.1, -0.1, 0.0, 0.0, 0.0, 0.0), ref, 0.0)
     assert out.u == pytest.approx((-10.0, 20.0, -3.0))
 
 
@@ -59,7 +59,7 @@ def test_law_at_quarter_turn_by_hand():
     # psi = pi/2 (cos 0, sin 1), z1 > 0, z2 > 0: u1 = -sigma2 = -20, u2 = +sigma1 = 10.
     law = RelayLaw(NEWTON, kappa=float('nan'))
     ref = ReferenceSample((0.0, 0.0, math.pi / 2), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    out = law.compute((0.1, 0.1, math.pi / 2, 0.0, 0.0, 0.0), ref)
+    out = law.compute((0.1, 0.1, math.pi / 2, 0.0, 0.0, 0.0), ref, 0.0)
     assert out.u[:2] == pytest.approx((-20.0, 10.0))
     assert out.u[2] == 0.0  # z3 = 0 exactly: sign(0) = 0
 
@@ -69,7 +69,7 @@ def test_world_force_is_minus_sigma_sign_z_at_any_heading():
     law = RelayLaw(NEWTON, kappa=float('nan'))
     for psi in np.linspace(-3, 3, 13):
         ref = ReferenceSample((0.0, 0.0, psi), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        u = law.compute((-0.2, 0.3, psi, 0.0, 0.0, 0.0), ref).u
+        u = law.compute((-0.2, 0.3, psi, 0.0, 0.0, 0.0), ref, 0.0).u
         fx = math.cos(psi) * u[0] - math.sin(psi) * u[1]
         fy = math.sin(psi) * u[0] + math.cos(psi) * u[1]
         assert (fx, fy) == pytest.approx((10.0, -20.0))
@@ -85,8 +85,8 @@ def test_batch_equals_single_runs():
     law = RelayLaw(NEWTON, kappa=float('nan'))
     rng = np.random.default_rng(3)
     states = rng.normal(size=(6, 5))
-    batch = law.compute(tuple(states), AT_ORIGIN, ARRAY)
+    batch = law.compute(tuple(states), AT_ORIGIN, 0.0, ARRAY)
     for i in range(5):
-        single = law.compute(tuple(states[:, i]), AT_ORIGIN)
+        single = law.compute(tuple(states[:, i]), AT_ORIGIN, 0.0)
         assert np.array(batch.u)[:, i] == pytest.approx(single.u)
         assert np.array(batch.sliding)[:, i] == pytest.approx(single.sliding)

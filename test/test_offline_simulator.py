@@ -24,7 +24,7 @@ from omni_msgs_config.references import make_reference
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
 from omni_sim_plant.offline_simulator import (initial_state, relay_law_for, simulate,
-                                              simulate_batch, wheel_chain)
+                                              simulate_batch)
 
 CONFIG = Config()
 
@@ -49,7 +49,7 @@ def test_step_order_sample_law_torques_saturate_forces_integrate():
     substeps = substeps_for(period, config.simulation.integration_substep)
     for k in range(len(result.t)):
         state = tuple(result.state[k])
-        out = law.compute(state, reference.sample(k * period))
+        out = law.compute(state, reference.sample(k * period), period)
         tau = wheels.saturate(wheels.torques(out.u))
         applied = wheels.generalized_forces(tau)
         assert tuple(result.u_command[k]) == out.u
@@ -58,16 +58,6 @@ def test_step_order_sample_law_torques_saturate_forces_integrate():
         assert tuple(result.state[k + 1]) == integrate_zoh(model, state, applied, period,
                                                            substeps)
     assert result.saturation_share > 0.0
-
-
-def test_wheel_chain_matches_the_generic_mapping_bit_for_bit():
-    wheels = WheelMapping.from_config(CONFIG.replace(wheels={'torque_limit': 10.0}))
-    chain = wheel_chain(wheels)
-    rng = np.random.default_rng(2)
-    for u in rng.uniform(-300.0, 300.0, (500, 3)):
-        u = tuple(u.tolist())
-        tau = wheels.saturate(wheels.torques(u))
-        assert chain(u) == (tau, wheels.generalized_forces(tau))
 
 
 def test_saturation_clips_every_wheel_and_changes_u():

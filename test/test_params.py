@@ -14,13 +14,15 @@
 
 """Tests of omni_msgs_config.params: validation, YAML round trip, derived coefficients."""
 
+import dataclasses
 import math
 
 import pytest
 
-from omni_msgs_config.params import (Config, ConfigError, flatten, load_config, model_coefficients,
-                                     RelayGains, RobotParameters, save_config, SECTIONS,
-                                     SimulationSettings, unflatten, WheelGeometry)
+from omni_msgs_config.params import (Config, ConfigError, flatten, LawSettings, load_config,
+                                     model_coefficients, RelayGains, RobotParameters,
+                                     save_config, SECTIONS, SimulationSettings, unflatten,
+                                     WheelGeometry)
 
 
 def test_derived_coefficients_match_hand_calculation():
@@ -123,6 +125,21 @@ def test_unknown_keys_and_sections_are_refused(tmp_path):
         load_config(bad)
     with pytest.raises(ConfigError, match='cannot read config'):
         load_config(tmp_path / 'missing.yaml')
+
+
+def test_an_old_config_with_law_control_rate_is_one_line_naming_the_rates(tmp_path):
+    # law.control_rate is gone: the law runs at its runner's rate.
+    old = tmp_path / 'old.yaml'
+    old.write_text('law:\n  name: super_twisting\n  control_rate: 500.0\n')
+    with pytest.raises(ConfigError) as error:
+        load_config(old)
+    message = str(error.value)
+    assert '\n' not in message and 'old.yaml: law.control_rate: removed' in message
+    assert "controller node's control_rate" in message and 'simulation.control_rate' in message
+    assert 'control_rate' not in {f.name for f in dataclasses.fields(LawSettings)}
+    # simulation.control_rate stays, as the offline runs' rate only.
+    description = dataclasses.fields(SimulationSettings)[0].metadata['description']
+    assert 'offline runs only' in description
 
 
 def test_flatten_names_every_parameter_once():

@@ -274,13 +274,14 @@ def test_lockstep_core_with_the_mujoco_engine_and_defects_is_simulate_bit_for_bi
                           defects=DefectSettings.from_config(config),
                           engine=MujocoPlant(config))
     # Scalar arithmetic (math, not numpy) as simulate's loop, so the bits can agree.
-    control, chain = make_law(config, control_rate=rate), wheel_chain(wheels, SCALAR)
+    control, chain = make_law(config), wheel_chain(wheels, SCALAR)
     publication = plant.poll(0)
     states, torques = [], []
     while plant.step_index < steps:
         # The reference at simulate's t = k * period (k of the sample's stamp).
         k = round(publication.stamp_ns * rate * 1e-9)
-        out = control.compute(publication.state, reference.sample(k * (1.0 / rate)), SCALAR)
+        out = control.compute(publication.state, reference.sample(k * (1.0 / rate)),
+                              1.0 / rate, SCALAR)
         step, publication = plant.on_command(chain(out.u)[0], publication.stamp_ns, 0)
         states.append(step.state_before)
         torques.append(step.torques)

@@ -52,7 +52,7 @@ def test_engaged_torques_equal_the_simulator_step():
     assert ctl.on_odometry(OdometrySample(20 * MS, STATE))
     command = ctl.command(20 * MS)
     law, wheels = relay_law_for(CONFIG), WheelMapping.from_config(CONFIG)
-    out = law.compute(STATE, CIRCLE.sample(0.02))  # 20 ms is a grid node: exact sample
+    out = law.compute(STATE, CIRCLE.sample(0.02), 0.0)  # 20 ms is a grid node: exact sample
     expected = wheels.saturate(wheels.torques(out.u))
     assert command.engaged and command.reason == 'engaged'
     assert command.torques == expected and command.stamp_ns == 20 * MS
@@ -235,7 +235,7 @@ class RaisingLaw:
     def __init__(self, error):
         self.error = error
 
-    def compute(self, state, reference, ops=None):
+    def compute(self, state, reference, period_s, ops=None):
         raise self.error
 
 
@@ -253,8 +253,8 @@ def test_a_non_finite_law_output_gives_zero_torques():
     class NanLaw:
         name = 'nan'
 
-        def compute(self, state, reference, ops=None):
-            out = relay_law_for(CONFIG).compute(state, reference)
+        def compute(self, state, reference, period_s, ops=None):
+            out = relay_law_for(CONFIG).compute(state, reference, period_s)
             return out._replace(u=(math.nan, 0.0, 0.0))
 
     ctl = TrackingController(CONFIG, NanLaw(), odom_timeout_s=0.01)

@@ -146,6 +146,11 @@ class NodeParameters:
         known = set(self._fields) | {CONFIG_FILE}
         unknown = sorted(n for n in overrides if n not in known and n not in _FOREIGN
                          and not n.startswith(_FOREIGN_PREFIXES))
+        for name in unknown:
+            section, _, key = name.partition('.')
+            if section in self.sections and key in SECTIONS[section].RETIRED:
+                # A key the schema retired: say what replaced it, not just "unknown".
+                raise ConfigError(f'parameter {name}: {SECTIONS[section].RETIRED[key]}')
         if unknown:
             raise ConfigError(f'unknown parameter(s) {", ".join(unknown)} for node '
                               f'{node.get_name()}; known: {", ".join(sorted(known))}')

@@ -268,7 +268,7 @@ def config_of(bag, config_path=None, *, default_fallback: bool = False, warn=Non
     """
     import yaml
 
-    from omni_msgs_config.params import Config, ConfigError
+    from omni_msgs_config.params import Config, ConfigError, drop_retired
     if config_path is not None:
         return load_config_file(config_path)
     text = bag.run.get('config_yaml')
@@ -280,7 +280,8 @@ def config_of(bag, config_path=None, *, default_fallback: bool = False, warn=Non
                  'config (pass --config to choose one)')
         return Config()
     try:
-        return Config.from_mapping(yaml.safe_load(text))
+        # Recorded before a key was retired (law.control_rate): read the rest.
+        return Config.from_mapping(drop_retired(yaml.safe_load(text))[0])
     except (ConfigError, yaml.YAMLError, TypeError, AttributeError) as error:
         raise BagError(f'{bag.path}: config in the bag metadata is invalid: '
                        f'{one_line(error)}') from None

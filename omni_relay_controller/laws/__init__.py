@@ -12,11 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The control laws, peers behind one interface (:class:`relay_law.ControlLaw`).
+"""The control laws, peers behind one interface (:class:`.interface.ControlLaw`).
 
 ``law.name`` of the config picks one; :func:`make_law` builds it. Every law takes the
 state (xi, eta, psi, xi', eta', psi') and a reference sample and returns a
-:class:`relay_law.ControlOutput` (body u, errors (4), their rates, z of (13)), on floats
+:class:`.interface.ControlOutput` (body u, errors (4), their rates, z of (13)), on floats
 (``SCALAR``) or on a batch of numpy arrays (``ARRAY``) with the same bits:
 
 * ``relay``: law (7) (:mod:`omni_relay_controller.laws.relay`, the default);
@@ -24,7 +24,8 @@ state (xi, eta, psi, xi', eta', psi') and a reference sample and returns a
 * ``feedforward_relay``: nominal inverse dynamics along the reference plus a relay
   (:mod:`.feedforward_relay`, condition in :mod:`omni_relay_controller.theorem1.feedforward`);
 * ``super_twisting``: -k1 |z|^(1/2) sign z + w, w' = -k2 sign z (:mod:`.super_twisting`,
-  the only law with state: it has ``reset()`` and ``stateful = True``);
+  the only law with state: it has ``reset()`` and ``stateful = True``, and integrates w
+  over the ``period_s`` its runner passes);
 * ``computed_torque_pd``: nominal computed torque with PD (:mod:`.computed_torque_pd`).
 
 The equations are in each module's docstring and in docs/laws.md.
@@ -44,17 +45,17 @@ from omni_relay_controller.laws.super_twisting import (check_super_twisting, mor
                                                        SuperTwistingReport)
 
 
-def _relay(config: Config, control_rate):
+def _relay(config: Config):
     return RelayLaw(config.gains, config.coefficients.kappa)
 
 
-#: law.name -> builder(config, control_rate); the keys are params.LAW_NAMES.
+#: law.name -> builder(config); the keys are params.LAW_NAMES.
 LAWS = {
     'relay': _relay,
-    'boundary_layer': lambda config, rate: BoundaryLayerLaw.from_config(config),
-    'feedforward_relay': lambda config, rate: FeedforwardRelayLaw.from_config(config),
-    'super_twisting': lambda config, rate: SuperTwistingLaw.from_config(config, rate),
-    'computed_torque_pd': lambda config, rate: ComputedTorquePDLaw.from_config(config),
+    'boundary_layer': BoundaryLayerLaw.from_config,
+    'feedforward_relay': FeedforwardRelayLaw.from_config,
+    'super_twisting': SuperTwistingLaw.from_config,
+    'computed_torque_pd': ComputedTorquePDLaw.from_config,
 }
 assert tuple(LAWS) == LAW_NAMES
 
@@ -62,18 +63,16 @@ assert tuple(LAWS) == LAW_NAMES
 STATEFUL_LAWS = ('super_twisting',)
 
 
-def make_law(config: Config, name: str | None = None, *,
-             control_rate: float | None = None) -> ControlLaw:
+def make_law(config: Config, name: str | None = None) -> ControlLaw:
     """Build the law ``name`` (default ``config.law.name``) with the config's parameters.
 
-    ``control_rate`` (Hz) is the rate the law is run at; a stateful law integrates with
-    dt = 1/control_rate (default ``config.law.control_rate``). An unknown name raises
-    ValueError naming ``law.name`` and the choices.
+    A law has no rate: whoever runs it passes the period to ``compute`` (the ControlLaw
+    interface). An unknown name raises ValueError naming ``law.name`` and the choices.
     """
     name = config.law.name if name is None else name
     if name not in LAWS:
         raise ValueError(f'law.name: must be one of {", ".join(LAW_NAMES)}, got {name!r}')
-    return LAWS[name](config, control_rate)
+    return LAWS[name](config)
 
 
 def is_stateful(law) -> bool:

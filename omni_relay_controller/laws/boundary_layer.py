@@ -39,13 +39,24 @@ stay stable: :func:`boundary_layer_band` reports both (docs/laws.md).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller import theorem1
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.conditions import (ConditionFailure, ConditionReport,
+                                                   THEOREM1_NEEDS)
 from omni_relay_controller.laws.interface import (sigma_generalized, sliding_variables,
                                                   tracking_errors)
+
+
+BOUNDARY_LAYER_CONDITION = ('boundary-layer band: Theorem 1 ((8)-(10), v > 1, dm0 < m, '
+                            'dI0 < I) brings z into the layer, then |x_i| <= eps_i / v; '
+                            'sampled at period T, eps > T sigma mu / (2 M_min)')
+BOUNDARY_LAYER_REFERENCE = ('omni_relay_controller/laws/boundary_layer.py (module doc); '
+                            'docs/paper/laws.md')
 
 
 class BoundaryLayerLaw:
@@ -64,14 +75,42 @@ class BoundaryLayerLaw:
         """Build the law from the config's gains and ``law.boundary_layer_width``."""
         return cls(config.gains, config.coefficients.kappa, config.law.boundary_layer_width)
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR):
-        """World force -sigma sat(z/eps), rotated into the body frame at psi = state[2]."""
+    def compute(self, state, reference: ReferenceSample, period_s, ops=SCALAR):
+        """World force -sigma sat(z/eps), rotated into the body frame at psi = state[2].
+
+        Stateless: ``period_s`` (the ControlLaw interface) is not used.
+        """
         ops = exact_ops(ops)
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
         (s1, s2, s3), (e1, e2, e3), clip = self.sigma, self.eps, ops.clip
         return body_output(-s1 * clip(z[0] / e1, -1.0, 1.0), -s2 * clip(z[1] / e2, -1.0, 1.0),
                            -s3 * clip(z[2] / e3, -1.0, 1.0), state[2], errors, rates, z, ops)
+
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """Theorem 1 (z reaches the layer) and a layer wide enough for the sampled loop.
+
+        (8)-(10) with v > 1, dm0 < m, dI0 < I for the gains' sigma bring z into the layer
+        (then |x_i| <= eps_i / v, :func:`boundary_layer_band`), and at ``control_rate_hz``
+        each width must exceed T sigma mu / (2 M_min) (the module doc).
+        """
+        theorem = theorem1.evaluate(config)
+        band = boundary_layer_band(config, control_rate_hz)
+        eps = config.law.boundary_layer_width
+        failed = list(theorem.failed)
+        for i, (name, unit, mass) in enumerate((('eps_t', 'm', 'm - dm0'),
+                                                ('eps_r', 'rad', 'I - dI0'))):
+            if not eps[i] > band.min_width[i]:
+                failed.append(ConditionFailure(
+                    f'law.boundary_layer_width[{i}]', eps[i], '>', band.min_width[i], unit,
+                    f'{name} = {eps[i]:g} {unit} is not above the {band.min_width[i]:.4g} '
+                    f'{unit} the layer needs at {control_rate_hz:g} Hz '
+                    f'(T sigma mu / (2 ({mass})))'))
+        return ConditionReport(
+            self.name, BOUNDARY_LAYER_CONDITION, BOUNDARY_LAYER_REFERENCE,
+            theorem.satisfied and band.width_ok, tuple(failed),
+            THEOREM1_NEEDS + ('law.boundary_layer_width',), control_rate_hz,
+            (('theorem1', theorem), ('boundary_layer', band)))
 
 
 @dataclass(frozen=True)
@@ -91,9 +130,11 @@ class BoundaryLayerBand:
     width_ok: bool
 
 
-def boundary_layer_band(config: Config, control_rate: float | None = None
-                        ) -> BoundaryLayerBand:
-    """Band eps/v and the smallest stable width at ``control_rate`` (default law.control_rate).
+def boundary_layer_band(config: Config, control_rate: float) -> BoundaryLayerBand:
+    """Band eps/v and the smallest stable width when run at ``control_rate`` (Hz).
+
+    The rate is the runner's, passed by the caller: the controller node's
+    ``control_rate`` online, ``simulation.control_rate`` offline (a law has no rate).
 
     The stability limit is the one of the linear loop inside the layer,
     M x'' = -(sigma/eps)(v x + mu x') sampled with zero-order hold: its velocity gain per
@@ -104,7 +145,9 @@ def boundary_layer_band(config: Config, control_rate: float | None = None
     eps_t, eps_r = config.law.boundary_layer_width
     v, mu1, mu2 = gains.v, gains.mu_translation, gains.mu_rotation
     sigma = sigma_generalized(gains, coeff.kappa)
-    period = 1.0 / (config.law.control_rate if control_rate is None else control_rate)
+    if not (math.isfinite(control_rate) and control_rate > 0.0):
+        raise ValueError(f'control_rate must be finite and > 0 Hz, got {control_rate}')
+    period = 1.0 / control_rate
     min_width = (period * max(sigma[0], sigma[1]) * mu1
                  / (2.0 * (coeff.mass - unc.delta_mass_bound)),
                  period * sigma[2] * mu2 / (2.0 * (coeff.inertia - unc.delta_inertia_bound)))

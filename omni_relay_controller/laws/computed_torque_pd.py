@@ -34,7 +34,14 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.conditions import ConditionFailure, ConditionReport
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
+
+
+COMPUTED_TORQUE_CONDITION = ('none (nominal model only): with dm = dI = 0 the errors obey '
+                             "x'' + Kd x' + Kp x = 0, stable for Kp, Kd > 0; no condition "
+                             'covers dm, dI != 0')
+COMPUTED_TORQUE_REFERENCE = 'omni_relay_controller/laws/computed_torque_pd.py (module doc)'
 
 
 class ComputedTorquePDLaw:
@@ -56,8 +63,11 @@ class ComputedTorquePDLaw:
         return cls(config.gains, config.coefficients, config.law.pd_stiffness,
                    config.law.pd_damping)
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR):
-        """Return the computed torque at one sample; ``state[2]`` is the measured heading."""
+    def compute(self, state, reference: ReferenceSample, period_s, ops=SCALAR):
+        """Return the computed torque at one sample; ``state[2]`` is the measured heading.
+
+        Stateless: ``period_s`` (the ControlLaw interface) is not used.
+        """
         ops = exact_ops(ops)
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
@@ -73,3 +83,22 @@ class ComputedTorquePDLaw:
                            c.mass * a2 + c.h * eta_dot - coupling * xi_dot,
                            c.inertia * a3 + c.h_rotation * psi_dot,
                            state[2], errors, rates, z, ops)
+
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """Nominal model only: Kp, Kd > 0 make x'' + Kd x' + Kp x = 0 decay when dm = dI = 0.
+
+        No condition covers dm, dI != 0 (the module doc): the report says so in its
+        name and holds when every Kp, Kd is > 0 (``law.pd_stiffness``, ``law.pd_damping``).
+        """
+        law, failed = config.law, []
+        for key, gains, unit in (('law.pd_stiffness', law.pd_stiffness, '1/s^2'),
+                                 ('law.pd_damping', law.pd_damping, '1/s')):
+            for i, gain in enumerate(gains):
+                if not gain > 0.0:
+                    failed.append(ConditionFailure(
+                        f'{key}[{i}]', gain, '>', 0.0, unit,
+                        f'{key}[{i}] = {gain:g} {unit}: the nominal error dynamics '
+                        f'x\'\' + Kd x\' + Kp x = 0 need Kp, Kd > 0'))
+        return ConditionReport(
+            self.name, COMPUTED_TORQUE_CONDITION, COMPUTED_TORQUE_REFERENCE, not failed,
+            tuple(failed), ('law.pd_stiffness', 'law.pd_damping'), None, ())

@@ -36,8 +36,16 @@ from __future__ import annotations
 from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller import theorem1
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.conditions import ConditionReport, THEOREM1_NEEDS
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
+
+
+FEEDFORWARD_CONDITION = ('(8ff)-(10ff): (8)-(10) with the residual loads dm0 xi2max, '
+                         'dm0 eta2max, dI0 psi2max for law.feedforward_sigma; v > 1, '
+                         'dm0 < m, dI0 < I')
+FEEDFORWARD_REFERENCE = 'omni_relay_controller/theorem1/feedforward.py (derived from Theorem 1)'
 
 
 class FeedforwardRelayLaw:
@@ -55,8 +63,11 @@ class FeedforwardRelayLaw:
         """Build the law from the config's gains, model (2) and ``law.feedforward_sigma``."""
         return cls(config.gains, config.coefficients, config.law.feedforward_sigma)
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR):
-        """Feed-forward plus relay at one sample; ``state[2]`` is the measured heading."""
+    def compute(self, state, reference: ReferenceSample, period_s, ops=SCALAR):
+        """Feed-forward plus relay at one sample; ``state[2]`` is the measured heading.
+
+        Stateless: ``period_s`` (the ControlLaw interface) is not used.
+        """
         ops = exact_ops(ops)
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
@@ -69,3 +80,15 @@ class FeedforwardRelayLaw:
                            c.mass * ay + c.h * vy - coupling * vx - s2 * sign(z[1]),
                            c.inertia * apsi + c.h_rotation * vpsi - s3 * sign(z[2]),
                            state[2], errors, rates, z, ops)
+
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """(8ff)-(10ff) for ``law.feedforward_sigma``, v > 1, dm0 < m, dI0 < I.
+
+        :mod:`omni_relay_controller.theorem1.feedforward`; continuous time, so
+        ``control_rate_hz`` is not used.
+        """
+        report = theorem1.evaluate_feedforward(config)
+        return ConditionReport(
+            self.name, FEEDFORWARD_CONDITION, FEEDFORWARD_REFERENCE, report.satisfied,
+            report.failed, THEOREM1_NEEDS + ('law.feedforward_sigma',), None,
+            (('feedforward', report),))

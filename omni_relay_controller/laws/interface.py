@@ -25,8 +25,12 @@ from __future__ import annotations
 from typing import NamedTuple, Protocol
 
 from omni_msgs_config.numerics import SCALAR
-from omni_msgs_config.params import RelayGains
+from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller.laws.conditions import ConditionReport
+# Re-exported: every law imports them from here; they live below theorem1 (sliding_surface).
+from omni_relay_controller.sliding_surface import (sigma_generalized,  # noqa: F401
+                                                   sliding_variables)  # noqa: F401
 
 
 class ControlOutput(NamedTuple):
@@ -46,24 +50,29 @@ class ControlLaw(Protocol):
 
     ``state`` is (xi, eta, psi, xi', eta', psi') in the odom frame; ``ops`` is
     :data:`omni_msgs_config.numerics.SCALAR` for one robot or ``ARRAY`` for a batch.
+
+    ``period_s`` is given by whoever runs the law, as ros2_controllers pass ``period`` to
+    ``update()``: the time in seconds since the sample the law used last, 0.0 on the
+    first sample after a reset (and for a sample answered again). The controller takes
+    it from the samples' stamps, the offline loops from ``simulation.control_rate``; a
+    law has no rate of its own. Stateless laws ignore it; a law with state integrates
+    over it (``laws.super_twisting``).
     """
 
     name: str
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR) -> ControlOutput:
-        """Generalized forces for one sample."""
+    def compute(self, state, reference: ReferenceSample, period_s,
+                ops=SCALAR) -> ControlOutput:
+        """Generalized forces for one sample, ``period_s`` after the previous one."""
 
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """Report the law's own stability condition for ``config`` run at ``control_rate_hz``.
 
-def sigma_generalized(gains: RelayGains, kappa: float) -> tuple:
-    """Relay amplitudes in N, N, N*m, converting a volt reading by kappa = n k2 / (R Ra).
-
-    docs/reading.md, "Gains": with sigma read as motor volts, sigma_force = kappa * sigma.
-    The paper's printed units (sigma2 in N*m, sigma3 in N) are garbled themselves; the
-    volt reading applies kappa to all three numbers, the yaw one included.
-    """
-    if gains.sigma_unit == 'newton':
-        return tuple(gains.sigma)
-    return tuple(kappa * s for s in gains.sigma)
+        Structured (:mod:`omni_relay_controller.laws.conditions`): the condition's name and
+        reference, whether it holds, each broken inequality's quantity, value, bound and
+        unit. The rate is the runner's (the node's ``control_rate``, offline
+        ``simulation.control_rate``); a continuous-time condition ignores it.
+        """
 
 
 def tracking_errors(state, reference: ReferenceSample, ops=SCALAR):
@@ -72,10 +81,3 @@ def tracking_errors(state, reference: ReferenceSample, ops=SCALAR):
     xi, eta, psi, xi_dot, eta_dot, psi_dot = state
     return ((xi - p0x, eta - p0y, ops.wrap(psi - p0psi)),
             (xi_dot - v0x, eta_dot - v0y, psi_dot - v0psi))
-
-
-def sliding_variables(errors, rates, gains: RelayGains):
-    """Sliding variables (13): z1 = v x1 + mu1 x1', z2 = v x2 + mu1 x2', z3 = v x3 + mu2 x3'."""
-    v, mu1, mu2 = gains.v, gains.mu_translation, gains.mu_rotation
-    return (v * errors[0] + mu1 * rates[0], v * errors[1] + mu1 * rates[1],
-            v * errors[2] + mu2 * rates[2])

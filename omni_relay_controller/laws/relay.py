@@ -30,8 +30,9 @@ frame, which is what the right-hand sides of (2) rotate back.
 from __future__ import annotations
 
 from omni_msgs_config.numerics import SCALAR
-from omni_msgs_config.params import RelayGains
+from omni_msgs_config.params import Config, RelayGains
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller.laws.conditions import ConditionReport, theorem1_condition
 from omni_relay_controller.laws.interface import (_new_output, ControlOutput, sigma_generalized,
                                                   sliding_variables, tracking_errors)
 
@@ -45,8 +46,12 @@ class RelayLaw:
         self.gains = gains
         self.sigma = sigma_generalized(gains, kappa)
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR) -> ControlOutput:
-        """Relay law (7) at one sample; ``state[2]`` is the measured heading psi0 + x3."""
+    def compute(self, state, reference: ReferenceSample, period_s,
+                ops=SCALAR) -> ControlOutput:
+        """Relay law (7) at one sample; ``state[2]`` is the measured heading psi0 + x3.
+
+        Stateless: ``period_s`` (the ControlLaw interface) is not used.
+        """
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
         s1, s2, s3 = self.sigma
@@ -58,3 +63,10 @@ class RelayLaw:
         # tuple.__new__ skips the NamedTuple's Python-level constructor (hot path).
         return _new_output(ControlOutput, ((c * fx + s * fy, -s * fx + c * fy,
                                             -s3 * sign(z[2])), errors, rates, z))
+
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """Theorem 1 for the config's gains: v > 1, dm0 < m, dI0 < I and (8)-(10).
+
+        A continuous-time condition: ``control_rate_hz`` is not used.
+        """
+        return theorem1_condition(self.name, config)

@@ -20,16 +20,23 @@ Per axis, in the world frame (k1, k2 of translation for z1, z2, of rotation for 
 
 (f1, f2) rotated into the body frame as in (7) and u3 = f3.
 
-**Discrete time.** At sample k the output uses w_k and then w_{k+1} = w_k - k2 dt
-sign(z_k) (explicit Euler), with dt = 1 / ``law.control_rate`` (a configured rate, not a
-clock or a stamp difference, so the output is a function of the sample sequence alone and
-a replay is bit-identical; the offline simulator passes its own rate). A call with the
-*same state object* as the previous call (the tracking controller re-answering a duplicate
-odometry sample) recomputes that step from w_k instead of taking another one, so a
-re-sent sample does not integrate twice. :meth:`SuperTwistingLaw.reset` sets w = 0; the
-tracking controller calls it when it engages after zero commands (no reference, stale or
+**Discrete time.** The law has no rate of its own: whoever runs it passes ``period_s``,
+the time since the sample it used last (the ControlLaw interface; the controller takes it
+from the samples' stamps, the offline loops from ``simulation.control_rate``). At sample k,
+with z_{k-1} the sliding variable of the previous sample,
+
+    w_k = w_{k-1} - k2 sign(z_{k-1}) period_s        (explicit Euler over the actual period)
+
+and the output uses w_k. After :meth:`SuperTwistingLaw.reset` (w = 0, no previous
+sample) the first sample integrates nothing, and a sample answered again (the tracking
+controller re-answering a duplicate odometry sample, period_s = 0) gives the same output
+without integrating twice. The output is a function of the samples and their periods
+alone, so a replay of the same stamps is bit-identical; with period_s = 1/rate it is the
+earlier fixed-step integrator w_{k+1} = w_k - k2 dt sign z_k bit for bit. The tracking
+controller resets the law when it engages after zero commands (no reference, stale or
 missing odometry, an error). The same code runs on floats (SCALAR) and numpy arrays
-(ARRAY, one w per run of a batch) with the same operations, so both give the same bits.
+(ARRAY, one w per run of a batch; period_s a float or one per run) with the same
+operations, so both give the same bits.
 
 **Gain condition** (:func:`check_super_twisting`). Along model (2) with the law above,
 z_i' = b_i (f_i + Delta_i), b_i = mu/M (mu1/(m + dm) or mu2/(I + dI), constant but
@@ -62,61 +69,80 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.conditions import (ConditionFailure, ConditionReport,
+                                                   THEOREM1_NEEDS)
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 
 
+SUPER_TWISTING_CONDITION = ('Moreno-Osorio k2 bound per axis: k2 > 3 L + 2 L^2 / (b_min k1^2), '
+                            'L >= |Delta_i\'| on z = 0 in region (12) (local)')
+SUPER_TWISTING_REFERENCE = ('J. A. Moreno and M. Osorio, IEEE Trans. Automatic Control '
+                            '57(4), 1035-1040, 2012; laws/super_twisting.py')
+#: (12), the reference bounds, the model and b_min = mu/(m + dm0) read gains and theorem.
+SUPER_TWISTING_NEEDS = THEOREM1_NEEDS + ('law.super_twisting_k1', 'law.super_twisting_k2')
+
+
 class SuperTwistingLaw:
-    """Super-twisting on (13) with an Euler-integrated w; see the module doc."""
+    """Super-twisting on (13) with w integrated over the given periods; see the module doc."""
 
     name = 'super_twisting'
     stateful = True
 
-    def __init__(self, gains, k1, k2, control_rate: float):
-        if not (math.isfinite(control_rate) and control_rate > 0.0):
-            raise ValueError(f'control_rate must be finite and > 0 Hz, got {control_rate}')
+    def __init__(self, gains, k1, k2):
         self.gains = gains
         self.k1 = (float(k1[0]), float(k1[0]), float(k1[1]))
         self.k2 = (float(k2[0]), float(k2[0]), float(k2[1]))
-        self.dt = 1.0 / float(control_rate)
-        self.k2_dt = tuple(k * self.dt for k in self.k2)
         self.reset()
 
     @classmethod
-    def from_config(cls, config: Config, control_rate: float | None = None
-                    ) -> 'SuperTwistingLaw':
-        """Build the law from the config's gains and ``law.super_twisting_k1/k2``.
-
-        ``control_rate`` (Hz) overrides ``law.control_rate`` (the simulator passes its own).
-        """
+    def from_config(cls, config: Config) -> 'SuperTwistingLaw':
+        """Build the law from the config's gains and ``law.super_twisting_k1/k2``."""
         law = config.law
-        return cls(config.gains, law.super_twisting_k1, law.super_twisting_k2,
-                   law.control_rate if control_rate is None else control_rate)
+        return cls(config.gains, law.super_twisting_k1, law.super_twisting_k2)
 
     def reset(self):
-        """Forget the integrator: w = 0 (a re-engage after zero commands)."""
+        """Forget the integrator: w = 0 and no previous sample (a re-engage after zeros)."""
         self.w = (0.0, 0.0, 0.0)
-        self._w_before = self.w
-        self._last_state = None
+        # sign(z_{k-1}); zero without a previous sample, so the first step adds nothing.
+        self._sign_before = (0.0, 0.0, 0.0)
 
-    def compute(self, state, reference: ReferenceSample, ops=SCALAR):
-        """Output with w_k, then w_{k+1} = w_k - k2 dt sign z_k (see the module doc)."""
-        if state is self._last_state:
-            w = self._w_before      # the same sample again: redo its step
-        else:
-            w = self.w
-            self._w_before, self._last_state = w, state
+    def compute(self, state, reference: ReferenceSample, period_s, ops=SCALAR):
+        """w_k = w_{k-1} - k2 sign(z_{k-1}) period_s, then the output with w_k (module doc)."""
         ops = exact_ops(ops)
         errors, rates = tracking_errors(state, reference, ops)
         z = sliding_variables(errors, rates, self.gains)
         sqrt = ops.sqrt
         sign = ops.sign
+        (g1, g2, g3), (w1, w2, w3), (p1, p2, p3) = self.k2, self.w, self._sign_before
+        w1 = w1 - g1 * period_s * p1
+        w2 = w2 - g2 * period_s * p2
+        w3 = w3 - g3 * period_s * p3
         s = (sign(z[0]), sign(z[1]), sign(z[2]))
-        (k1, k2, k3), (w1, w2, w3), (d1, d2, d3) = self.k1, w, self.k2_dt
+        k1, k2, k3 = self.k1
         out = body_output(-k1 * sqrt(abs(z[0])) * s[0] + w1,
                           -k2 * sqrt(abs(z[1])) * s[1] + w2,
                           -k3 * sqrt(abs(z[2])) * s[2] + w3, state[2], errors, rates, z, ops)
-        self.w = (w1 - d1 * s[0], w2 - d2 * s[1], w3 - d3 * s[2])
+        self.w, self._sign_before = (w1, w2, w3), s
         return out
+
+    def condition(self, config: Config, control_rate_hz: float) -> ConditionReport:
+        """Moreno and Osorio's k2 bound per axis, :func:`check_super_twisting`.
+
+        Continuous time and local (on z = 0 in region (12)): ``control_rate_hz`` is not used.
+        """
+        report = check_super_twisting(config)
+        failed = []
+        for i, (axis, unit) in enumerate((('z1', 'N/s'), ('z2', 'N/s'), ('z3', 'N*m/s'))):
+            if not report.k2[i] > report.k2_min[i]:
+                failed.append(ConditionFailure(
+                    f'law.super_twisting_k2[{i // 2}]', report.k2[i], '>',
+                    report.k2_min[i], unit,
+                    f'{axis}: k2 = {report.k2[i]:g} {unit} is not above k2_min = 3 L + '
+                    f'2 L^2 / (b_min k1^2) = {report.k2_min[i]:.4g} {unit} '
+                    f'(L = {report.rate_bound[i]:.4g} {unit}, k1 = {report.k1[i]:g})'))
+        return ConditionReport(
+            self.name, SUPER_TWISTING_CONDITION, SUPER_TWISTING_REFERENCE, report.satisfied,
+            tuple(failed), SUPER_TWISTING_NEEDS, None, (('super_twisting', report),))
 
 
 def moreno_osorio_k2_min(k1: float, delta1: float, delta2: float) -> float:
