@@ -76,7 +76,7 @@ from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_perio
                                             realtime_priority_spec)
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import cdr, conversions, qos
 from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.wheels import WheelMapping
@@ -93,6 +93,8 @@ PLANT_SECTIONS = ('robot', 'wheels', 'plant', 'simulation', 'reference')
 #: The plant's defects (omni_sim_plant.defects): fixed for a run, like the rate.
 DEFECTS = ('odometry_noise', 'measurement_delay', 'actuator_lag', 'coulomb_friction',
            'coulomb_speed')
+#: Cause of a rejected wheel command whose bytes are not a JointState.
+UNDECODABLE = 'undecodable'
 #: The plant's physics: chosen at start (the MuJoCo model is compiled once).
 ENGINE_FIELDS = ('engine', 'wheel_model', 'floor_friction', 'physics_step')
 
@@ -191,6 +193,11 @@ class PlantNode(Node):
         # Noise, delay, actuator lag and friction: the simulator's models (defects.py).
         defects = DefectSettings.from_config(config)
         self._covariance = odometry_covariance(defects.noise) if defects.noisy else None
+        # Odometry goes out as pre-serialized CDR (omni_msgs_config.ros.cdr): laid out once
+        # with the frames and the covariance, each step writes the stamp and the state.
+        self._odometry_cdr = cdr.OdometryEncoder(contract.ODOM_FRAME, contract.BASE_FRAME,
+                                                 *(self._covariance or ()))
+        self._clock_cdr = cdr.ClockEncoder()
         self.engine, self._mjcf_spec = self._make_engine(config, defects)
         if self.lockstep:
             self.core = LockstepPlant(
@@ -214,8 +221,10 @@ class PlantNode(Node):
                                                qos.CLOCK_QOS) if self.lockstep else None
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                               qos.MONITOR_QOS)
+        # Raw: the efforts and the stamp are read from the bytes (cdr.cdr_joint_state),
+        # not through rclpy's message conversion.
         self.create_subscription(JointState, contract.WHEEL_TORQUES_TOPIC, self._on_command,
-                                 qos.CONTROL_QOS)
+                                 qos.CONTROL_QOS, raw=True)
         self.create_service(Trigger, contract.RESET_SERVICE, self._on_reset)
         self._setup_visualization(config, settings)
         self.params.validators.append(lambda config, _settings: self._instability(config))
@@ -348,27 +357,26 @@ class PlantNode(Node):
         if publication is None:
             return
         if publication.clock:
-            clock = ClockMsg()
-            clock.clock = conversions.ns_to_stamp(publication.stamp_ns
-                                                  if publication.clock_ns is None
-                                                  else publication.clock_ns)
-            self.clock_pub.publish(clock)
+            self.clock_pub.publish(self._clock_cdr.encode(
+                publication.stamp_ns if publication.clock_ns is None else publication.clock_ns))
         self.odom_pub.publish(self._odometry(publication.stamp_ns, publication.state))
         if publication.stamp_ns >= self._path.next_ns:
             self._path.add(publication.stamp_ns, *publication.state[:3])
 
-    def _odometry(self, stamp_ns: int, state) -> Odometry:
-        """Build the odometry message; with odometry noise the covariance has the variances."""
-        msg = conversions.sample_to_odometry(stamp_ns, state)
-        if self._covariance is not None:
-            msg.pose.covariance, msg.twist.covariance = self._covariance
-        return msg
+    def _odometry(self, stamp_ns: int, state) -> bytes:
+        """Serialize the odometry; with odometry noise the covariance has the variances.
+
+        The bytes of ``conversions.sample_to_odometry`` with that covariance (tested bit
+        for bit against rclpy's serializer: test/test_cdr.py).
+        """
+        return self._odometry_cdr.encode(stamp_ns, state)
 
     def _on_retry(self):
         self._publish(self.core.poll(self._wall_ns()))
 
-    def _on_command(self, msg):
+    def _on_command(self, data: bytes):
         try:
+            msg = _decode_command(data)
             torques = decoding.joint_state_to_torques(msg, self.wheel_names)
         except decoding.CommandError as error:
             if self.core.reject(error.cause):
@@ -379,7 +387,7 @@ class PlantNode(Node):
             self.core.on_command(torques, self._wall_ns())
             return
         step, publication = self.core.on_command(
-            torques, decoding.stamp_to_ns(msg.header.stamp), self._wall_ns())
+            torques, msg.stamp_ns, self._wall_ns())
         self._check_diverged()
         if step is not None:
             for listener in self.step_listeners:
@@ -493,6 +501,14 @@ class PlantNode(Node):
             conversions.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: simulated plant', level, message,
                 values)]))
+
+
+def _decode_command(data: bytes):
+    """Read a wheel command's JointState from its CDR; CommandError if it is not one."""
+    try:
+        return cdr.cdr_joint_state(data)
+    except ValueError as error:  # DDS delivers the topic's type: not expected, still no torque
+        raise decoding.CommandError(UNDECODABLE, str(error)) from None
 
 
 #: plant_core's diagnostic levels as diagnostic_msgs/DiagnosticStatus levels.

@@ -29,6 +29,7 @@ import struct
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -168,6 +169,17 @@ def test_odometry_encoder_matches_serialize_message(seed):
         assert bits(back.twist.covariance) == bits(msg.twist.covariance)
         assert (back.header.frame_id, back.child_frame_id) == (frame_id, child)
         assert stamp_ns_of(back.header.stamp) == stamp_ns
+
+
+def test_clock_encoder_matches_serialize_message():
+    rng = random.Random(7)
+    encoder = cdr.ClockEncoder()
+    for _ in range(50):
+        stamp_ns = random_stamp_ns(rng)
+        ours = encoder.encode(stamp_ns)
+        msg = ClockMsg(clock=conversions.ns_to_stamp(stamp_ns))
+        assert_same_bytes(ours, encoder, serialize_message(msg))
+        assert stamp_ns_of(deserialize_message(ours, ClockMsg).clock) == stamp_ns
 
 
 @pytest.mark.parametrize('seed', range(40))

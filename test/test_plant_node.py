@@ -148,6 +148,16 @@ def test_bad_commands_rejected_and_counted(rig, torques, names, cause):
     assert r.plant.core.step_index == 0
 
 
+def test_bytes_that_are_no_joint_state_are_rejected_as_undecodable(rig):
+    # The plant reads its raw subscription's CDR itself: a truncated message (the
+    # encapsulation header, a stamp and a frame_id length past the end) is no command.
+    r = rig(time_mode='lockstep')
+    r.spin_until(lambda: r.odom)
+    r.cmd_pub.publish(b'\x00\x01\x00\x00' + bytes(8) + b'\xff\x00\x00\x00')
+    r.spin_until(lambda: r.plant.rejected['undecodable'] == 1)
+    assert r.plant.core.step_index == 0
+
+
 def test_clock_is_published_every_clock_period(rig):
     # clock_period 0.003 s at 1 kHz: /clock at periods 0, 3, 6, ... (stamps 0, 3, 6 ms),
     # odometry at every period. Answer 7 periods with zero torque.

@@ -101,6 +101,21 @@ def split_stamp(stamp_ns: int) -> tuple:
     return divmod(int(stamp_ns), _NS_PER_S)
 
 
+class ClockEncoder:
+    """rosgraph_msgs/Clock (one builtin_interfaces/Time) as CDR bytes."""
+
+    def __init__(self):
+        w = CdrWriter()
+        self._stamp_at = w.pack('iI', 0, 0)
+        self.buffer, self.padding = w.buffer, tuple(w.padding)
+
+    def encode(self, stamp_ns: int) -> bytes:
+        """Return the message of the time ``stamp_ns`` (ns)."""
+        sec, nanosec = divmod(int(stamp_ns), _NS_PER_S)
+        _STAMP.pack_into(self.buffer, self._stamp_at, sec, nanosec)
+        return bytes(self.buffer)
+
+
 class JointStateEncoder:
     """sensor_msgs/JointState of ``names`` with efforts only, as CDR bytes.
 
