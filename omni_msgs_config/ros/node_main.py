@@ -28,6 +28,7 @@ its three nodes with too).
 from __future__ import annotations
 
 import dataclasses
+import gc
 import signal
 import sys
 import time
@@ -222,6 +223,12 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
             else 'single'
         executor = EXECUTORS[kind]()
         executor.add_node(node)
+        # What start-up built (modules, rclpy, the node, a configured core) lives as long as
+        # the process: frozen, a full collection during the loop scans only what the loop
+        # made (the controller's 42,000 objects: a 58 ms gen-2 pause here, 0.002 ms
+        # frozen). Per process, here in the executable's main: nodes made and dropped in
+        # one process (tests) stay collectable.
+        gc.freeze()
         return spin_then_stop(name, lambda: executor.spin_once(timeout_sec=0.05),
                               lambda: bool(stop), lambda: _stop(node, executor))
     except (KeyboardInterrupt, ExternalShutdownException):
