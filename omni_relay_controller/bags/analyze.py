@@ -54,6 +54,7 @@ from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
 from omni_msgs_config.samples import ACCEPTED
 from omni_msgs_config.wheels import WheelMapping
+from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              DEFAULT_ODOM_TIMEOUT_S,
@@ -61,7 +62,7 @@ from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
                                                    machine_info, recorded_machine)
-from omni_relay_controller.bags.reader import Bag, open_bag, resolve_topic
+from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.bags.salvage import write_recovered
 from omni_relay_controller.bags.typestore import deserialize

@@ -28,9 +28,9 @@ import signal
 import sys
 import time
 
+from omni_relay_controller.bags.bag import Bag
 from omni_relay_controller.bags.errors import BagError, UsageError
 from omni_relay_controller.bags.qos import adapted_durability, adapted_reliability
-from omni_relay_controller.bags.reader import Bag
 
 
 def message_class(msgtype: str):

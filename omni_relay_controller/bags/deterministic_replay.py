@@ -43,9 +43,9 @@ import struct
 from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
 from omni_msgs_config.samples import DUPLICATE
+from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.provenance import machine_info, recorded_machine, same_machine
-from omni_relay_controller.bags.reader import Bag, resolve_topic
 from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY

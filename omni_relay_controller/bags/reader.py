@@ -26,80 +26,20 @@ chunks are used and each lost time range is a note.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import io
 from pathlib import Path
-from typing import Iterator, Sequence
 
 from rosbags.rosbag2 import Reader
 
+try:
+    from compression import zstd  # Python 3.14
+except ImportError:  # what rosbags depends on before 3.14
+    from backports import zstd
+
 from omni_relay_controller.bags import integrity, rosbags_adapter
+from omni_relay_controller.bags import salvage as salvaging
+from omni_relay_controller.bags.bag import Bag, BagTopic, SALVAGE_HINT, UNVERIFIED_SOURCE
 from omni_relay_controller.bags.errors import BagError, one_line
-from omni_relay_controller.bags.provenance import run_info
-
-#: What to pass to read the undamaged part of a damaged bag.
-SALVAGE_HINT = 'pass --salvage to use the undamaged part'
-#: custom_data key (after the package prefix) of a bag recovered from one that could not
-#: be verified (``salvage.write_recovered``); its value says why.
-UNVERIFIED_SOURCE = 'unverified_source'
-
-
-@dataclass
-class BagTopic:
-    """One topic of a bag."""
-
-    name: str
-    msgtype: str
-    count: int
-    offered_qos: list = field(default_factory=list)
-    type_hash: str = ''
-
-
-@dataclass
-class Bag:
-    """An opened bag: complete (read by rosbags) or salvaged (complete chunks only).
-
-    ``notes`` say what was wrong and what was recovered, one line each.
-    """
-
-    path: Path
-    storage: str
-    status: str  # 'complete' or 'salvaged'
-    topics: dict[str, BagTopic]
-    custom_data: dict[str, str]
-    start_ns: int
-    end_ns: int
-    notes: list = field(default_factory=list)
-    iterate: object = None  # wanted topics -> (topic, stamp, data) iterator
-    #: Whether checksums cover every message (MCAP CRCs); False: damage may go unnoticed.
-    verified: bool = True
-
-    @property
-    def message_count(self) -> int:
-        return sum(t.count for t in self.topics.values())
-
-    @property
-    def run(self) -> dict[str, str]:
-        """This package's run metadata (package_version, git_commit, config_yaml...)."""
-        return run_info(self.custom_data)
-
-    def messages(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, timestamp ns, CDR bytes) in timestamp order (per chunk when salvaged)."""
-        wanted = set(self.topics if topics is None else topics)
-        try:
-            yield from self.iterate(wanted)
-        except BagError:
-            raise
-        except Exception as error:  # noqa: B902 - rosbags raises several types on corrupt data
-            raise BagError(f'{self.path}: cannot read messages: {one_line(error)}') from None
-
-
-def resolve_topic(bag: Bag, name: str) -> str | None:
-    """Find the bag topic ``name``, or ``/name`` / ``<ns>/name`` for a relative name."""
-    if name in bag.topics:
-        return name
-    matches = [t for t in bag.topics if t.endswith('/' + name.lstrip('/'))]
-    return matches[0] if len(matches) == 1 else None
 
 
 def storage_files(path: Path) -> list[Path]:
@@ -126,7 +66,6 @@ def open_bag(path, *, salvage: bool = False) -> Bag:
 
 
 def _open_bag(path: Path, salvage: bool) -> Bag:
-    from omni_relay_controller.bags import salvage as salvaging
     path = Path(path)
     if not path.exists():
         raise BagError(f'no bag at {path}')
@@ -225,10 +164,6 @@ def _check_files(files) -> tuple[list, list]:
 
 
 def _unzstd(path: Path) -> bytes:
-    try:
-        from compression import zstd  # Python 3.14
-    except ImportError:
-        from backports import zstd  # what rosbags uses before 3.14
     with zstd.open(path, 'rb') as stream:
         return stream.read()
 
@@ -248,7 +183,6 @@ def _checked(bag: Bag, files, salvage: bool) -> Bag:
 
 
 def _damaged(path: Path, files, damage, salvage: bool, start_ns: int | None = None) -> Bag:
-    from omni_relay_controller.bags import salvage as salvaging
     lines = [d.line(start_ns) for d in damage]
     if not salvage:
         more = f' (+{len(lines) - 1} more problems)' if len(lines) > 1 else ''

@@ -31,10 +31,11 @@ import struct
 from omni_relay_controller.bags import integrity
 from omni_relay_controller.bags import mcap_format as fmt
 from omni_relay_controller.bags import rosbags_adapter
+from omni_relay_controller.bags.bag import Bag, BagTopic, SALVAGE_HINT, UNVERIFIED_SOURCE
 from omni_relay_controller.bags.errors import BagError, one_line
 from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, RUN_RECORD
-from omni_relay_controller.bags.reader import Bag, BagTopic, SALVAGE_HINT, UNVERIFIED_SOURCE
 from omni_relay_controller.bags.typestore import known_type, type_hash
+from omni_relay_controller.bags.writer import BagWriter
 
 
 class _Salvage(fmt.ScanSink):
@@ -170,7 +171,6 @@ def write_recovered(bag: Bag, output, *, storage: str = 'mcap', overwrite: bool 
     gives a copy whose custom_data says so (``unverified_source``: why), so that
     ``open_bag`` reads the copy as unverified too, whatever CRCs it carries.
     """
-    from omni_relay_controller.bags.writer import BagWriter
     custom = {**bag.custom_data, CUSTOM_PREFIX + 'recovered_from': str(bag.path),
               CUSTOM_PREFIX + 'recovery_notes': '; '.join(bag.notes)}
     if not bag.verified:
