@@ -14,9 +14,9 @@
 
 """TrackingController: the offline simulator's step, safety rules and determinism.
 
-Expected torques come from a second path: ``omni_sim_plant.offline_simulator._step``'s order
-(law.compute -> wheels.torques -> wheels.saturate) written out here with the exact
-circle (26) sample, the law the offline simulate uses.
+Expected torques come from a second path: the step's order (law.compute -> wheels.torques ->
+wheels.saturate, ``omni_relay_controller.control_step``) written out here with the generic
+wheel mapping and the exact circle (26) sample, the law the offline simulate uses.
 """
 
 import math

@@ -33,10 +33,10 @@ controller re-answering a duplicate odometry sample, period_s = 0) gives the sam
 without integrating twice. The output is a function of the samples and their periods
 alone, so a replay of the same stamps is bit-identical; with period_s = 1/rate it is the
 earlier fixed-step integrator w_{k+1} = w_k - k2 dt sign z_k bit for bit. The tracking
-controller resets the law when it engages after zero commands (no reference, stale or
-missing odometry, an error). The same code runs on floats (SCALAR) and numpy arrays
-(ARRAY, one w per run of a batch; period_s a float or one per run) with the same
-operations, so both give the same bits.
+controller resets the law on a real disengage only (zero commands, a gap past the grace, a
+new reference, a re-activation; ``tracking``, "Law state and period"). The same code
+runs on floats (SCALAR) and numpy arrays (ARRAY, one w per run of a batch; period_s a
+float or one per run) with the same operations, so both give the same bits.
 
 **Gain condition** (:func:`check_super_twisting`). Along model (2) with the law above,
 z_i' = b_i (f_i + Delta_i), b_i = mu/M (mu1/(m + dm) or mu2/(I + dI), constant but
