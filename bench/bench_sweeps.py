@@ -12,18 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Speed-up of the Monte Carlo on a 2-worker Dask LocalCluster against the in-process run.
+"""Speed-up of the Monte Carlo with ``--workers W`` against one process, and why it is what it is.
 
-Times :func:`omni_sim_plant.sweeps.run_sweep` three ways, alternately in one process:
-in process (one chunk of all runs: the batch of ``run_monte_carlo``), on an already
-running LocalCluster of ``--workers`` single-threaded processes (``scheduler=``), and
-with ``workers=`` (the cluster started and closed inside the call, what
-``simulate --monte-carlo N --workers W`` pays). Checks that every per-run metric is
-bit-identical across the three, and prints the load average before and after: other
-jobs share this machine.
+Times :func:`omni_sim_plant.monte_carlo.run_monte_carlo` alternately in one process:
 
-    .venv/bin/python bench/bench_sweeps.py                        # 1000 x 30 s, 3 repeats
-    .venv/bin/python bench/bench_sweeps.py --runs 200 --duration 10 --repeats 1
+* one process: one chunk of all runs (``simulate --monte-carlo N``), the baseline;
+* ``workers=W``: chunks of runs / W on a LocalCluster started and closed inside the call
+  (what ``simulate --monte-carlo N --workers W`` pays, the cluster start included);
+* ``--warm``: also on an already running cluster (``scheduler=``), start-up excluded.
+
+Prints the medians and the ratio one process / workers, checks that every per-run metric
+is bit-identical, and prints the batch's cost model measured in the same run: the wall
+time of a batch of 1 run and of N runs over a short run gives t(R) = a + b R per control
+period, a the per-period Python overhead, b the per-run numpy work. W chunks cannot be
+faster than (a + b N) / (a + b N / W) (Amdahl's bound, start-up aside): printed as the
+"ceiling". The load average before and after says how shared the machine was.
+
+    .venv/bin/python bench/bench_sweeps.py                      # 400 x 30 s, W = 2, 3 repeats
+    .venv/bin/python bench/bench_sweeps.py --runs 2000 --duration 10 --repeats 1
 
 Medians of the repeats; no assertion on time.
 """
@@ -43,74 +49,107 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from omni_msgs_config.params import Config  # noqa: E402
-from omni_sim_plant.sweeps import METRICS, run_sweep  # noqa: E402
+from omni_sim_plant.monte_carlo import draw_runs, METRICS, run_monte_carlo  # noqa: E402
+from omni_sim_plant.offline_simulator import simulate_batch  # noqa: E402
 
 
 def _load() -> str:
     return '/'.join(f'{v:.2f}' for v in os.getloadavg())
 
 
+def cost_model(config: Config, runs: int, duration: float = 1.0, repeats: int = 3) -> tuple:
+    """Return (a, b) of t(R) = a + b R per control period (s): best of ``repeats``."""
+    draws = draw_runs(config, runs, np.random.default_rng(0))
+    rate = config.simulation.control_rate
+    steps = int(round(duration * rate))
+    best = {}
+    for r in (1, runs):
+        walls = []
+        for _ in range(repeats):
+            walls.append(simulate_batch(
+                config, draws.delta_mass[:r], draws.delta_inertia[:r], draws.initial_error[:r],
+                draws.initial_velocity_error[:r], duration=duration, control_rate=rate,
+                window=duration / 2).wall_time_s)
+        best[r] = min(walls) / steps
+    b = max(0.0, (best[runs] - best[1]) / max(runs - 1, 1))
+    return best[1] - b, b
+
+
 def main(argv=None) -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--runs', type=int, default=1000)
+    parser.add_argument('--runs', type=int, default=400)
     parser.add_argument('--duration', type=float, default=30.0, help='simulated s per run')
     parser.add_argument('--window', type=float, default=5.0, help='metrics window (s)')
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--chunk-size', type=int, default=None,
-                        help='runs per chunk on the cluster (default: runs / (2 workers))')
+                        help='runs per chunk on the cluster (default: runs / workers, as '
+                        'simulate --workers)')
     parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--warm', action='store_true',
+                        help='also time an already running cluster (start-up excluded)')
     parser.add_argument('--timeout', type=float, default=900.0, help='s, per sweep')
     parser.add_argument('--json', metavar='FILE', help='also write the figures as JSON')
     args = parser.parse_args(argv)
     if args.runs < 1 or args.repeats < 1 or args.workers < 1:
         parser.error('--runs, --repeats and --workers must be >= 1')
-    from distributed import LocalCluster
-
     config = Config()
-    chunk = args.chunk_size or math.ceil(args.runs / (2 * args.workers))
+    chunk = args.chunk_size or math.ceil(args.runs / args.workers)
     common = {'seed': args.seed, 'duration': args.duration, 'window': args.window,
               'timeout': args.timeout, 'per_run': True}
-    cores = os.cpu_count()
     print(f'{args.runs} runs x {args.duration:g} s, {args.workers} workers, chunks of {chunk}; '
-          f'{cores} cores; load average (1/5/15 min) before: {_load()}')
-    inproc, warm, cold, same = [], [], [], True
-    started = time.perf_counter()
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, host='127.0.0.1', timeout=60)
-    cluster_start = time.perf_counter() - started
+          f'{os.cpu_count()} cores; load average (1/5/15 min) before: {_load()}', flush=True)
+    one, cold, warm, same = [], [], [], True
+    cluster = None
+    if args.warm:
+        from distributed import LocalCluster
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, host='127.0.0.1', timeout=60)
     try:
         for _ in range(args.repeats):
             wall = time.perf_counter()
-            _, base = run_sweep(config, args.runs, **common)
-            inproc.append(time.perf_counter() - wall)
+            _, base = run_monte_carlo(config, args.runs, **common)
+            one.append(time.perf_counter() - wall)
             wall = time.perf_counter()
-            _, on_warm = run_sweep(config, args.runs, chunk_size=chunk,
-                                   scheduler=cluster.scheduler_address, **common)
-            warm.append(time.perf_counter() - wall)
-            wall = time.perf_counter()
-            _, on_cold = run_sweep(config, args.runs, chunk_size=chunk, workers=args.workers,
-                                   **common)
+            _, got = run_monte_carlo(config, args.runs, chunk_size=chunk,
+                                     workers=args.workers, **common)
             cold.append(time.perf_counter() - wall)
-            same = same and all(np.array_equal(base[m], on_warm[m]) and
-                                np.array_equal(base[m], on_cold[m]) for m in METRICS)
-            print(f'  repeat: in process {inproc[-1]:.2f} s, running cluster {warm[-1]:.2f} s, '
-                  f'workers= {cold[-1]:.2f} s; load {_load()}')
+            same = same and all(np.array_equal(base[m], got[m]) for m in METRICS)
+            line = (f'  repeat: one process {one[-1]:.2f} s, workers={args.workers} '
+                    f'{cold[-1]:.2f} s')
+            if cluster is not None:
+                wall = time.perf_counter()
+                _, got = run_monte_carlo(config, args.runs, chunk_size=chunk,
+                                         scheduler=cluster.scheduler_address, **common)
+                warm.append(time.perf_counter() - wall)
+                same = same and all(np.array_equal(base[m], got[m]) for m in METRICS)
+                line += f', running cluster {warm[-1]:.2f} s'
+            print(f'{line}; load {_load()}', flush=True)
     finally:
-        cluster.close(timeout=60)
-    a, b, c = (statistics.median(x) for x in (inproc, warm, cold))
-    print(f'medians of {args.repeats}: in process {a:.2f} s; {args.workers} workers on a '
-          f'running cluster {b:.2f} s = {a / b:.2f}x; with workers= (cluster start '
-          f'included) {c:.2f} s = {a / c:.2f}x; a cluster start took {cluster_start:.1f} s')
-    print(f'per-run metrics bit-identical across the three: {same}; load average after: '
-          f'{_load()}')
+        if cluster is not None:
+            cluster.close(timeout=60)
+    a, b = cost_model(config, args.runs)
+    ceiling = (a + b * args.runs) / (a + b * chunk)
+    t_one, t_cold = statistics.median(one), statistics.median(cold)
+    print(f'medians of {args.repeats}: one process {t_one:.2f} s; --workers {args.workers} '
+          f'(cluster start included) {t_cold:.2f} s')
+    if warm:
+        print(f'  running cluster {statistics.median(warm):.2f} s = '
+              f'{t_one / statistics.median(warm):.2f}x')
+    print(f'batch cost per control period: a = {a * 1e6:.0f} us overhead + b = '
+          f'{b * 1e6:.3f} us per run; {args.runs} runs: {(a + b * args.runs) * 1e6:.0f} us, '
+          f'a chunk of {chunk}: {(a + b * chunk) * 1e6:.0f} us -> ceiling '
+          f'{ceiling:.2f}x with {args.workers} workers (start-up aside)')
+    print(f'per-run metrics bit-identical: {same}; load average after: {_load()}')
+    print(f'speedup (one process / --workers {args.workers}): {t_one / t_cold:.2f}x')
     if args.json:
         Path(args.json).write_text(json.dumps({
             'runs': args.runs, 'duration_s': args.duration, 'workers': args.workers,
-            'chunk_size': chunk, 'repeats': args.repeats, 'in_process_s': a,
-            'running_cluster_s': b, 'workers_option_s': c, 'speedup_running': a / b,
-            'speedup_workers_option': a / c, 'cluster_start_s': cluster_start,
+            'chunk_size': chunk, 'repeats': args.repeats, 'one_process_s': t_one,
+            'workers_s': t_cold, 'speedup': t_one / t_cold,
+            'running_cluster_s': statistics.median(warm) if warm else None,
+            'overhead_per_period_s': a, 'per_run_per_period_s': b, 'ceiling': ceiling,
             'bit_identical': same, 'load_after': os.getloadavg()}, indent=2))
     return 0 if same else 1
 

@@ -37,8 +37,8 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
 
-from .offline_simulator import MAX_RECORDED_PERIODS
-from .simulate_cli import check_substeps, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, OneLineParser
+from .simulate_cli import (check_run_periods, check_substeps, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE,
+                           OneLineParser)
 
 #: Longest ``--duration`` (simulated s). The lockstep harness sends the whole reference as
 #: one chunk covering duration + 1 s on the reference node's 0.01 s grid, and a chunk holds
@@ -69,14 +69,7 @@ def check_duration(duration: float, control_rate: float) -> None:
         raise ConfigError(f'--duration: at most {MAX_DURATION_S:g} s (the lockstep loop sends '
                           f'the reference as one chunk of at most 10000 points), got '
                           f'{duration:g}')
-    steps = int(round(duration * control_rate))
-    if steps < 2:
-        raise ConfigError(f'--duration {duration:g} s at {control_rate:g} Hz is {steps} '
-                          f'control period(s); a run needs at least 2')
-    if steps > MAX_RECORDED_PERIODS:
-        raise ConfigError(f'--duration {duration:g} s at {control_rate:g} Hz is {steps} '
-                          f'control periods; at most {MAX_RECORDED_PERIODS}: use at most '
-                          f'--duration {MAX_RECORDED_PERIODS / control_rate:g} at this rate')
+    check_run_periods(duration, control_rate)
 
 
 def check_out_dir(out: Path) -> None:

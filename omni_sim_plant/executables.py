@@ -23,7 +23,7 @@ from omni_msgs_config.ros.startup import run_main
 #: Executable name -> the module whose ``main()`` it runs.
 MODULES = {
     'simulate': 'omni_sim_plant.simulate_cli',
-    'compare': 'omni_sim_plant.compare',
+    'compare': 'omni_sim_plant.compare_cli',
     'robustness': 'omni_sim_plant.robustness',
     'plant': 'omni_sim_plant.plant_node',
     'reference': 'omni_sim_plant.reference_node',

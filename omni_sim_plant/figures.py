@@ -45,8 +45,9 @@ from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import in_initial_region
 
 from .monte_carlo import sampling_band
-from .offline_simulator import MAX_RECORDED_PERIODS, simulate
-from .simulate_cli import check_substeps, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, OneLineParser
+from .offline_simulator import simulate
+from .simulate_cli import (check_run_periods, check_substeps, EXIT_INTERRUPTED, EXIT_OK,
+                           EXIT_USAGE, OneLineParser)
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Initial error (4) of the figures: x1, x2 (m), x3 (rad), at the reference's velocity.
@@ -142,14 +143,8 @@ def check_duration(duration: float, *configs: Config) -> None:
     if not (math.isfinite(duration) and duration > 0.0):
         raise ConfigError(f'--duration must be a positive number, got {duration}')
     rate = max([*RATES_HZ, *(c.simulation.control_rate for c in configs)])
-    steps = int(round(duration * rate))
-    if steps > MAX_RECORDED_PERIODS:
-        raise ConfigError(f'--duration {duration:g} s is {steps} control periods at '
-                          f'{rate:g} Hz; a recorded run holds at most {MAX_RECORDED_PERIODS}: '
-                          f'use at most --duration {MAX_RECORDED_PERIODS / rate:g}')
-    if int(round(duration * min(RATES_HZ))) < 2:
-        raise ConfigError(f'--duration {duration:g} s is less than 2 control periods at '
-                          f'{min(RATES_HZ):g} Hz')
+    check_run_periods(duration, rate, held='a recorded run is held to ')
+    check_run_periods(duration, min(RATES_HZ))
 
 
 def check_out_dir(out: Path) -> None:

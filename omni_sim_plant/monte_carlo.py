@@ -17,10 +17,11 @@
 The paper's claim (Theorem 1) is that every run that starts in region (12), with any
 |dm| < dm0 and |dI| < dI0, tracks the reference. A relay sampled at period T cannot do
 that exactly: it is practically stable, the errors settle into a band that scales with
-T (READING.md, "Discrete"). This module states that band as a formula, draws runs that
-Theorem 1 covers, runs them vectorized with :func:`omni_sim_plant.offline_simulator.simulate_batch`
-and reports the share that converged into the band with an exact (Clopper-Pearson)
-confidence bound.
+T (docs/paper/reading.md, "Discrete"). This module states that band as a formula, draws
+runs that Theorem 1 covers, runs them vectorized with
+:func:`omni_sim_plant.offline_simulator.simulate_batch` in seeded chunks through
+:func:`omni_sim_plant.batch_runner.run_cases` (in process, or on Dask) and reports the
+share that converged into the band with an exact (Clopper-Pearson) confidence bound.
 
 The sampling band (a first-order sigma-delta argument)
 -------------------------------------------------------
@@ -66,6 +67,8 @@ import numpy as np
 from omni_msgs_config.params import Config
 from omni_relay_controller.theorem1 import in_initial_region, theorem_inputs
 
+from . import batch_runner
+from .batch_runner import check_placement, CONNECT_TIMEOUT_S
 from .offline_simulator import simulate_batch
 
 #: Largest memory the batch may keep for the window's errors (bytes).
@@ -323,34 +326,116 @@ def run_settings(config: Config, seed=None, duration=None, control_rate=None, wi
     return seed, duration, rate, window
 
 
+#: Per-run metrics of a chunk, in the order of :class:`offline_simulator.BatchResult`.
+METRICS = ('rms_position_error', 'max_position_error', 'rms_heading_error',
+           'max_heading_error', 'final_position_error', 'final_heading_error')
+
+
+def chunk_bounds(runs: int, chunk_size: int | None) -> list:
+    """Return the (start, stop) run indices of each chunk; ``None`` means one chunk of all."""
+    if runs < 1:
+        raise ValueError(f'runs must be >= 1, got {runs}')
+    size = runs if chunk_size is None else int(chunk_size)
+    if size < 1:
+        raise ValueError(f'chunk_size must be >= 1, got {chunk_size}')
+    return [(start, min(start + size, runs)) for start in range(0, runs, size)]
+
+
+def check_kept_bytes(bounds, window: float, rate: float) -> None:
+    """Refuse chunks whose window errors would not fit in :data:`MAX_KEPT_BYTES`.
+
+    A batch keeps the window's position and heading errors of every run (2 x 8 bytes per
+    run and period; a lone run is simulated twice over, :func:`simulate_chunk`).
+    """
+    largest = max(stop - start for start, stop in bounds)
+    kept_bytes = 2 * 8 * max(largest, 2) * int(round(window * rate))
+    if kept_bytes <= MAX_KEPT_BYTES:
+        return
+    if len(bounds) == 1:
+        raise ValueError(f'{largest} runs with a {window:g} s window at {rate:g} Hz keep '
+                         f'{kept_bytes / 1e9:.1f} GB of errors (limit '
+                         f'{MAX_KEPT_BYTES / 1e9:g} GB); use fewer runs or a shorter window')
+    raise ValueError(f'chunks of {largest} runs with a {window:g} s window at {rate:g} Hz '
+                     f'keep {kept_bytes / 1e9:.1f} GB of errors each (limit '
+                     f'{MAX_KEPT_BYTES / 1e9:g} GB); use smaller chunks or a shorter window')
+
+
+def simulate_chunk(config: Config, delta_mass, delta_inertia, initial_error,
+                   initial_velocity_error, duration: float, control_rate: float,
+                   window: float, progress=None) -> dict:
+    """Simulate one chunk of drawn runs; return its per-run :data:`METRICS` as arrays.
+
+    One call of :func:`offline_simulator.simulate_batch` (a run's trajectory depends on its
+    own draws only: every operation of the batch is elementwise over runs), in a worker
+    process or here. numpy reduces a (K, R) array along axis 0 row by row when R >= 2 but
+    pairwise when R = 1, so a chunk of a single run is simulated twice over (the run and a
+    copy) and the copy dropped: its window rms then has the bits it has in a larger batch.
+    """
+    delta_mass = np.asarray(delta_mass, dtype=float)
+    count = len(delta_mass)
+    if count == 1:
+        delta_mass = np.repeat(delta_mass, 2)
+        delta_inertia = np.repeat(np.asarray(delta_inertia, dtype=float), 2)
+        initial_error = np.repeat(np.asarray(initial_error, dtype=float), 2, axis=0)
+        initial_velocity_error = np.repeat(np.asarray(initial_velocity_error, dtype=float),
+                                           2, axis=0)
+    batch = simulate_batch(config, delta_mass, delta_inertia, initial_error,
+                           initial_velocity_error, duration=duration,
+                           control_rate=control_rate, window=window, progress=progress)
+    out = {name: np.asarray(getattr(batch, name))[:count].copy() for name in METRICS}
+    out['wall_time_s'] = batch.wall_time_s
+    return out
+
+
 def run_monte_carlo(config: Config, runs: int, *, seed: int | None = None,
                     duration: float | None = None, control_rate: float | None = None,
                     window: float | None = None, confidence: float = 0.95,
-                    progress=None) -> MonteCarloResult:
-    """Draw ``runs`` runs (:func:`draw_runs`), simulate them as one batch, judge each.
+                    chunk_size: int | None = None, workers: int | None = None,
+                    scheduler: str | None = None, timeout: float = CONNECT_TIMEOUT_S,
+                    connect_timeout: float | None = None, show_progress: bool = False,
+                    per_run: bool = False):
+    """Draw ``runs`` runs (:func:`draw_runs`), simulate them in chunks, judge each.
 
     A run succeeds when over the last ``window`` seconds its largest position error is
     within the position band and its largest heading error within the heading band
     (:func:`sampling_band`, at the run's control rate): "converged into the sampling
     band"; where the relay does not outweigh the disturbance (``relay_dominates`` false)
     no run succeeds. The worst run is the one with the largest error-to-band ratio.
+
+    The result is the same, to the bit (``wall_time_s`` aside), whatever the chunking and
+    wherever the chunks run: every run is drawn up front from one
+    ``numpy.random.default_rng(seed)``, the draws are cut into chunks of ``chunk_size``
+    consecutive runs (None: one chunk of all), each chunk is one :func:`simulate_chunk`,
+    and :func:`batch_runner.run_cases` returns the chunks in run order (``workers``,
+    ``scheduler``, ``timeout``, ``connect_timeout`` and ``show_progress`` as there).
+    ``per_run=True`` returns ``(result, metrics)`` with the per-run arrays of
+    :data:`METRICS`.
     """
+    connect_timeout = timeout if connect_timeout is None else connect_timeout
+    check_placement(workers, scheduler, timeout, connect_timeout)
     seed, duration, rate, window = run_settings(config, seed, duration, control_rate, window)
-    # simulate_batch keeps the window's position and heading errors of every run.
-    kept_bytes = 2 * 8 * runs * int(round(min(window, duration) * rate))
-    if kept_bytes > MAX_KEPT_BYTES:
-        raise ValueError(f'{runs} runs with a {window:g} s window at {rate:g} Hz keep '
-                         f'{kept_bytes / 1e9:.1f} GB of errors (limit '
-                         f'{MAX_KEPT_BYTES / 1e9:g} GB); use fewer runs or a shorter window')
-    rng = np.random.default_rng(seed)
-    draws = draw_runs(config, runs, rng)
+    bounds = chunk_bounds(runs, chunk_size)
+    check_kept_bytes(bounds, window, rate)
+    draws = draw_runs(config, runs, np.random.default_rng(seed))
+    chunks = [(draws.delta_mass[start:stop], draws.delta_inertia[start:stop],
+               draws.initial_error[start:stop], draws.initial_velocity_error[start:stop],
+               duration, rate, window) for start, stop in bounds]
     started = time.perf_counter()
-    batch = simulate_batch(config, draws.delta_mass, draws.delta_inertia, draws.initial_error,
-                           draws.initial_velocity_error, duration=duration,
-                           control_rate=rate, window=window, progress=progress)
+    # Through the module: test_batch_runner checks that the Monte Carlo runs through it.
+    results = batch_runner.run_cases(simulate_chunk, chunks, shared=(config,),
+                                     weights=[int(round(duration * rate))] * len(chunks),
+                                     workers=workers, scheduler=scheduler, timeout=timeout,
+                                     connect_timeout=connect_timeout,
+                                     show_progress=show_progress, unit='period',
+                                     name='mc-chunk')
     wall = time.perf_counter() - started
-    return judge_runs(config, draws, batch, seed=seed, duration=duration, control_rate=rate,
-                      window=window, confidence=confidence, wall_time_s=wall)
+    metrics = {name: np.concatenate([r[name] for r in results]) for name in METRICS}
+    result = judge_runs(config, draws, metrics, seed=seed, duration=duration, control_rate=rate,
+                        window=window, confidence=confidence, wall_time_s=wall)
+    result.settings.update({'chunk_size': bounds[0][1] - bounds[0][0],
+                            'chunks': len(bounds), 'workers': workers,
+                            'scheduler': scheduler})
+    return (result, metrics) if per_run else result
 
 
 def judge_runs(config: Config, draws: Draws, metrics, *, seed: int, duration: float,

@@ -52,8 +52,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import multiprocessing
-import signal
 import sys
 import time
 
@@ -62,10 +60,12 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.theorem1 import evaluate, evaluate_feedforward, theorem_inputs
 
+from . import batch_runner
+from .batch_runner import check_process_count, process_limit
 from .monte_carlo import MAX_KEPT_BYTES, sampling_band
-from .offline_simulator import MAX_RECORDED_PERIODS, simulate_batch
-from .simulate_cli import (check_output_path, check_plot_format, check_process_count,
-                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser, process_limit)
+from .offline_simulator import simulate_batch
+from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
+                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
 
 LAWS = ('relay', 'feedforward_relay')
 DEFAULT_RATES = (200.0, 500.0, 1000.0)
@@ -74,6 +74,10 @@ DEFAULT_INITIAL = (0.25, 0.5, 0.75, 1.0, 1.1, 1.2, 1.5, 2.0, 2.5, 2.9)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 #: Highest --rates, Hz (as compare and simulate: the config's control_rate range).
 MAX_RATE = 100000.0
+#: Longest the maps may take on a cluster (its start included), s.
+RUN_TIMEOUT_S = 3600.0
+#: Longest the connection to a ``--scheduler`` may take, s (simulate's).
+SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 
 
 def band(config: Config, law: str, rate: float) -> tuple:
@@ -128,8 +132,11 @@ def initial_error(config: Config, s: float) -> tuple:
 
 
 def run_map(config_mapping: dict, law: str, rate: float, ks, ss, duration: float,
-            window: float) -> dict:
-    """Every (k, s, corner) of one law at one rate in one batch; the converged grid."""
+            window: float, progress=None) -> dict:
+    """Every (k, s, corner) of one law at one rate in one batch; the converged grid.
+
+    ``progress(k)``, when given, hears of every thousandth control period.
+    """
     config = Config.from_mapping(config_mapping).replace(law={'name': law})
     dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound
     coeff = config.coefficients
@@ -141,7 +148,7 @@ def run_map(config_mapping: dict, law: str, rate: float, ks, ss, duration: float
     x0 = np.array([initial_error(config, ss[j]) for _, j, _ in points])
     batch = simulate_batch(config, np.where(feasible, dm, 0.0), np.where(feasible, di, 0.0),
                            x0, np.zeros_like(x0), duration=duration, control_rate=rate,
-                           window=window)
+                           window=window, progress=progress)
     bands = []
     for k in ks:
         scaled = scaled_uncertainty(config, k)
@@ -165,65 +172,32 @@ def run_map(config_mapping: dict, law: str, rate: float, ks, ss, duration: float
             'wall_time_s': batch.wall_time_s}
 
 
-def _map_task(args):
-    return run_map(*args)
-
-
-def _indexed_map_task(item):
-    index, args = item
-    return index, run_map(*args)
-
-
-def _ignore_sigint():
-    # Ctrl-C goes to the whole process group: the parent stops the pool, the workers must
-    # not each print a KeyboardInterrupt traceback.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _run_pool(tasks, jobs: int, progress):
-    """Run the maps in ``jobs`` processes; on any exit (Ctrl-C too) the pool is terminated."""
-    maps = [None] * len(tasks)
-    # A Ctrl-C while the pool is being built left it half built, and the exit hung (seen
-    # under load): SIGINT waits until the pool exists, then arrives inside the try below.
-    # The workers, forked meanwhile, inherit the mask and ignore SIGINT (initializer).
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        pool = multiprocessing.get_context().Pool(jobs, initializer=_ignore_sigint)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
-    try:
-        for done, (index, got) in enumerate(pool.imap_unordered(_indexed_map_task,
-                                                                enumerate(tasks)), 1):
-            maps[index] = got
-            if progress is not None:
-                progress(done, len(tasks), got)
-        pool.close()
-    finally:
-        pool.terminate()  # at once: no task left running after an interrupt
-        pool.join()
-    return maps
-
-
 def robustness(config: Config, laws=LAWS, rates=DEFAULT_RATES, ks=DEFAULT_UNCERTAINTY,
                ss=DEFAULT_INITIAL, duration: float = 30.0, window: float = 5.0,
-               jobs: int = 1, progress=None) -> dict:
+               jobs: int = 1, progress=None, scheduler: str | None = None) -> dict:
     """Map every law and rate, with the guaranteed region and the ratios.
 
-    ``progress``, when given, is called as ``progress(done, total, map)`` after each map.
+    The maps are the cases of :func:`batch_runner.run_cases`: in this process for
+    ``jobs`` 1, on a local cluster of ``jobs`` worker processes, or on the Dask
+    ``scheduler`` at that address. ``progress``, when given, is called as
+    ``progress(done, total, map)`` after each map.
     """
     ks, ss = [float(k) for k in ks], [float(s) for s in ss]
     guarantee = {law: [[guaranteed(config, law, k, s) for s in ss] for k in ks] for law in laws}
-    tasks = [(config.to_mapping(), law, float(rate), ks, ss, duration, window)
+    tasks = [(law, float(rate), ks, ss, duration, window)
              for law in laws for rate in sorted(rates, reverse=True)]
+    done = []
+
+    def on_done(index, got):
+        done.append(index)
+        if progress is not None:
+            progress(len(done), len(tasks), got)
     started = time.perf_counter()
-    if jobs <= 1:
-        maps = []
-        for task in tasks:
-            maps.append(_map_task(task))
-            if progress is not None:
-                progress(len(maps), len(tasks), maps[-1])
-    else:
-        maps = _run_pool(tasks, jobs, progress)
+    maps = batch_runner.run_cases(
+        run_map, tasks, shared=(config.to_mapping(),),
+        workers=jobs if jobs > 1 and scheduler is None else None, scheduler=scheduler,
+        timeout=RUN_TIMEOUT_S, connect_timeout=SCHEDULER_CONNECT_TIMEOUT_S,
+        on_done=on_done, name='robustness-map')
     wall = time.perf_counter() - started
     for m in maps:
         g = np.array(guarantee[m['law']])
@@ -286,8 +260,15 @@ def build_parser():
     p.add_argument('--initial', nargs='+', type=float, default=list(DEFAULT_INITIAL))
     p.add_argument('--duration', type=float, default=30.0)
     p.add_argument('--window', type=float, default=5.0)
-    p.add_argument('--jobs', type=int, default=None,
-                   help='processes (default: the CPUs, at most the laws x rates maps)')
+    where = p.add_mutually_exclusive_group()
+    where.add_argument('--workers', type=int, default=None, metavar='N',
+                       help='run the maps on a local Dask cluster of N worker processes '
+                       '(default: the CPUs, at most the laws x rates maps; 1: in this '
+                       'process)')
+    where.add_argument('--jobs', type=int, default=None, metavar='N',
+                       help='the older name of --workers')
+    where.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                       help='run the maps on the running Dask scheduler at ADDRESS')
     p.add_argument('--json')
     p.add_argument('--plot')
     return p
@@ -297,21 +278,14 @@ def check_map_size(rates, duration: float, window: float, runs: int) -> None:
     """Refuse maps above simulate's limits (``--rates 1e9`` was a MemoryError).
 
     Every rate at most :data:`MAX_RATE`; a run at most
-    :data:`simulator.MAX_RECORDED_PERIODS` periods; a batch of ``runs`` keeps the window's
+    :data:`offline_simulator.MAX_RECORDED_PERIODS` periods (``simulate_cli.check_run_periods``);
+    a batch of ``runs`` keeps the window's
     errors (16 bytes per run and period) within :data:`monte_carlo.MAX_KEPT_BYTES`.
     """
     for i, rate in enumerate(rates):
         if rate > MAX_RATE:
             raise ConfigError(f'--rates[{i}]: must be <= {MAX_RATE:g} Hz, got {rate:g}')
-        steps = int(round(duration * rate))
-        if steps < 2:
-            raise ConfigError(f'--duration * --rates[{i}]: a run needs at least 2 control '
-                              f'periods, got {steps}')
-        if steps > MAX_RECORDED_PERIODS:
-            raise ConfigError(f'--duration {duration:g} s at --rates[{i}] {rate:g} Hz is '
-                              f'{steps} control periods a run; at most '
-                              f'{MAX_RECORDED_PERIODS}: use at most --duration '
-                              f'{MAX_RECORDED_PERIODS / rate:g} at this rate')
+        check_run_periods(duration, rate, rate_flag=f'--rates[{i}] ', per_run=' a run')
         kept = 16 * runs * int(round(window * rate))
         if kept > MAX_KEPT_BYTES:
             raise ConfigError(f'--window {window:g} s at --rates[{i}] {rate:g} Hz keeps '
@@ -361,18 +335,25 @@ def main(argv=None) -> int:
         config = _validate(args)
         maps = len(args.laws) * len(args.rates)
         # Bounded before any process starts (issue 15, item 13).
-        jobs = process_limit(maps, 'maps')[0] if args.jobs is None else \
-            check_process_count('--jobs', args.jobs, maps, 'maps (laws x rates)')
+        flag, count = ('--jobs', args.jobs) if args.jobs is not None else \
+            ('--workers', args.workers)
+        jobs = 1 if args.scheduler is not None else process_limit(maps, 'maps')[0] \
+            if count is None else check_process_count(flag, count, maps, 'maps (laws x rates)')
     except (ConfigError, ValueError) as error:
         parser.exit(EXIT_USAGE, f'robustness: error: {" ".join(str(error).split())}\n')
+    where = f'on the Dask scheduler at {args.scheduler}' if args.scheduler is not None else \
+        f'in {jobs} process{"es" if jobs > 1 else ""}'
     try:
         print(f'robustness: {maps} maps ({len(args.laws)} laws x {len(args.rates)} rates) of '
               f'{len(args.uncertainty) * len(args.initial) * len(CORNERS)} runs, '
-              f'{args.duration:g} s each, in {jobs} process{"es" if jobs > 1 else ""}',
-              file=sys.stderr, flush=True)
+              f'{args.duration:g} s each, {where}', file=sys.stderr, flush=True)
         with np.errstate(all='ignore'):
             out = robustness(config, args.laws, args.rates, args.uncertainty, args.initial,
-                             args.duration, args.window, jobs, progress=_print_progress)
+                             args.duration, args.window, jobs, progress=_print_progress,
+                             scheduler=args.scheduler)
+    except batch_runner.SchedulerUnreachable as error:
+        parser.exit(EXIT_USAGE, f'robustness: error: --scheduler: '
+                    f'{" ".join(str(error).split())}\n')
     except KeyboardInterrupt:
         # Ctrl-C: the user's choice; one line, the shell's status for SIGINT (docs/cli.md).
         parser.exit(EXIT_INTERRUPTED, 'robustness: interrupted\n')

@@ -48,15 +48,13 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
 
+from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
 from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
 from .mujoco_frames import DEFAULT_FRAME_COUNT, MAX_FRAME_COUNT, RendererUnavailable
 from .offline_simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
-from .sweeps import run_sweep, SchedulerUnreachable
 
-#: Show a progress bar on a non-terminal stderr only once a run has taken this long.
-PROGRESS_DELAY_S = 3.0
 #: Most runs of one ``--monte-carlo``.
 MAX_MONTE_CARLO_RUNS = 1_000_000
 #: Most RK4 steps per control period (control period / ``simulation.integration_substep``).
@@ -70,10 +68,6 @@ SWEEP_TIMEOUT_S = 3600.0
 #: Longest the connection to a ``--scheduler`` may take, s: a scheduler on the network
 #: answers in milliseconds, so a few seconds means nothing is listening there.
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
-#: Memory one worker process is counted at: a Dask worker with this package imported was
-#: 68 MB resident and its nanny process about as much (measured, Python 3.11, Linux); a
-#: batch's own arrays come on top, so the bound rounds up.
-PROCESS_BYTES = 200e6
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -115,52 +109,6 @@ def check_output_path(flag: str, path) -> None:
             pass
 
 
-def available_memory_bytes() -> float | None:
-    """Return the memory the system can still give (MemAvailable), bytes; None if unknown."""
-    try:
-        with open('/proc/meminfo', encoding='ascii') as stream:
-            for line in stream:
-                if line.startswith('MemAvailable:'):
-                    return float(line.split()[1]) * 1024.0
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return float(os.sysconf('SC_AVPHYS_PAGES') * os.sysconf('SC_PAGE_SIZE'))
-    except (AttributeError, OSError, ValueError):
-        return None
-
-
-def process_limit(tasks: int, what: str, cpus: int | None = None,
-                  available_bytes: float | None = None) -> tuple:
-    """Return (the most worker processes that make sense, why) for ``tasks`` tasks.
-
-    More processes than tasks (``what``: "chunks", "batches") sit idle; more than CPUs
-    (``os.cpu_count()``) only take turns on them; more than the available memory holds at
-    :data:`PROCESS_BYTES` each swap or die. Pure when ``cpus`` and ``available_bytes``
-    are given (the tests); by default this machine's.
-    """
-    cpus = (os.cpu_count() or 1) if cpus is None else int(cpus)
-    available_bytes = available_memory_bytes() if available_bytes is None else available_bytes
-    bounds = [(int(tasks), f'{int(tasks)} {what}'), (max(1, cpus), f'{cpus} CPUs')]
-    if available_bytes is not None:
-        fits = max(1, int(available_bytes // PROCESS_BYTES))
-        bounds.append((fits, f'memory for {fits} at about {PROCESS_BYTES / 1e6:g} MB each'))
-    limit = min(bound for bound, _ in bounds)
-    return limit, ', '.join(text for _, text in bounds)
-
-
-def check_process_count(flag: str, count: int, tasks: int, what: str, cpus=None,
-                        available_bytes=None) -> int:
-    """Return ``count``, or raise ConfigError when it is < 1 or above :func:`process_limit`."""
-    if count < 1:
-        raise ConfigError(f'{flag}: must be >= 1, got {count}')
-    limit, why = process_limit(tasks, what, cpus, available_bytes)
-    if count > limit:
-        raise ConfigError(f'{flag}: at most {limit} process{"es" if limit > 1 else ""} '
-                          f'make{"" if limit > 1 else "s"} sense here ({why}), got {count}')
-    return count
-
-
 def check_plot_format(flag: str, path) -> None:
     """Refuse a figure file name whose extension matplotlib cannot write."""
     suffix = os.path.splitext(str(path))[1].lower().lstrip('.')
@@ -184,23 +132,37 @@ def check_substeps(config: Config) -> None:
                           f'at least {1.0 / sim.control_rate / MAX_SUBSTEPS_PER_PERIOD:g} s')
 
 
-def check_periods(config: Config, monte_carlo: bool) -> int:
-    """Return the number of control periods of a run; refuse fewer than 2 or too many."""
-    sim = config.simulation
-    steps = int(round(sim.duration * sim.control_rate))
+def check_run_periods(duration: float, rate: float, *, rate_flag: str = '',
+                      per_run: str = '', held: str = '', hint: str = '') -> int:
+    """Return the control periods of a run of ``duration`` s at ``rate`` Hz, or refuse it.
+
+    At least 2, at most :data:`~omni_sim_plant.offline_simulator.MAX_RECORDED_PERIODS`.
+    The one run-length check of simulate, compare, robustness, demo and figures; the
+    arguments only word the message: ``rate_flag`` names the rate's option (e.g.
+    ``'--rates[0] '``), ``per_run`` follows "control periods" (``' a run'``), ``held`` says
+    who is held to the limit, ``hint`` ends the advice.
+    """
+    steps = int(round(duration * rate))
     if steps < 2:
-        raise ConfigError(f'--duration * --control-rate: a run needs at least 2 control '
-                          f'periods, got {steps}')
+        raise ConfigError(f'--duration {duration:g} s at {rate_flag}{rate:g} Hz is {steps} '
+                          f'control period{"" if steps == 1 else "s"}; a run needs at least 2 '
+                          f'control periods')
     if steps > MAX_RECORDED_PERIODS:
-        what = ('a Monte Carlo run is held to' if monte_carlo else
-                f'a single run records every period (about {BYTES_PER_PERIOD / 1e3:g} kB '
-                f'each) and is held to')
-        raise ConfigError(
-            f'--duration {sim.duration:g} s at --control-rate {sim.control_rate:g} Hz is '
-            f'{steps} control periods; {what} at most {MAX_RECORDED_PERIODS}: use at most '
-            f'--duration {MAX_RECORDED_PERIODS / sim.control_rate:g} at this rate, or a '
-            f'lower --control-rate')
+        raise ConfigError(f'--duration {duration:g} s at {rate_flag}{rate:g} Hz is {steps} '
+                          f'control periods{per_run}; {held}at most {MAX_RECORDED_PERIODS}: '
+                          f'use at most --duration {MAX_RECORDED_PERIODS / rate:g} at this '
+                          f'rate{hint}')
     return steps
+
+
+def check_periods(config: Config, monte_carlo: bool) -> int:
+    """Return the number of control periods of ``simulate``'s run (:func:`check_run_periods`)."""
+    sim = config.simulation
+    held = ('a Monte Carlo run is held to ' if monte_carlo else
+            f'a single run records every period (about {BYTES_PER_PERIOD / 1e3:g} kB '
+            f'each) and is held to ')
+    return check_run_periods(sim.duration, sim.control_rate, rate_flag='--control-rate ',
+                             held=held, hint=', or a lower --control-rate')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -296,23 +258,6 @@ def config_from_args(args) -> Config:
     return config.replace(**updates)
 
 
-def _progress_bar(total: int, enabled: bool, unit: str):
-    """Make a tqdm bar on stderr and its per-1000-periods callback (None when disabled)."""
-    if not enabled:
-        return None, None
-    from tqdm import tqdm
-    tty = sys.stderr.isatty()
-    bar = tqdm(total=total, unit=unit, file=sys.stderr, delay=0.0 if tty else PROGRESS_DELAY_S,
-               mininterval=0.2 if tty else 5.0, leave=False)
-    done = [0]
-
-    def callback(k):
-        bar.update(k - done[0])
-        done[0] = k
-
-    return bar, callback
-
-
 def _settings(config: Config) -> dict:
     sim, plant = config.simulation, config.plant
     return {'config': config.name, 'duration_s': sim.duration,
@@ -367,12 +312,13 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
         except RendererUnavailable as error:
             raise ConfigError(f"--frames needs MuJoCo's offscreen renderer: {error}") from None
     try:
-        bar, callback = _progress_bar(steps, show_progress, 'period')
-        try:
+        with ProgressBar(steps, 'period', show_progress) as bar:
+            done = [0]
+
+            def callback(k):
+                bar.update(k - done[0])
+                done[0] = k
             result = simulate(config, progress=callback, wrap_engine=wrap_engine)
-        finally:
-            if bar is not None:
-                bar.close()
         if renderer is not None:
             from .mujoco_frames import render_frames, write_strip
             images, times = render_frames(renderer, wrap_engine.recorders[-1], result)
@@ -425,39 +371,25 @@ def _finite(value) -> bool:
 
 def run_mc(config: Config, runs: int, show_progress: bool, workers: int | None = None,
            scheduler: str | None = None, chunk_size: int | None = None) -> dict:
-    """Monte Carlo of ``runs`` runs: one batch here, or seeded chunks on Dask (sweeps)."""
-    if workers is None and scheduler is None and chunk_size is None:
-        sim = config.simulation
-        steps = int(round(sim.duration * sim.control_rate))
-        bar, callback = _progress_bar(steps, show_progress, 'period')
-        try:
-            result = run_monte_carlo(config, runs, progress=callback)
-        finally:
-            if bar is not None:
-                bar.close()
-    else:
-        if chunk_size is None:
-            # One chunk per worker: a batch's cost is mostly per-period Python overhead,
-            # nearly independent of its runs, so more chunks cost more in total
-            # (bench/bench_sweeps.py: 2 workers 1.33x with 2 chunks, 0.96x with 4).
-            chunk_size = -(-runs // workers) if workers else min(runs, 100)
-        bar, callback = _progress_bar(runs, show_progress, 'run')
-        try:
-            result = run_sweep(config, runs, chunk_size=chunk_size, workers=workers,
-                               scheduler=scheduler, timeout=SWEEP_TIMEOUT_S,
-                               connect_timeout=SCHEDULER_CONNECT_TIMEOUT_S,
-                               progress=callback)
-        except ImportError as error:
-            raise ConfigError(f'--workers/--scheduler need dask and distributed '
-                              f'(requirements.txt): {error}') from None
-        except SchedulerUnreachable as error:  # nothing ran: the address is the mistake
-            raise ConfigError(f'--scheduler: {error}') from None
-        except OSError as error:  # a cluster that did not start, a lost worker: the run
-            raise RunDiverged(f'dask: the sweep failed: {" ".join(str(error).split())}') \
-                from None
-        finally:
-            if bar is not None:
-                bar.close()
+    """Monte Carlo of ``runs`` runs: one batch here, or seeded chunks (batch_runner)."""
+    if chunk_size is None and (workers is not None or scheduler is not None):
+        # One chunk per worker: a batch's cost is mostly per-period Python overhead,
+        # nearly independent of its runs, so more chunks cost more in total
+        # (bench/bench_monte_carlo.py).
+        chunk_size = -(-runs // workers) if workers else min(runs, 100)
+    try:
+        result = run_monte_carlo(config, runs, chunk_size=chunk_size, workers=workers,
+                                 scheduler=scheduler, timeout=SWEEP_TIMEOUT_S,
+                                 connect_timeout=SCHEDULER_CONNECT_TIMEOUT_S,
+                                 show_progress=show_progress)
+    except ImportError as error:
+        raise ConfigError(f'--workers/--scheduler need dask and distributed '
+                          f'(requirements.txt): {error}') from None
+    except SchedulerUnreachable as error:  # nothing ran: the address is the mistake
+        raise ConfigError(f'--scheduler: {error}') from None
+    except OSError as error:  # a cluster that did not start, a lost worker: the run
+        raise RunDiverged(f'dask: the sweep failed: {" ".join(str(error).split())}') \
+            from None
     out = {'mode': 'monte_carlo', 'config': config.name}
     out.update(result.as_dict())
     return out

@@ -12,9 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of the Monte Carlo tools: Clopper-Pearson bounds, draws in (12), the band."""
+"""Tests of the Monte Carlo tools: Clopper-Pearson bounds, draws in (12), the band, chunks.
 
+Seeded chunks: every per-run metric of a chunked Monte Carlo must equal, to the bit
+(``np.array_equal``), one plain :func:`simulate_batch` of all the draws, for chunks of 1, 7
+and all runs, in process and on a LocalCluster of 2 worker processes on the loopback
+interface. The Dask tests skip only when dask (or distributed) is not importable.
+"""
+
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,8 +31,10 @@ from scipy import stats
 from omni_msgs_config.params import Config
 from omni_relay_controller.laws.interface import sliding_variables
 from omni_relay_controller.theorem1 import in_initial_region
-from omni_sim_plant.monte_carlo import (binomial_sf, clopper_pearson, clopper_pearson_lower,
-                                        draw_runs, run_monte_carlo, sampling_band, tail_bound)
+from omni_sim_plant.monte_carlo import (binomial_sf, chunk_bounds, clopper_pearson,
+                                        clopper_pearson_lower, draw_runs, METRICS,
+                                        run_monte_carlo, sampling_band, tail_bound)
+from omni_sim_plant.offline_simulator import simulate_batch
 
 CONFIG = Config()
 
@@ -157,3 +167,153 @@ def test_monte_carlo_of_the_newton_reading_fails(repo_root):
 def test_window_must_fit_the_run():
     with pytest.raises(ValueError):
         run_monte_carlo(CONFIG, 2, duration=2.0, window=2.0)
+
+
+# --- seeded chunks (was test_sweeps.py) ------------------------------------------------
+
+RUNS = 15
+#: Short runs: the bits are the point, not convergence.
+SETTINGS = {'seed': 7, 'duration': 0.6, 'window': 0.3}
+CHUNKS = (1, 7, None)  # None: one chunk of all runs
+TIMEOUT_S = 60.0  # cluster start, connection and sweep, each
+
+HAVE_DASK = all(importlib.util.find_spec(name) is not None for name in ('dask', 'distributed'))
+needs_dask = pytest.mark.skipif(not HAVE_DASK, reason='dask / distributed not installed')
+
+
+def _verdict(result) -> dict:
+    """Return the MonteCarloResult without what may differ (wall time, where it ran)."""
+    out = result.as_dict()
+    out.pop('wall_time_s')
+    settings = out.pop('settings')
+    for key in ('chunk_size', 'chunks', 'workers', 'scheduler'):
+        settings.pop(key, None)
+    out['settings'] = settings
+    return out
+
+
+@pytest.fixture(scope='module')
+def reference():
+    """Return the one-chunk Monte Carlo and, as expected metrics, one plain batch of its draws.
+
+    The second path: the draws of ``default_rng(seed)`` simulated by one direct
+    :func:`simulate_batch` call (no chunks, no runner).
+    """
+    config = Config()
+    batch = run_monte_carlo(config, RUNS, **SETTINGS)
+    draws = draw_runs(config, RUNS, np.random.default_rng(SETTINGS['seed']))
+    plain = simulate_batch(config, draws.delta_mass, draws.delta_inertia, draws.initial_error,
+                           draws.initial_velocity_error, duration=SETTINGS['duration'],
+                           control_rate=config.simulation.control_rate,
+                           window=SETTINGS['window'])
+    expected = {name: np.asarray(getattr(plain, name)) for name in METRICS}
+    return batch, expected
+
+
+def _assert_same_bits(metrics, expected):
+    for name in METRICS:
+        assert metrics[name].shape == (RUNS,)
+        assert np.array_equal(metrics[name], expected[name]), name
+
+
+def test_chunk_bounds():
+    assert chunk_bounds(5, None) == [(0, 5)]
+    assert chunk_bounds(5, 2) == [(0, 2), (2, 4), (4, 5)]
+    assert chunk_bounds(3, 10) == [(0, 3)]
+    for runs, size in ((0, 1), (3, 0)):
+        with pytest.raises(ValueError):
+            chunk_bounds(runs, size)
+
+
+def test_one_chunk_is_the_plain_batch(reference):
+    batch, expected = reference
+    result, metrics = run_monte_carlo(Config(), RUNS, per_run=True, **SETTINGS)
+    _assert_same_bits(metrics, expected)
+    assert _verdict(result) == _verdict(batch)
+    assert result.settings['chunks'] == 1
+
+
+@pytest.mark.parametrize('chunk_size', CHUNKS)
+def test_in_process_chunks_same_bits(reference, chunk_size):
+    batch, expected = reference
+    result, metrics = run_monte_carlo(Config(), RUNS, chunk_size=chunk_size, per_run=True,
+                                      **SETTINGS)
+    _assert_same_bits(metrics, expected)
+    assert _verdict(result) == _verdict(batch)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError):
+        run_monte_carlo(Config(), 2, workers=2, scheduler='tcp://127.0.0.1:1', **SETTINGS)
+    with pytest.raises(ValueError):
+        run_monte_carlo(Config(), 2, workers=0, **SETTINGS)
+    with pytest.raises(ValueError):
+        run_monte_carlo(Config(), 2, chunk_size=0, **SETTINGS)
+
+
+def test_memory_bound_names_the_chunks():
+    # 2 x 8 bytes x 200 runs x 1e6 periods = 3.2 GB > 2 GB: one chunk, then chunks of 200.
+    settings = {'duration': 1001.0, 'window': 1000.0, 'control_rate': 1000.0}
+    with pytest.raises(ValueError, match='^200 runs with a 1000 s window at 1000 Hz keep 3.2 '
+                       'GB of errors .*use fewer runs'):
+        run_monte_carlo(Config(), 200, **settings)
+    with pytest.raises(ValueError, match='^chunks of 200 runs .* keep 3.2 GB of errors each'):
+        run_monte_carlo(Config(), 400, chunk_size=200, **settings)
+
+
+@needs_dask
+def test_local_cluster_two_workers_same_bits(reference):
+    """Chunks of 1, 7 and all runs on an existing 2-process LocalCluster (``scheduler=``)."""
+    from distributed import LocalCluster
+
+    batch, expected = reference
+    cluster = None
+    try:
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None, host='127.0.0.1', timeout=TIMEOUT_S)
+        address = cluster.scheduler_address
+        assert address.startswith('tcp://127.0.0.1:')
+        for chunk_size in CHUNKS:
+            result, metrics = run_monte_carlo(Config(), RUNS, chunk_size=chunk_size,
+                                              scheduler=address, timeout=TIMEOUT_S,
+                                              per_run=True, **SETTINGS)
+            _assert_same_bits(metrics, expected)
+            assert _verdict(result) == _verdict(batch)
+            assert result.settings['scheduler'] == address
+    finally:
+        if cluster is not None:
+            cluster.close(timeout=TIMEOUT_S)
+
+
+@needs_dask
+def test_workers_option_starts_and_closes_its_cluster(reference):
+    """``workers=2`` starts its own LocalCluster for the sweep; same bits."""
+    _, expected = reference
+    result, metrics = run_monte_carlo(Config(), RUNS, chunk_size=7, workers=2,
+                                      timeout=TIMEOUT_S, per_run=True, **SETTINGS)
+    _assert_same_bits(metrics, expected)
+    assert result.settings['workers'] == 2 and result.settings['chunks'] == 3
+
+
+def test_simulate_cli_on_a_local_cluster_gives_the_in_process_result(tmp_path):
+    # The executable's path: --workers runs the chunks on a LocalCluster; the metrics
+    # (the wall time aside) are those of the one-batch run.
+    pytest.importorskip('distributed')
+    import json
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parent.parent
+    outputs = {}
+    for name, extra in (('batch', []), ('cluster', ['--workers', '2', '--chunk-size', '3'])):
+        path = tmp_path / f'{name}.json'
+        done = subprocess.run([sys.executable, '-m', 'omni_sim_plant.simulate_cli',
+                               '--monte-carlo', '8', '--duration', '2', '--window', '1',
+                               '--no-progress', '--json', str(path), *extra], cwd=root,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        result = json.loads(path.read_text())
+        result.pop('wall_time_s', None)
+        for key in ('chunk_size', 'chunks', 'workers', 'scheduler'):
+            result.get('settings', {}).pop(key, None)
+        outputs[name] = result
+    assert outputs['cluster'] == outputs['batch']

@@ -21,8 +21,8 @@ import sys
 
 import pytest
 
-from omni_sim_plant import sweeps
-from omni_sim_plant.simulate_cli import main, process_limit
+from omni_sim_plant import batch_runner
+from omni_sim_plant.simulate_cli import main
 
 METRIC_KEYS = {'rms_position_error', 'rms_heading_error', 'max_position_error',
                'max_heading_error', 'wall_time_s', 'real_time_factor', 'settling_time',
@@ -135,24 +135,12 @@ def test_a_stiff_model_is_refused_before_the_run(tmp_path, extra, capsys):
     assert err.startswith('simulate: error: model (2) is too stiff for its RK4 step')
 
 
-@pytest.mark.parametrize('tasks, cpus, available, expected', [
-    (4, 24, 100e9, 4),  # more workers than chunks sit idle
-    (1000, 2, 100e9, 2),  # more than CPUs take turns
-    (1000, 64, 1.0e9, 5),  # 1 GB holds 5 processes of 200 MB
-    (1000, 64, 1.0e6, 1),  # always one
-])
-def test_process_limit_is_the_smallest_bound(tasks, cpus, available, expected):
-    limit, why = process_limit(tasks, 'chunks', cpus=cpus, available_bytes=available)
-    assert limit == expected
-    assert f'{tasks} chunks' in why and f'{cpus} CPUs' in why
-
-
 @pytest.fixture
 def no_cluster(monkeypatch):
     """Fail the test if anything tries to start Dask processes."""
     def refuse(*args, **kwargs):
         raise AssertionError('a cluster was started')
-    monkeypatch.setattr(sweeps, '_run_on_dask', refuse)
+    monkeypatch.setattr(batch_runner, '_run_on_dask', refuse)
 
 
 @pytest.mark.parametrize('workers, runs, chunk', [('24', '4', None), ('10000', '4', None),
