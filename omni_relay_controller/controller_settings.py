@@ -45,8 +45,10 @@ class ControllerSettings(ParameterSection):
     """Parameters of the controller node itself (top-level names)."""
 
     SECTION = ''
-    control_rate: float = spec(500.0, 'Rate of the control timer (trigger timer)', 'Hz',
-                               minimum=0.0, exclusive_minimum=True, maximum=10000.0,
+    control_rate: float = spec(500.0, 'Rate of the control timer (trigger timer), the one '
+                               'control rate online: the law integrates over the stamp '
+                               'difference of the samples it runs on (no law.control_rate)',
+                               'Hz', minimum=0.0, exclusive_minimum=True, maximum=10000.0,
                                read_only=True)
     trigger: str = spec('auto', 'What runs the law: timer (control_rate), odometry (each '
                         'sample), auto (odometry under use_sim_time, else timer)',
