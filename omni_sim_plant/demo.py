@@ -19,7 +19,7 @@ launch-free harness, :func:`omni_sim_plant.harness.run_lockstep`); the same
 config then runs in the offline simulator, and the demo writes the plot (Fig. 2 path,
 errors, wheel torques) and the metrics of both, with how far they are apart.
 
-Exit status (``docs/cli.md``): 0 done, 1 the ROS loop failed (a harness time-out), 2 a
+Exit status (``docs/reference/cli.md``): 0 done, 1 the ROS loop failed (a harness time-out), 2 a
 usage or config error (one line on stderr), such as a ``--duration`` outside (0,
 :data:`MAX_DURATION_S`] or an ``--out`` folder that cannot be written.
 """

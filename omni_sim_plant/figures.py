@@ -27,7 +27,7 @@
 Every number printed is measured by the runs made here; nothing is typed in.
 ``--config FILE`` replaces the default config of (a) and (c). A usage or config error
 (a ``--duration`` of more than 1e6 control periods at the highest rate, an ``--out``
-that cannot be written) is one line on stderr and exit status 2 (``docs/cli.md``).
+that cannot be written) is one line on stderr and exit status 2 (``docs/reference/cli.md``).
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ constant mu_i / v, hence
 The position band is sqrt(band_1^2 + band_2^2) and the heading band band_3. The bound is
 conservative: it takes the worst mass, the largest disturbance and a z that sits at its
 extreme for ever, while the low-pass actually sees the mean of the toggling z.
-``docs/simulation.md`` compares it with the measured band (3-5x smaller in heading,
+``docs/guide/simulation.md`` compares it with the measured band (3-5x smaller in heading,
 16x in position).
 
 The exponential tail: on z = 0 the error decays like exp(-v t / mu_i) (mu1 / v = 3.3 s

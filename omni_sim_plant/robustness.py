@@ -355,7 +355,7 @@ def main(argv=None) -> int:
         parser.exit(EXIT_USAGE, f'robustness: error: --scheduler: '
                     f'{" ".join(str(error).split())}\n')
     except KeyboardInterrupt:
-        # Ctrl-C: the user's choice; one line, the shell's status for SIGINT (docs/cli.md).
+        # Ctrl-C: the user's choice; one line, the shell's SIGINT status (docs/reference/cli.md).
         parser.exit(EXIT_INTERRUPTED, 'robustness: interrupted\n')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:

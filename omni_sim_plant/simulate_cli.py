@@ -26,7 +26,7 @@ Monte Carlo (vectorized, Theorem 1's region (12) and uncertainty bounds)::
 Every setting defaults to the config's (``--config FILE``, else the package default
 :class:`~omni_msgs_config.params.Config`); overrides are validated by the same rules as
 the YAML file. A bad input is reported on one line and exits with status 2; a run whose
-numbers stop being finite (it diverged) exits with status 1 (``docs/cli.md``).
+numbers stop being finite (it diverged) exits with status 1 (``docs/reference/cli.md``).
 
 Limits: a single run records every control period and is refused above
 :data:`~omni_sim_plant.offline_simulator.MAX_RECORDED_PERIODS` periods (about 1.7 kB each); a
@@ -59,7 +59,7 @@ from .offline_simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PER
 MAX_MONTE_CARLO_RUNS = 1_000_000
 #: Most RK4 steps per control period (control period / ``simulation.integration_substep``).
 MAX_SUBSTEPS_PER_PERIOD = 100
-#: Exit statuses shared by every executable (docs/cli.md).
+#: Exit statuses shared by every executable (docs/reference/cli.md).
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 #: Interrupted by Ctrl-C (SIGINT): 128 + 2, as a shell reports it.
 EXIT_INTERRUPTED = 130
@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="control law (default: the config's law.name, relay law (7))")
     p.add_argument('--engine', choices=('model2', 'mujoco'),
                    help="plant physics (default: the config's plant.engine, model2); mujoco "
-                   'reports wheel slip and normal forces (docs/mujoco.md)')
+                   'reports wheel slip and normal forces (docs/guide/mujoco.md)')
     p.add_argument('--wheel-model', choices=('rollers', 'anisotropic'),
                    help="wheels of the mujoco engine (default: the config's plant.wheel_model)")
     p.add_argument('--seed', type=int, help='seed of the Monte Carlo draws')
@@ -220,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--frames', metavar='FILE.png',
                    help='with --engine mujoco (single run): write a strip of frames of the '
                    "MuJoCo robot over the run, from above at an angle (MuJoCo's offscreen "
-                   'renderer, headless over EGL; docs/mujoco.md)')
+                   'renderer, headless over EGL; docs/guide/mujoco.md)')
     p.add_argument('--frame-count', type=int, metavar='N',
                    help=f'with --frames: frames in the strip, evenly spaced over the run, 2 to '
                    f'{MAX_FRAME_COUNT} (default {DEFAULT_FRAME_COUNT})')

@@ -274,7 +274,7 @@ def _libm_elementwise(function):
 
 def test_super_twisting_array_path_equals_scalar_path_bit_for_bit(monkeypatch):
     # The claim is that the batch code does the scalar code's arithmetic. numpy's SIMD
-    # sin and cos may round differently from libm on some CPUs (docs/reproducibility.md),
+    # sin and cos may round differently from libm on some CPUs (docs/reference/reproducibility.md),
     # so the array path evaluates libm's sin and cos elementwise here: the comparison
     # then holds bit for bit on every CPU.
     from omni_relay_controller.laws import _frame

@@ -41,7 +41,7 @@ import os
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 _LIMITS_HINT = ('add "@realtime - rtprio 98" and "@realtime - memlock unlimited" to '
-                '/etc/security/limits.conf and join the realtime group (see docs/realtime.md)')
+                '/etc/security/limits.conf and join the realtime group (see docs/guide/robot.md)')
 
 
 def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) -> list:

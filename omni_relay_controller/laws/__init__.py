@@ -28,7 +28,7 @@ state (xi, eta, psi, xi', eta', psi') and a reference sample and returns a
   over the ``period_s`` its runner passes);
 * ``computed_torque_pd``: nominal computed torque with PD (:mod:`.computed_torque_pd`).
 
-The equations are in each module's docstring and in docs/laws.md.
+The equations are in each module's docstring and in docs/paper/laws.md.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ x_i' = -(v/mu) x_i + z_i/mu (DC gain 1/v, time constant mu/v) gives
     |x_i(t)| <= |x_i(t1)| exp(-(v/mu)(t - t1)) + eps_i / v   ->   limsup |x_i| <= eps_i / v.
 
 Sampled at period T the layer must also be wide enough for the linear part sigma/eps to
-stay stable: :func:`boundary_layer_band` reports both (docs/laws.md).
+stay stable: :func:`boundary_layer_band` reports both (docs/paper/laws.md).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@
 A law takes the state (xi, eta, psi, xi', eta', psi') and a reference sample and returns
 a :class:`ControlOutput`: body-frame generalized forces u, the tracking errors (4), their
 rates and the sliding variables (13). :func:`sigma_generalized` converts the relay
-amplitudes of (7) from the paper's volt reading to forces (docs/reading.md, "Gains").
+amplitudes of (7) from the paper's volt reading to forces (docs/paper/reading.md, "Gains").
 """
 
 from __future__ import annotations

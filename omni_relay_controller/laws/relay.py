@@ -14,7 +14,7 @@
 
 """Relay law (7) with the tracking errors (4) and the sliding variables (13).
 
-docs/reading.md's reading: z1 = v x1 + mu1 x1', z2 = v x2 + mu1 x2', z3 = v x3 + mu2 x3'
+docs/paper/reading.md's reading: z1 = v x1 + mu1 x1', z2 = v x2 + mu1 x2', z3 = v x3 + mu2 x3'
 (mu1 is translation, mu2 rotation; the mu2/mu3 printed in (7) and (13) are typos), and
 the xi1, xi2, xi3 of (7) are the error rates x1', x2', x3'. With psi = psi0 + x3 the
 measured heading, (7) is
