@@ -33,6 +33,8 @@ class ControllerStatus(NamedTuple):
     warn: bool
     message: str
     values: dict
+    #: ERROR: odometry is gone (older than odom_timeout; ``odometry_freshness``).
+    error: bool = False
 
 
 def safe_stop_state(last_command) -> str:
@@ -64,4 +66,7 @@ def controller_status(*, lifecycle_state: str, last_command, trigger: str,
     message = 'tracking' if state == ENGAGED else f'zero torques: {state}'
     if tracker_status.get('reference_horizon_exhausted') == 'True':
         message += '; reference horizon exhausted'
-    return ControllerStatus(warn, message, values)
+    error = tracker_status.get('odometry_regime') == 'gone'
+    if error:
+        message += '; odometry gone (older than odom_timeout)'
+    return ControllerStatus(warn or error, message, values, error)
