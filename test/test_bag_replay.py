@@ -398,3 +398,72 @@ def test_loop_start_offset_and_clock(tmp_path):
     assert all(r == grid for r in runs[:-1]) and runs[-1] == grid[:len(runs[-1])], runs
     assert len(runs) >= full
     assert f'published {len(values)} messages' in stderr  # nothing published was lost
+
+
+# --- the recorded stale-odometry policy (issue 17, item 1) -------------------------------
+
+def test_a_bag_without_controller_settings_replays_with_the_policy_it_was_recorded_with():
+    from omni_relay_controller.bags.deterministic_replay import recorded_freshness
+    # Before issue 17: odom_timeout 10 ms (the node's default then) and no grace.
+    assert recorded_freshness({}) == {'odom_timeout_s': 0.01}
+    assert recorded_freshness({}, 0.05) == {'odom_timeout_s': 0.05}
+    settings = ('{"control_rate": 500.0, "max_clock_skew": 0.05, "odom_grace_periods": 25, '
+                '"odom_timeout": 0.5, "trigger": "auto"}')
+    # 25 periods at 500 Hz = 25 * 2 ms = 50 ms.
+    assert recorded_freshness({'controller_settings': settings}) == {
+        'odom_timeout_s': 0.5, 'odom_grace_s': 0.05, 'max_clock_skew_s': 0.05}
+    for bad in ('{', '{"odom_timeout": "x"}', '{"odom_timeout": 0.5, '
+                '"odom_grace_periods": 0, "control_rate": 500}', '[]'):
+        with pytest.raises(BagError, match='controller_settings'):
+            recorded_freshness({'controller_settings': bad})
+
+
+def test_record_stores_the_controllers_stale_odometry_settings():
+    import json
+
+    from omni_relay_controller.bags.run_config import recorded_config
+    values = {'gains.v': 1.05, 'odom_timeout': 0.5, 'odom_grace_periods': 25,
+              'control_rate': 500.0, 'trigger': 'auto', 'max_clock_skew': 0.05,
+              'use_sim_time': True}
+    entries, _ = recorded_config('/controller', values)
+    assert json.loads(entries['controller_settings']) == {
+        'odom_timeout': 0.5, 'odom_grace_periods': 25, 'control_rate': 500.0,
+        'trigger': 'auto', 'max_clock_skew': 0.05}
+
+
+def test_the_replay_uses_the_grace_the_bag_records(tmp_path, here_bag):
+    """The gap bag of the stale test above, once with a recorded 25 ms grace.
+
+    Samples of 100..119 ms cut out, one zero stamped 99 ms recorded after /clock 110 ms (as
+    the 10 ms policy answers). With odom_grace_periods 25 at 1 kHz (25 ms) the 99 ms
+    sample is at most 21 ms old before the 120 ms sample: held, no zero, so the recorded
+    zero is unmatched. Without the settings the same bag replays as before.
+    """
+    from omni_relay_controller.bags.provenance import CUSTOM_PREFIX
+    gap = range(100_000_000, 120_000_000)
+    source = open_bag(here_bag)
+    settings = ('{"control_rate": 1000.0, "max_clock_skew": 0.05, "odom_grace_periods": 25, '
+                '"odom_timeout": 0.5, "trigger": "odometry"}')
+    bags = {}
+    for name, extra in (('old', {}), ('graced', {CUSTOM_PREFIX + 'controller_settings':
+                                                 settings})):
+        out = tmp_path / name
+        writer = BagWriter(out, custom_data={**source.custom_data, **extra})
+        for topic in source.topics.values():
+            writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
+        last = None
+        for topic, stamp, data in source.messages():
+            if topic in ('/odom', '/wheel_torques') and _stamp_of(topic, data) in gap:
+                continue
+            writer.write(topic, stamp, data)
+            if topic == '/clock' and _stamp_of(topic, data) == 110_000_000:
+                writer.write('/wheel_torques', stamp + 1, _zero_joint_state(99_000_000))
+            last = stamp
+        writer.write('/wheel_torques', last + 1, _zero_joint_state(1_999_000_000))
+        writer.close()
+        bags[name] = open_bag(out)
+    old = deterministic_replay(bags['old'], config_of(bags['old']))
+    assert old.stale_commands == 1 and old.ok, old.summary()
+    graced = deterministic_replay(bags['graced'], config_of(bags['graced']))
+    assert graced.stale_commands == 0 and graced.unmatched_recorded == 1, graced.summary()
+    assert not graced.ok

@@ -50,8 +50,43 @@ from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
-#: Odometry timeout of the deterministic controller: the controller node's default.
+#: Odometry timeout of the deterministic controller for a bag that records no controller
+#: settings (recorded before issue 17): the node's default then, with no grace (zero
+#: torques past it), the policy such a bag was recorded with.
 DEFAULT_ODOM_TIMEOUT_S = 0.01
+
+
+def recorded_freshness(run, odom_timeout_s: float | None = None) -> dict:
+    """Return the stale-odometry keyword arguments of ``TrackingController`` for a bag.
+
+    ``run``: the bag's run metadata (``Bag.run``). A bag that records the controller's
+    settings (``controller_settings``, ``bags.run_config``) gets its odom_timeout, grace
+    (odom_grace_periods at its control_rate) and max_clock_skew; an older bag the policy
+    it was recorded with (:data:`DEFAULT_ODOM_TIMEOUT_S`, no grace). ``odom_timeout_s``
+    (``replay --odom-timeout``) overrides the timeout. A malformed entry is a
+    :class:`BagError`.
+    """
+    import json
+
+    from omni_relay_controller.odometry_freshness import grace_ns_of
+    text = run.get('controller_settings')
+    options = {'odom_timeout_s': DEFAULT_ODOM_TIMEOUT_S}
+    if text is not None:
+        try:
+            settings = json.loads(text)
+            options = {'odom_timeout_s': float(settings['odom_timeout'])}
+            if 'max_clock_skew' in settings:
+                options['max_clock_skew_s'] = float(settings['max_clock_skew'])
+            if 'odom_grace_periods' in settings:
+                options['odom_grace_s'] = grace_ns_of(
+                    int(settings['odom_grace_periods']), float(settings['control_rate'])) / 1e9
+        except (ValueError, TypeError, KeyError) as error:
+            raise BagError(f'controller_settings in the bag metadata are invalid: '
+                           f'{type(error).__name__}: {error}') from None
+    if odom_timeout_s is not None:
+        options['odom_timeout_s'] = odom_timeout_s
+    return options
+
 
 #: Largest difference of one torque a replay on another machine may show, in units of
 #: ulp(torque_limit): ``reproducibility.ULP_BOUND`` (the reason is in its module).
@@ -203,10 +238,13 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
                          reference_topic='reference', torques_topic='wheel_torques',
                          clock_topic='/clock', wheel_names=None,
                          state_topic='controller_state',
-                         odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S, law=None,
+                         odom_timeout_s=None, law=None,
                          mode: str = BIT_EXACT, mode_reason: str | None = None,
                          ulp_bound: float = CROSS_MACHINE_ULP_BOUND) -> ReplayCheck:
     """Drive a fresh TrackingController with the bag's inputs (see the module docstring).
+
+    Its stale-odometry policy is the recorded one (:func:`recorded_freshness`;
+    ``odom_timeout_s`` overrides the timeout).
 
     Recorded torques (sensor_msgs/JointState, stamped with the odometry sample they
     answer) are paired per stamp with the replayed commands and compared in ``mode``
@@ -237,8 +275,8 @@ def deterministic_replay(bag: Bag, config, *, odom_topic='odom',
         topics[state] = 'state'
     node_clock = NodeClock(clock is not None)
     try:
-        controller = TrackingController(config, law, odom_timeout_s=odom_timeout_s,
-                                        trigger=TRIGGER_ODOMETRY)
+        controller = TrackingController(config, law, trigger=TRIGGER_ODOMETRY,
+                                        **recorded_freshness(bag.run, odom_timeout_s))
     except ValueError as error:
         raise BagError(str(error)) from None
     if mode not in (BIT_EXACT, TOLERANT):

@@ -81,8 +81,10 @@ def build_parser() -> Parser:
     det.add_argument('--torques-topic', default='wheel_torques')
     det.add_argument('--clock-topic', default='/clock',
                      help="the controller's sim clock (zero-stamp references, stale watch)")
-    det.add_argument('--odom-timeout', type=float, default=DEFAULT_ODOM_TIMEOUT_S,
-                     help='odometry timeout of the controller, s (default: the node\'s)')
+    det.add_argument('--odom-timeout', type=float, default=None,
+                     help='odometry timeout of the controller, s (default: the one the bag '
+                     f'records, or {DEFAULT_ODOM_TIMEOUT_S:g} s with no grace for a bag that '
+                     'records no controller settings)')
     return parser
 
 
@@ -92,7 +94,9 @@ def _check_args(args):
     finite('--start-offset', args.start_offset, minimum=0.0)
     finite('--clock', args.clock, minimum=0.0, maximum=1e6)
     finite('--wait-subscribers', args.wait_subscribers, minimum=0.0)
-    finite('--odom-timeout', args.odom_timeout, minimum=0.0, exclusive=True, maximum=3600.0)
+    if args.odom_timeout is not None:
+        finite('--odom-timeout', args.odom_timeout, minimum=0.0, exclusive=True,
+               maximum=3600.0)
     if args.bit_exact and not args.deterministic:
         raise UsageError('--bit-exact needs --deterministic')
     if args.qos_depth <= 0:

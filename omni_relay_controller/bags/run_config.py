@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import json
 from typing import Any, Mapping
 
 from omni_relay_controller.bags.errors import BagError, one_line, UsageError
@@ -45,6 +46,10 @@ UNCHECKED = 'file (unchecked: '
 NO_ANSWER = 'no controller answered'
 #: The most differing fields a mismatch names (then "and N more").
 MAX_NAMED = 8
+#: The controller's own (top-level) parameters a bag records as ``controller_settings``
+#: (JSON): what the deterministic replay needs to rebuild the stale-odometry policy.
+CONTROLLER_SETTINGS = ('trigger', 'control_rate', 'odom_timeout', 'odom_grace_periods',
+                       'max_clock_skew')
 
 
 def config_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -59,6 +64,11 @@ def config_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
     # rclpy gives double arrays as array.array.
     return {name: (list(value) if isinstance(value, (tuple, list, array.array)) else value)
             for name, value in values.items() if name in fields}
+
+
+def controller_settings(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the :data:`CONTROLLER_SETTINGS` among the node's parameters ``values``."""
+    return {name: values[name] for name in CONTROLLER_SETTINGS if name in values}
 
 
 def node_config(values: Mapping[str, Any], base=None):
@@ -149,6 +159,9 @@ def recorded_config(controller: str, values: Mapping[str, Any] | None, *,
     }
     if isinstance((values or {}).get('config_file'), str):
         entries['config_node_config_file'] = values['config_file']
+    settings = controller_settings(values or {})
+    if settings:
+        entries['controller_settings'] = json.dumps(settings, sort_keys=True)
     return entries, [f'config: the parameters of {controller} ({source}; '
                      f'{", ".join(others)} from {rest})']
 
@@ -192,9 +205,9 @@ def describe_source(run: Mapping[str, str], config_path: str | None = None, *,
 def _stored_differences(run: Mapping[str, str], config) -> list[str]:
     import yaml
 
-    from omni_msgs_config.params import Config, ConfigError
+    from omni_msgs_config.params import Config, ConfigError, drop_retired
     try:
-        stored = Config.from_mapping(yaml.safe_load(run['config_yaml']))
+        stored = Config.from_mapping(drop_retired(yaml.safe_load(run['config_yaml']))[0])
     except (ConfigError, yaml.YAMLError, TypeError, AttributeError):
         return []  # config_of reports an invalid stored config
     sections = [s.strip() for s in run.get('config_sections_from_node', '').split(',')]
