@@ -12,75 +12,48 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""check_gains: check that a configuration satisfies Theorem 1 (v > 1 and (8)-(10)).
+"""check_gains: check that a configuration satisfies its law's condition (Theorem 1 by default).
 
-Prints a table (or ``--json``) of the inputs, each left-hand side with its margin and
-verdict, the smallest sigma each condition needs, the reasons of any failure and the
-inverse problems (largest region (12), largest uncertainty bounds). Exit status: 0 when
-the hypotheses and (8)-(10) all hold, 1 when any fails, 2 on a usage or config error
-(one line on stderr). The maths lives in :mod:`omni_relay_controller.theorem1`.
+Prints a table (or ``--json``) of the inputs, each left-hand side of (8)-(10) with its
+margin and verdict, the smallest sigma each condition needs, the reasons of any failure
+and the inverse problems (largest region (12), largest uncertainty bounds); then the
+selected law's own condition (``law.condition``, :mod:`omni_relay_controller.laws.conditions`)
+with each broken inequality's quantity and bound. Exit status: 0 when that condition
+holds, 1 when it fails, 2 on a usage or config error (one line on stderr). The maths
+lives in :mod:`omni_relay_controller.theorem1` and in the laws.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
 
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller import theorem1
-from omni_relay_controller.laws import check_super_twisting
+from omni_relay_controller.laws import make_law
+from omni_relay_controller.laws.conditions import ConditionReport, evaluate_condition
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 
-def _numbers(value):
-    """Yield every float in a report's values (tuples, dataclasses, plain numbers)."""
-    if isinstance(value, bool):
-        return
-    if isinstance(value, (int, float)):
-        yield float(value)
-    elif isinstance(value, (tuple, list)):
-        for item in value:
-            yield from _numbers(item)
-    elif dataclasses.is_dataclass(value):
-        for fld in dataclasses.fields(value):
-            yield from _numbers(getattr(value, fld.name))
+def law_condition(config: Config, control_rate_hz: float | None = None) -> ConditionReport:
+    """Return the selected law's own condition, ``make_law(config).condition(...)``.
 
-
-def law_verdict(config: Config) -> tuple:
-    """Return (satisfied, failures) of the selected law's condition for ``config``.
-
-    Theorem 1's (8)-(10) for the relay and the boundary layer (and reported for computed
-    torque, which has no condition of its own); the residual conditions for the
-    feed-forward relay; the gain condition for super-twisting. Values valid one by one
-    whose products overflow (v = 1e300, mu1 = 1e-300) make the quantities of the condition
-    not computable or not finite: that raises :class:`ConfigError` saying so, never an
-    ArithmeticError, so a node can refuse such a change with the reason.
+    ``control_rate_hz``: the rate the law runs at (the controller node passes its
+    ``control_rate``); default ``simulation.control_rate``, the offline runs' rate. A
+    condition whose quantities overflow or are not finite raises :class:`ConfigError`
+    (:func:`~omni_relay_controller.laws.conditions.evaluate_condition`).
     """
-    try:
-        if config.law.name == 'feedforward_relay':
-            report = theorem1.evaluate_feedforward(config)
-            failures = tuple(report.failures)
-        elif config.law.name == 'super_twisting':
-            report = check_super_twisting(config)
-            axes = report.lines()[1:-1]  # title, one line per axis, verdict
-            failures = tuple(line.strip() for line in axes if not line.rstrip().endswith('OK'))
-        else:
-            report = theorem1.evaluate(config)
-            failures = tuple(report.failures)
-        finite = all(math.isfinite(x) for x in _numbers(report))
-    except (ArithmeticError, ValueError) as error:
-        raise ConfigError(f'{config.law.name}: its condition cannot be computed with these '
-                          f'magnitudes ({type(error).__name__}: {error}); check the gains, '
-                          f'the robot and the reference bounds') from None
-    if not finite:
-        raise ConfigError(f'{config.law.name}: its condition is not finite with these '
-                          f'magnitudes (an overflow); check the gains, the robot and the '
-                          f'reference bounds')
-    return bool(report.satisfied), failures
+    rate = config.simulation.control_rate if control_rate_hz is None else control_rate_hz
+    return evaluate_condition(make_law(config), config, rate)
+
+
+def law_verdict(config: Config, control_rate_hz: float | None = None) -> tuple:
+    """Return (holds, failure messages) of :func:`law_condition` (what the node logs)."""
+    report = law_condition(config, control_rate_hz)
+    return bool(report.holds), report.messages
 
 
 class _Parser(argparse.ArgumentParser):
@@ -98,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--json', action='store_true', help='print JSON instead of a table')
     parser.add_argument('--delta1', type=float, help='override theorem.delta_translation (m)')
     parser.add_argument('--delta2', type=float, help='override theorem.delta_rotation (rad)')
+    parser.add_argument('--control-rate', type=float, metavar='HZ',
+                        help='rate the law runs at, for a condition that depends on the '
+                        'sampling (boundary_layer); default simulation.control_rate')
     return parser
 
 
@@ -211,19 +187,24 @@ def main(argv=None) -> int:
         uncertainty = theorem1.max_uncertainty(config)
         render = report_json if args.json else format_report
         text = render(report, region, uncertainty, source, config.name)
-        # The selected law's own condition decides: (8)-(10) for the relay and the
-        # boundary layer, the residual conditions for the feed-forward relay, the
-        # super-twisting gain condition; computed torque has none (Theorem 1 reported).
-        law_ok, extra = report.satisfied, None
-        if config.law.name == 'feedforward_relay':
-            extra = ('feedforward', theorem1.evaluate_feedforward(config))
-        elif config.law.name == 'super_twisting':
-            extra = ('super_twisting', check_super_twisting(config))
-        if extra is not None:
-            key, verdict = extra
-            law_ok = verdict.satisfied
-            text = (json.dumps({**json.loads(text), key: _as_dict(verdict)}, indent=2)
-                    if args.json else text + '\n\n' + '\n'.join(verdict.lines()))
+        # The selected law's own condition decides (law.condition); the Theorem 1 table of
+        # the relay gains above is printed for every law, for reference.
+        condition = law_condition(config, args.control_rate)
+        law_ok = condition.holds
+        extra = [(key, detail) for key, detail in condition.details if detail != report]
+        if args.json:
+            data, details = json.loads(text), condition.as_dict()['details']
+            data.update((key, details[key]) for key, _ in extra)
+            data['condition'] = condition.as_dict(details=False)
+            text = json.dumps(data, indent=2, allow_nan=False)
+        else:
+            for _, detail in extra:
+                if hasattr(detail, 'lines'):
+                    text += '\n\n' + '\n'.join(detail.lines())
+            text += '\n\n' + '\n'.join(condition.lines())
+    except ConfigError as error:
+        print(f'check_gains: error: {source}: {" ".join(str(error).split())}', file=sys.stderr)
+        return EXIT_USAGE
     except (ArithmeticError, ValueError) as error:
         # Values valid one by one whose products overflow (a gain of 1e308), or a number
         # JSON cannot carry: a config error, not a crash.
@@ -236,10 +217,6 @@ def main(argv=None) -> int:
     from omni_relay_controller.traction import traction_report
     print(traction_report(config).line(), file=sys.stderr if args.json else sys.stdout)
     return EXIT_OK if law_ok else EXIT_FAIL
-
-
-def _as_dict(verdict) -> dict:
-    return verdict.as_dict() if hasattr(verdict, 'as_dict') else dataclasses.asdict(verdict)
 
 
 if __name__ == '__main__':
