@@ -75,6 +75,9 @@ TORQUES = 'wheel_torques'
 ODOM = 'odom'
 SIM = 'omni_sim_plant.sim_cli'
 CASES = ('alone', 'loop', 'sim', 'flood', 'hogs')
+#: The controller's /diagnostics keys of its per-tick cost (tick_statistics).
+TICK_KEYS = ('tick_duration_ms.', 'command_odometry_age_ms.', 'missed_periods.',
+             'late_commands')
 HOG = 'while True: pass'
 #: Targets of issue 11 (quiet machine), checked on the median rows they name.
 TARGETS = {
@@ -323,7 +326,9 @@ def run_system(cfg, duration, warmup) -> dict:
         'fifo': (fifo and 'refused' not in log) if cfg['priority'] else None,
         'refused_lines': [line for line in log.splitlines() if 'refused' in line][:3],
         'cpu_share': (cpu1[0] - cpu0[0]) / (wall1 - wall0),
-        'involuntary_switches': cpu1[1] - cpu0[1]})
+        'involuntary_switches': cpu1[1] - cpu0[1],
+        # The controller's own tick-cost figures (its last /diagnostics window).
+        'tick_diagnostics': {k: v for k, v in after.items() if k.startswith(TICK_KEYS)}})
     return figures
 
 
