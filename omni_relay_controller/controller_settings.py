@@ -80,8 +80,9 @@ class ControllerSettings(ParameterSection):
     publish_wheel_commands: bool = spec(False, 'Also publish Float64MultiArray on '
                                         'wheel_commands (ros2_control forward effort '
                                         'controller)', read_only=True)
-    strict_theorem: bool = spec(False, 'Refuse to configure when Theorem 1\'s conditions '
-                                'fail', read_only=True)
+    strict_theorem: bool = spec(False, 'Refuse to configure (and refuse a parameter change) '
+                                'when the selected law\'s condition fails at control_rate '
+                                '(law.condition: Theorem 1 for the relay)', read_only=True)
     autostart: bool = spec(True, 'Configure and activate at start; false: wait for the '
                            'lifecycle services (ros2 lifecycle set)', read_only=True)
     reference_durability: str = spec(

@@ -28,7 +28,10 @@ state (xi, eta, psi, xi', eta', psi') and a reference sample and returns a
   over the ``period_s`` its runner passes);
 * ``computed_torque_pd``: nominal computed torque with PD (:mod:`.computed_torque_pd`).
 
-The equations are in each module's docstring and in docs/paper/laws.md.
+Every law also reports its own stability condition, ``law.condition(config,
+control_rate_hz)``, as a structured :class:`.conditions.ConditionReport` (the controller,
+``check_gains`` and ``strict_theorem`` ask that one method). The equations are in each
+module's docstring and in docs/paper/laws.md.
 """
 
 from __future__ import annotations
