@@ -265,6 +265,27 @@ def test_tracking_controller_at_500_hz_integrates_w_over_2_ms():
         assert ctl.law.w == pytest.approx((-1.2 * k, -1.2 * k, -0.05 * k), rel=1e-12), k
 
 
+def test_timer_trigger_at_500_hz_on_1_khz_odometry_integrates_w_over_2_ms():
+    # Real time: the plant publishes at simulation.control_rate 1 kHz, the controller ticks
+    # at its control_rate 500 Hz on the newest sample. The law's period is the stamp
+    # difference of the samples it ran on, 2 ms; the skipped samples do not count.
+    config = _st_config()
+    reference = make_reference(config.reference)
+    ctl = TrackingController(config, odom_timeout_s=0.1, trigger='timer')
+    ctl.on_reference(TrajectoryReference.from_reference(reference, 0, 1_000_000, 41),
+                     received_ns=0)
+    for tick in range(10):
+        for k in (2 * tick - 1, 2 * tick):
+            if k >= 0:
+                pos, vel, _ = reference.sample(k * 0.001)
+                state = tuple(p + 0.1 for p in pos) + tuple(vel)
+                ctl.on_sample(OdometrySample(k * 1_000_000, state), received_ns=k * 1_000_000)
+        command = ctl.on_tick(tick * 2_000_000)
+        assert command.engaged
+        assert ctl.law.w == pytest.approx((-1.2 * tick, -1.2 * tick, -0.05 * tick),
+                                          rel=1e-12), tick
+
+
 def _libm_elementwise(function):
     def apply(values):
         values = np.asarray(values, dtype=float)
