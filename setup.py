@@ -57,6 +57,7 @@ setup(
         'omni_relay_controller.theorem1',
         'omni_sim_plant',
         'omni_msgs_config',
+        'omni_msgs_config.params',
         'omni_msgs_config.ros',
     ],
     data_files=[

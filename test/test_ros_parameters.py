@@ -14,7 +14,7 @@
 
 """ros_params: descriptors from the dataclass metadata, overrides, refusal, run-time sets.
 
-Expected values are the metadata in ``omni_msgs_config/params.py`` (read by hand: e.g.
+Expected values are the metadata in ``omni_msgs_config/params/sections.py`` (read by hand: e.g.
 simulation.control_rate is in Hz, > 0 and <= 100000; wheels.count is read only).
 """
 
