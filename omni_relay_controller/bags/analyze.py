@@ -53,7 +53,9 @@ import numpy as np
 from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
 from omni_msgs_config.samples import ACCEPTED
+from omni_msgs_config.timing import timing_yaml
 from omni_msgs_config.wheels import WheelMapping
+from omni_relay_controller.bags import timing_stats
 from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
@@ -274,6 +276,7 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
                        f'non-finite metric{f", and {len(bad) - 1} more" if bad[1:] else ""}'
                        '); the bag holds values no run produces')
     consistency, flags = _consistency(bag, config, run, topics)
+    timing = _timing(bag, window, topics)
     info = {k: v for k, v in bag.run.items() if k != 'config_yaml'}
     here = machine_info()
     return {'bag': str(bag.path), 'status': bag.status, 'notes': bag.notes + run.notes,
@@ -284,7 +287,17 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
             'consistency': consistency, 'flags': flags,
             'samples': int(len(run.t)), 'duration_s': float(run.t[-1]),
             'control_rate_hz': run.control_rate, 'config': config.name, 'run': info,
-            **metrics}, run
+            **metrics, 'timing': timing}, run
+
+
+def _timing(bag: Bag, window: float, topics: dict) -> dict | None:
+    """Measure the run's timing over the metrics window (``timing_stats``); None if no commands."""
+    names = {k: topics[k] for k in ('odom_topic', 'torques_topic') if topics.get(k)}
+    try:
+        return timing_stats.timing_statistics(timing_stats.read_timing(bag, **names),
+                                              window_s=window)
+    except BagError:
+        return None
 
 
 def _consistency(bag: Bag, config, run: RecordedRun, topics: dict) -> tuple[dict, list]:
@@ -345,6 +358,9 @@ def build_parser() -> Parser:
     parser.add_argument('--write-recovered', metavar='DIR',
                         help='also write what could be read as a complete bag here '
                         '(implies --salvage)')
+    parser.add_argument('--timing-config', metavar='YAML',
+                        help='write the run\'s measured timing (over the window) as the '
+                        'timing section of an offline run (simulate --timing-config)')
     return parser
 
 
@@ -374,6 +390,10 @@ def main(argv=None) -> int:
                               reference_topic=args.reference_topic,
                               torques_topic=args.torques_topic, clock_topic=args.clock_topic)
         result['config_source'] = source or 'the package default (no config in the bag)'
+        if args.timing_config:
+            _write_timing(result, args.timing_config, bag)
+        if result.get('timing') is not None:
+            result['timing'] = timing_stats.public(result['timing'])
         result['config_checked'] = unchecked is None and source is not None
         for flag in result['flags']:
             print(f'analyze_bag: warning: {bag.path}: {flag}', file=sys.stderr)
@@ -390,6 +410,20 @@ def main(argv=None) -> int:
     except OSError as error:
         return report('analyze_bag', BagError(f'{error.filename or ""}: {error.strerror}'))
     return EXIT_OK
+
+
+def _write_timing(result: dict, path: str, bag: Bag) -> None:
+    """Write the measured timing as a ``timing:`` YAML (BagError if there is none)."""
+    stats = result.get('timing')
+    if stats is None:
+        raise BagError(f'{bag.path}: no commands to measure the timing of '
+                       '(--timing-config needs the wheel torques)')
+    config = timing_stats.timing_config(stats)
+    comment = (f'Timing measured by analyze_bag on {bag.path} over the last '
+               f"{stats['window_s']:g} s at {stats['control_rate_hz']:g} Hz "
+               f"(commands {stats['commands']}, missed periods {stats['missed_periods']}).")
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(timing_yaml(config, comment))
 
 
 def _plot(run: RecordedRun, path: str, title: str) -> None:
