@@ -15,7 +15,8 @@
 """Launch-free harness: controller, plant and reference nodes in one process.
 
 :func:`run_lockstep` creates a private rclpy Context, builds the three nodes with
-parameter overrides in one executor, holds the plant paused until the
+parameter overrides in one executor (``in_process.InProcessNodes``, the composer of
+``sim`` too), holds the plant paused until the
 controller has the reference, runs the lockstep loop for ``duration`` s of simulated
 time and returns the sampled run as numpy arrays; everything is shut down on return,
 also on error. No sleeping: simulated time advances only when the loop does, and every
@@ -43,13 +44,9 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from omni_msgs_config.params import Config, flatten
-from omni_msgs_config.ros.node_main import EXECUTORS
-from omni_msgs_config.ros.parameters import parameter_overrides_of
-from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
+from omni_msgs_config.params import Config
 from omni_relay_controller.metrics import tracking_metrics, TrackingMetrics
-from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode
-from omni_sim_plant.reference_node import ReferenceNode
+from omni_sim_plant.in_process import InProcessNodes, node_parameters
 
 
 class HarnessError(RuntimeError):
@@ -79,50 +76,26 @@ class HarnessResult:
         return tracking_metrics(self.t, self.errors, self.u_command, window)
 
 
-def _make_executor(name: str, context):
-    """Build an executor of ``node_main.EXECUTORS`` in ``context``.
-
-    ``events`` runs the lockstep loop about 3x faster here (bench/bench_lockstep.py) than
-    ``single``, the executables' default; both give identical runs.
-    """
-    try:
-        return EXECUTORS[name](context=context)
-    except KeyError:
-        raise ValueError(f'executor must be one of {", ".join(EXECUTORS)}, got {name!r}') \
-            from None
-
-
-def _section_values(config: Config, sections) -> dict:
-    return {k: v for k, v in flatten(config).items() if k.split('.')[0] in sections}
-
-
 @contextmanager
 def running_nodes(config: Config, executor: str, namespace: str, reference_overrides,
                   controller_overrides, plant_overrides):
     """Yield (executor, reference, controller, plant) in a private Context; clean up after.
 
-    Each ``*_overrides`` mapping goes on top of the config's sections for that node.
+    The nodes of :class:`in_process.InProcessNodes` (the composer ``sim`` uses); each
+    ``*_overrides`` mapping goes on top of the config's sections for that node.
     """
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    nodes, spinner = [], None
+    nodes = None
     try:
-        common = {'context': context, 'namespace': namespace}
-        for cls, sections, overrides in (
-                (ReferenceNode, ('reference',), reference_overrides),
-                (ControllerNode, CONTROLLER_SECTIONS, controller_overrides),
-                (PlantNode, PLANT_SECTIONS, plant_overrides)):
-            nodes.append(cls(parameter_overrides=parameter_overrides_of({
-                **_section_values(config, sections), **overrides}), **common))
-        spinner = _make_executor(executor, context)
-        for node in nodes:
-            spinner.add_node(node)
-        yield (spinner, *nodes)
+        nodes = InProcessNodes(node_parameters(config, {
+            'reference': reference_overrides, 'controller': controller_overrides,
+            'plant': plant_overrides}), context=context, executor=executor,
+            namespace=namespace)
+        yield nodes.executor, nodes.reference, nodes.controller, nodes.plant
     finally:
-        if spinner is not None:
-            spinner.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
+        if nodes is not None:
+            nodes.close()
         if context.ok():
             rclpy.shutdown(context=context)
 
@@ -138,7 +111,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
     ``config`` (default: the defaults) goes to every node as parameters; the
     ``*_parameters`` mappings override single parameters of one node. The wall-time
     bound defaults to 30 s plus 20 ms per simulated period. ``executor``: a key of
-    :data:`EXECUTORS`.
+    :data:`omni_msgs_config.ros.node_main.EXECUTORS`.
     """
     config = config or Config()
     rate = config.simulation.control_rate

@@ -14,7 +14,8 @@
 
 """One-command simulation: plant, reference and controller in one process, one executor.
 
-What a component container does for C++ nodes: the three nodes of the package share one
+What a component container does for C++ nodes (``in_process.InProcessNodes``, the
+composer the test harness uses too): the three nodes of the package share one
 process and one rclpy executor (the controller's ``executor`` parameter: ``single`` or
 ``events``), each under its own name (``/controller``, ``/plant``, ``/reference``, moved
 together by ``-r __ns:=/robot1``), on the same topics a three-process run uses, so RViz,
@@ -53,30 +54,20 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 import yaml
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.ros.node_main import (apply_node_realtime, EXECUTORS, parameter_help,
+from omni_msgs_config.ros.node_main import (apply_node_realtime, parameter_help,
                                             params_files_problem, spin_then_stop, StartupRefused)
-from omni_msgs_config.ros.parameters import CONFIG_FILE, parameter_overrides_of
+from omni_msgs_config.ros.parameters import CONFIG_FILE
 from omni_msgs_config.ros.rclpy_adapter import RCLError
-from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
-                                                   ControllerSettings)
+from omni_sim_plant.in_process import InProcessNodes, NODES
 from omni_sim_plant.mujoco_engine import import_mujoco, MujocoMissing
-from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode, PlantSettings
-from omni_sim_plant.reference_node import ReferenceNode, ReferenceSettings
+from omni_sim_plant.plant_node import PlantNode
 
 PROG = 'sim'
-#: The composed nodes by name: class, config sections, own settings. Built in this
-#: order: the plant first, so that in lockstep it is paused before anyone answers it.
-NODES = {
-    'plant': (PlantNode, PLANT_SECTIONS, PlantSettings),
-    'controller': (ControllerNode, CONTROLLER_SECTIONS, ControllerSettings),
-    'reference': (ReferenceNode, ('reference',), ReferenceSettings),
-}
 #: Parameters every rclpy node has.
 _COMMON = ('use_sim_time',)
 _PARAM_FLAGS = ('-p', '--param')
@@ -206,64 +197,8 @@ def help_text() -> str:
     return '\n'.join(lines)
 
 
-class Sim:
-    """The three nodes in one executor of ``context``; see the module docstring."""
-
-    def __init__(self, routed: dict, context=None):
-        self.nodes = {}
-        self.hold_until_reference = False
-        common = {} if context is None else {'context': context}
-        try:
-            plant_cls = NODES['plant'][0]
-            self.plant = self.nodes['plant'] = plant_cls(
-                parameter_overrides=parameter_overrides_of(routed['plant']), **common)
-            extra = {}
-            if self.plant.lockstep:
-                extra = {'use_sim_time': True}
-                if 'paused' not in routed['plant'] and not self.plant.settings.paused:
-                    # Hold simulated time until the controller has the reference.
-                    self.plant.set_parameters([Parameter('paused', value=True)])
-                    self.hold_until_reference = True
-                    # The plant's diagnostics then say what it waits for.
-                    self.plant.waiting_for_controller = True
-            for name in ('controller', 'reference'):
-                cls = NODES[name][0]
-                values = {**extra, **routed[name]}
-                self.nodes[name] = cls(
-                    parameter_overrides=parameter_overrides_of(values), **common)
-        except BaseException:
-            self.destroy()
-            raise
-        self.controller, self.reference = self.nodes['controller'], self.nodes['reference']
-        kind = self.controller.get_parameter('executor').value
-        self.executor = EXECUTORS[kind](**common)
-        for node in self.nodes.values():
-            self.executor.add_node(node)
-
-    def spin_once(self, timeout_sec: float = 0.05):
-        """Spin once; in lockstep, unpause the plant once the controller holds a reference."""
-        self.executor.spin_once(timeout_sec=timeout_sec)
-        if self.hold_until_reference and self.controller.tracker is not None \
-                and self.controller.tracker.reference is not None:
-            self.hold_until_reference = False
-            self.plant.waiting_for_controller = False
-            self.plant.set_parameters([Parameter('paused', value=False)])
-            self.plant.get_logger().info('controller holds the reference: lockstep running')
-
-    def stop(self):
-        """Run the controller's shutdown transition: one zero command, acknowledged.
-
-        The transition waits (bounded) for the subscribers' acknowledgement of the zero
-        itself, so the executor is not spun again: a spin could still run a callback it
-        had taken from DDS for the released controller.
-        """
-        self.controller.stop_on_signal()
-
-    def destroy(self):
-        """Destroy every node built so far."""
-        for node in self.nodes.values():
-            node.destroy_node()
-        self.nodes = {}
+#: The three nodes in one executor (the one composer, shared with the test harness).
+Sim = InProcessNodes
 
 
 def main(args=None) -> int:
@@ -322,8 +257,7 @@ def main(args=None) -> int:
         return 0
     finally:
         if sim is not None:
-            sim.executor.shutdown(timeout_sec=1.0)
-            sim.destroy()
+            sim.close()
         if rclpy.ok():
             rclpy.shutdown(uninstall_handlers=False)
         # As node_main.run_node: a repeated signal during the exit must not kill us.
