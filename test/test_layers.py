@@ -61,6 +61,7 @@ ROS_SHELL = {
     'omni_sim_plant.plant_node',
     'omni_sim_plant.reference_node',
     'omni_sim_plant.harness',
+    'omni_sim_plant.in_process',
     'omni_sim_plant.sim_cli',
     'omni_sim_plant.demo',
     'omni_sim_plant.executables',
