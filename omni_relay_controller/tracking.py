@@ -285,11 +285,6 @@ class TrackingController:
         self.reference = trajectory
         return Verdict(True, ACCEPTED)
 
-    def reject_reference(self, cause: str, detail: str) -> Verdict:
-        """Count a reference refused before it was built (e.g. too many points)."""
-        self.rejected_reference[cause] += 1
-        return Verdict(False, cause, detail)
-
     # --- ticks and commands ---------------------------------------------------------
 
     def odometry_age_ns(self, now_ns: int) -> int | None:

@@ -14,7 +14,8 @@
 
 """Model (2) of the three-omni-wheeled robot and its zero-order-hold RK4 integrator.
 
-READING.md's reading of (2), with M = m + dm and J = I + dI the true mass and inertia:
+The reading of (2) in docs/paper/reading.md (section 2), with M = m + dm and J = I + dI the
+true mass and inertia:
 
     M xi''  + h xi'  + (m_d psi' - c_F) eta' = cos(psi) u1 - sin(psi) u2
     M eta'' + h eta' - (m_d psi' - c_F) xi'  = sin(psi) u1 + cos(psi) u2

@@ -23,16 +23,13 @@ rclpy (Jazzy, ``ros-jazzy-rclpy`` 7.1.6 in constraints.txt) has no public way to
   whole, and replaces each raw override by its validated value so that
   ``declare_parameter`` declares what the descriptor says (a YAML ``500`` as 500.0).
 
-``test/test_rclpy_adapter.py`` checks these names against the installed rclpy, so an
-upgrade that moves them fails there, not in a node.
+``test/test_rclpy_adapter.py`` exercises both against the installed rclpy, so an upgrade
+that moves them fails there, not in a node.
 """
 
 from __future__ import annotations
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
-#: The version these private accesses were written against.
-PINNED_RCLPY = '7.1.6'
 
 #: rcl's error type (e.g. an unreadable ``--params-file``).
 RCLError = _rclpy.RCLError

@@ -166,11 +166,6 @@ def storage(writer):
     return writer.storage
 
 
-def is_mcap(writer) -> bool:
-    """Tell whether an open Writer writes MCAP."""
-    return isinstance(writer.storage, McapWriter)
-
-
 def pending_chunk_bytes(writer) -> int:
     """Bytes (uncompressed) in the MCAP writer's open chunk."""
     return writer.storage.chunk.bio.tell()

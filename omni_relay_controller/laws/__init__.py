@@ -62,9 +62,6 @@ LAWS = {
 }
 assert tuple(LAWS) == LAW_NAMES
 
-#: Laws that keep state between samples (they have ``reset()``).
-STATEFUL_LAWS = ('super_twisting',)
-
 
 def make_law(config: Config, name: str | None = None) -> ControlLaw:
     """Build the law ``name`` (default ``config.law.name``) with the config's parameters.
@@ -78,12 +75,7 @@ def make_law(config: Config, name: str | None = None) -> ControlLaw:
     return LAWS[name](config)
 
 
-def is_stateful(law) -> bool:
-    """Whether ``law`` keeps state between samples (and so needs ``reset()``)."""
-    return bool(getattr(law, 'stateful', False))
-
-
 __all__ = ['boundary_layer_band', 'BoundaryLayerBand', 'BoundaryLayerLaw',
-           'check_super_twisting', 'ComputedTorquePDLaw', 'FeedforwardRelayLaw', 'is_stateful',
+           'check_super_twisting', 'ComputedTorquePDLaw', 'FeedforwardRelayLaw',
            'LAWS', 'make_law', 'moreno_osorio_k2_min', 'perturbation_rate_bounds', 'RelayLaw',
-           'STATEFUL_LAWS', 'SuperTwistingLaw', 'SuperTwistingReport']
+           'SuperTwistingLaw', 'SuperTwistingReport']

@@ -65,10 +65,6 @@ class TheoremInputs:
     coefficient_model: str
     reference_type: str
 
-    def to_si(self, value: float) -> float:
-        """Convert a force-like number from the config's sigma unit to SI (kappa for volt)."""
-        return value * self.kappa if self.sigma_unit == 'volt' else value
-
     def from_si(self, value: float) -> float:
         """Convert an SI force-like number (or LHS) to the config's sigma unit."""
         return value / self.kappa if self.sigma_unit == 'volt' else value
