@@ -61,7 +61,7 @@ from omni_relay_controller.check_gains import law_verdict
 from omni_relay_controller.controller_diagnostics import controller_status, safe_stop_state
 # Re-exported: the executables, harness and tests import the settings from the node.
 from omni_relay_controller.controller_settings import (  # noqa: F401
-    CONTROLLER_SECTIONS, ControllerSettings, MIN_ODOM_TIMEOUT_S)
+    CONTROLLER_SECTIONS, controller_state_every, ControllerSettings, MIN_ODOM_TIMEOUT_S)
 from omni_relay_controller.reference_intake import ReferenceIntake
 from omni_relay_controller.tick_statistics import diagnostic_values, TickStatistics
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY, TRIGGER_TIMER
@@ -229,6 +229,8 @@ class ControllerNode(LifecycleNode):
             if settings.publish_wheel_commands else None
         self._state_cdr = cdr.Float64ArrayEncoder(
             cdr.CONTROLLER_STATE_SIZE, ' '.join(contract.CONTROLLER_STATE_FIELDS))
+        self._state_every = controller_state_every(settings.controller_state_every,
+                                                   self.trigger, settings.control_rate)
         # References arrive as raw CDR and are decoded in a worker thread (their cost grows
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
@@ -511,7 +513,7 @@ class ControllerNode(LifecycleNode):
             self._log_once(f'zero.{command.reason}', f'zero torques: {command.reason}{detail}')
         self._send_torques(command)
         self._state_count += 1
-        if self._state_count >= self.params.settings.controller_state_every:
+        if self._state_count >= self._state_every:
             self._state_count = 0
             self.state_pub.publish(self._state_cdr.encode(cdr.controller_state_values(command)))
         for listener in self.command_listeners:

@@ -38,6 +38,22 @@ CONTROLLER_SECTIONS = ('robot', 'wheels', 'uncertainty', 'gains', 'theorem', 're
 #: odom_timeout / 2: a timeout of 1e-12 s would give a 0 ns period and a timer that spins
 #: a core; 1 ms (a 0.5 ms watchdog) is below any control period the node runs at.
 MIN_ODOM_TIMEOUT_S = 0.001
+#: controller_state's rate in trigger timer with controller_state_every 0 (Hz): a
+#: monitoring rate, as ros2_controllers publish controller state below the update rate.
+CONTROLLER_STATE_AUTO_RATE_HZ = 100.0
+
+
+def controller_state_every(every: int, trigger: str, control_rate: float) -> int:
+    """Commands per controller_state: ``every``, or for 0 the automatic choice.
+
+    Automatic: 1 in trigger odometry, else control_rate / CONTROLLER_STATE_AUTO_RATE_HZ
+    rounded, at least 1 (trigger is the resolved one: 'timer' or 'odometry').
+    """
+    if every > 0:
+        return every
+    if trigger == 'odometry':
+        return 1
+    return max(1, round(control_rate / CONTROLLER_STATE_AUTO_RATE_HZ))
 
 
 @dataclass(frozen=True)
@@ -73,10 +89,13 @@ class ControllerSettings(ParameterSection):
                                      maximum=1000000, read_only=True)
     wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
                               'the order of the wheel angles', read_only=True)
-    controller_state_every: int = spec(1, 'Publish controller_state (monitoring) with every '
-                                       'Nth command; a larger N takes about 0.07 ms of '
-                                       'Python per period off a 1 kHz loop', minimum=1,
-                                       maximum=10000, read_only=True)
+    controller_state_every: int = spec(0, 'Publish controller_state (monitoring) with every '
+                                       'Nth command. 0: automatic, every command in trigger '
+                                       'odometry (lockstep: a bag keeps every state), about '
+                                       f'{CONTROLLER_STATE_AUTO_RATE_HZ:g} Hz in trigger timer '
+                                       '(every 10th command at 1 kHz: each message costs about '
+                                       '0.03 ms of the period)', minimum=0, maximum=10000,
+                                       read_only=True)
     publish_wheel_commands: bool = spec(False, 'Also publish Float64MultiArray on '
                                         'wheel_commands (ros2_control forward effort '
                                         'controller)', read_only=True)

@@ -756,6 +756,27 @@ def test_controller_state_every_nth_command(loop):
     assert len(lp.torques) == 5 and stamps == [2_000_000.0, 4_000_000.0]
 
 
+def test_controller_state_is_thinned_to_100_hz_in_timer_trigger_by_default(loop):
+    # 1 kHz on /clock-driven sim time: 20 ticks, a state with the 10th and the 20th.
+    from std_msgs.msg import Float64MultiArray
+    lp = loop(trigger='timer', use_sim_time=True, control_rate=1000.0,
+              diagnostics_period=3600.0)
+    states = []
+    lp.probe.create_subscription(Float64MultiArray, contract.CONTROLLER_STATE_TOPIC,
+                                 states.append, qos.MONITOR_QOS)
+    lp.spin_until(lambda: lp.controller.state_pub.get_subscription_count() > 0)
+    stats = lp.controller.tick_statistics
+    for k in range(1, 21):
+        lp.clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(k * 1_000_000)))
+        lp.spin_until(lambda: stats.ticks == k)
+    lp.spin_for_count(lp.torques, 20)
+    lp.spin_for_count(states, 2)
+    for _ in range(20):
+        lp.executor.spin_once(timeout_sec=0.01)
+    stamps = [decoding.controller_state_to_dict(m)['stamp_nanosec'] for m in states]
+    assert len(lp.torques) == 20 and stamps == [10_000_000.0, 20_000_000.0]
+
+
 # --- issue 15: what killed the node or left a torque standing ---------------------
 
 def _change_state_by_id(life, transition_id):
