@@ -38,8 +38,8 @@ first-order argument predicts for that much uncertainty.
 
 **Guaranteed**: the theorem covers (k, s) when its conditions hold with the uncertainty
 bounds k dm0, k dI0 and the region (12) scaled by s (x(0) then lies in the region):
-(8)-(10) and v > 1, dm0 < m, dI0 < I (``theorem1.evaluate``) for the relay, (8ff)-(10ff)
-(``theorem1.evaluate_feedforward``) for the feed-forward relay. Rate-independent.
+(8)-(10) and v > 1, dm0 < m, dI0 < I for the relay, (8ff)-(10ff) for the feed-forward
+relay: each law's own ``condition`` (laws/conditions.py). Rate-independent.
 
 The ratio reported is (grid points that converge) / (grid points guaranteed) on the same
 grid, per law and rate; a ratio above 1 measures how conservative the condition is.
@@ -58,7 +58,8 @@ import time
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
-from omni_relay_controller.theorem1 import evaluate, evaluate_feedforward, theorem_inputs
+from omni_relay_controller.laws import make_law
+from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
 from .batch_runner import check_process_count, process_limit
@@ -120,8 +121,8 @@ def guaranteed(config: Config, law: str, k: float, s: float) -> bool:
                      'delta_rotation': grow * region.delta_rotation})
     except ConfigError:
         return False  # k dm0 >= m or k dI0 >= I: outside Section 2's hypotheses
-    report = evaluate(scaled) if law == 'relay' else evaluate_feedforward(scaled)
-    return bool(report.satisfied)
+    # The law's own condition (Theorem 1 for the relay); both ignore the sampling rate.
+    return bool(make_law(scaled, law).condition(scaled, scaled.simulation.control_rate).holds)
 
 
 def initial_error(config: Config, s: float) -> tuple:

@@ -61,6 +61,9 @@ def test_cli_writes_json_markdown_and_both_plots(tmp_path, capsys):
     (['--laws', 'relay', 'boundary_layer', 'super_twisting', '--jobs', '10'],
      '(9 batches (laws x rates), '),
     (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
+    (['--workers', '10000'], '--workers: at most '),
+    (['--jobs', '2', '--scheduler', 'tcp://127.0.0.1:1'],
+     'argument --scheduler: not allowed with argument --jobs'),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, message):
     out = tmp_path / 'never.json'

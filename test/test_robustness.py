@@ -88,6 +88,10 @@ def test_small_map_converges_inside_the_guarantee():
       *['1'] * 10], 'keeps 3.2 GB of errors for 400 runs'),
     (['--jobs', '10000'], '--jobs: at most '),
     (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
+    # --workers is the runner's name for --jobs; one of --workers/--jobs/--scheduler.
+    (['--workers', '10000'], '--workers: at most '),
+    (['--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'],
+     'argument --scheduler: not allowed with argument --workers'),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     with pytest.raises(SystemExit) as exit_info:
@@ -131,3 +135,15 @@ def test_ctrl_c_is_one_line_and_exit_130(jobs):
             proc.communicate()
     assert proc.returncode == 130
     assert err == 'robustness: interrupted\n' and out == ''
+
+
+def test_unreachable_scheduler_is_one_line_and_exit_2(capsys):
+    pytest.importorskip('distributed')
+    with pytest.raises(SystemExit) as exit_info:
+        robustness.main(['--scheduler', 'tcp://127.0.0.1:1', '--rates', '500', '--duration',
+                         '0.2', '--window', '0.1', '--uncertainty', '1', '--initial', '1'])
+    assert exit_info.value.code == 2
+    first, last = capsys.readouterr().err.splitlines()
+    assert first.endswith('on the Dask scheduler at tcp://127.0.0.1:1')
+    assert last.startswith('robustness: error: --scheduler: no Dask scheduler answered at '
+                           'tcp://127.0.0.1:1 within 5 s')
