@@ -61,7 +61,8 @@ from omni_relay_controller.check_gains import law_verdict
 from omni_relay_controller.controller_diagnostics import controller_status, safe_stop_state
 # Re-exported: the executables, harness and tests import the settings from the node.
 from omni_relay_controller.controller_settings import (  # noqa: F401
-    CONTROLLER_SECTIONS, controller_state_every, ControllerSettings, MIN_ODOM_TIMEOUT_S)
+    CONTROLLER_SECTIONS, controller_state_every, ControllerSettings, freshness_options,
+    MIN_ODOM_TIMEOUT_S, odom_grace_s)
 from omni_relay_controller.reference_intake import ReferenceIntake
 from omni_relay_controller.tick_statistics import diagnostic_values, TickStatistics
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY, TRIGGER_TIMER
@@ -92,7 +93,8 @@ class ControllerNode(LifecycleNode):
         if len(settings.wheel_names) != config.wheels.count:
             raise ConfigError(f'wheel_names: {len(settings.wheel_names)} names for '
                               f'wheels.count = {config.wheels.count}')
-        law_verdict(config)  # ConfigError if its quantities overflow (gains.v = 1e300)
+        # ConfigError if the law's condition overflows (gains.v = 1e300); at the node's rate.
+        law_verdict(config, settings.control_rate)
         self.wheel_names = settings.wheel_names
         use_sim_time = self.get_parameter('use_sim_time').value
         self.trigger = settings.trigger if settings.trigger != 'auto' else (
@@ -204,7 +206,7 @@ class ControllerNode(LifecycleNode):
             f'{settings.control_rate:g} Hz, odom_timeout {settings.odom_timeout:g} s, '
             f'max_clock_skew {settings.max_clock_skew:g} s, reference durability '
             f'{settings.reference_durability}')
-        satisfied, failures = law_verdict(config)
+        satisfied, failures = law_verdict(config, settings.control_rate)
         self.theorem_satisfied, self.theorem_failures = satisfied, failures
         if satisfied:
             self.get_logger().info(f'{config.law.name}: its condition holds for these gains')
@@ -312,11 +314,22 @@ class ControllerNode(LifecycleNode):
         return self.control_timer is not None
 
     def _make_tracker(self, config, settings) -> TrackingController:
-        return TrackingController(config, odom_timeout_s=settings.odom_timeout,
-                                  trigger=self.trigger,
-                                  max_clock_skew_s=settings.max_clock_skew,
-                                  odom_frame=contract.ODOM_FRAME,
-                                  base_frame=contract.BASE_FRAME)
+        tracker = TrackingController(config, trigger=self.trigger,
+                                     odom_frame=contract.ODOM_FRAME,
+                                     base_frame=contract.BASE_FRAME,
+                                     **freshness_options(settings))
+        self._say_if_grace_capped(tracker, settings)
+        return tracker
+
+    def _say_if_grace_capped(self, tracker, settings):
+        """Log (once) that odom_grace_periods reaches odom_timeout: no late regime."""
+        if not tracker.freshness.has_late_regime:
+            self._log_once(f'grace_capped.{settings.odom_grace_periods}.'
+                           f'{settings.odom_timeout}',
+                           f'odom_grace_periods {settings.odom_grace_periods} at '
+                           f'{settings.control_rate:g} Hz ({odom_grace_s(settings):g} s) is not '
+                           f'shorter than odom_timeout {settings.odom_timeout:g} s: the grace '
+                           f'is odom_timeout (zero torques past it, no odometry_late stop)')
 
     def _stop_driving(self, reason: str):
         if self.control_timer is not None:
@@ -368,12 +381,13 @@ class ControllerNode(LifecycleNode):
         """
         if self.trigger == TRIGGER_TIMER:
             return 1.0 / settings.control_rate
-        return settings.odom_timeout / 2.0
+        # Twice per grace (capped at odom_timeout): the late stop comes within 1.5 graces.
+        return min(odom_grace_s(settings), settings.odom_timeout) / 2.0
 
     def _check_theorem(self, config, settings) -> str | None:
         """Refuse a change whose condition overflows; under strict_theorem, one that fails."""
         try:
-            satisfied, failures = law_verdict(config)
+            satisfied, failures = law_verdict(config, settings.control_rate)
         except ConfigError as error:
             return str(error)
         if settings.strict_theorem and not satisfied:
@@ -383,7 +397,7 @@ class ControllerNode(LifecycleNode):
     def _on_parameters(self, config, settings, names):
         # Validated by _check_theorem just before, so this cannot raise; first anyway, so
         # that nothing is applied should it raise.
-        verdict = law_verdict(config)
+        verdict = law_verdict(config, settings.control_rate)
         if self.tracker is not None:
             if any('.' in n for n in names):
                 # Gains or geometry changed: a new core with the new config, same inputs
@@ -392,8 +406,9 @@ class ControllerNode(LifecycleNode):
                 tracker.carry_inputs_from(self.tracker)
                 self.tracker = tracker
             else:
-                self.tracker.set_odom_timeout(settings.odom_timeout)
+                self.tracker.set_odom_timeout(settings.odom_timeout, odom_grace_s(settings))
                 self.tracker.set_max_clock_skew(settings.max_clock_skew)
+                self._say_if_grace_capped(self.tracker, settings)
         if self.control_timer is not None:
             self.control_timer.timer_period_ns = int(round(self._timer_period(settings) * 1e9))
             if self.trigger == TRIGGER_TIMER:
@@ -561,7 +576,8 @@ class ControllerNode(LifecycleNode):
         self.diag_pub.publish(conversions.diagnostic_array(now, [
             conversions.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: relay controller',
-                conversions.WARN if status.warn else conversions.OK, status.message,
+                conversions.ERROR if status.error else conversions.WARN if status.warn
+                else conversions.OK, status.message,
                 status.values)]))
 
 

@@ -1005,3 +1005,70 @@ def test_transitions_are_logged_and_debug_shows_the_configure_choice():
     assert count('INFO', 'configured (inactive)') == 1
     assert count('INFO', 'cleaned up (unconfigured)') == 1
     assert count('INFO', 'shut down (finalized)') == 1
+
+
+# --- the stale-odometry policy's parameters (issue 17, item 1) ----------------------------
+
+def test_odometry_grace_defaults_and_the_watchdog_wakes_twice_per_grace(loop):
+    from omni_relay_controller.odometry_freshness import DEFAULT_GRACE_PERIODS
+    lp = loop()  # odometry trigger, control_rate 500 Hz
+    node = lp.controller
+    assert node.get_parameter('odom_grace_periods').value == DEFAULT_GRACE_PERIODS
+    assert node.get_parameter('odom_timeout').value == 0.5
+    grace_ns = DEFAULT_GRACE_PERIODS * 2_000_000        # periods of 2 ms
+    assert node.tracker.odom_grace_ns == grace_ns and node.tracker.odom_timeout_ns == 5 * 10 ** 8
+    assert node.control_timer.timer_period_ns == grace_ns // 2
+    # A change at run time reaches the core and the watchdog.
+    assert node.set_parameters([Parameter('odom_grace_periods', value=10)])[0].successful
+    assert node.tracker.odom_grace_ns == 20_000_000
+    assert node.control_timer.timer_period_ns == 10_000_000
+    result = node.set_parameters([Parameter('odom_grace_periods', value=0)])[0]
+    assert not result.successful and 'odom_grace_periods' in result.reason
+    assert node.tracker.odom_grace_ns == 20_000_000
+
+
+def test_late_odometry_stops_with_a_warning_and_gone_odometry_is_an_error(loop):
+    # Timer trigger at 100 Hz on a /clock the probe drives; grace 5 periods = 50 ms,
+    # odom_timeout 0.5 s. One sample at t0, then time moves on without odometry.
+    from diagnostic_msgs.msg import DiagnosticStatus
+    lp = loop(trigger='timer', use_sim_time=True, control_rate=100.0, odom_timeout=0.5,
+              odom_grace_periods=5)
+
+    def set_clock(ns):
+        lp.clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(ns)))
+        lp.spin_until(lambda: lp.controller.now_ns() == ns)
+
+    def diagnostics():
+        count = len(lp.diagnostics)
+        lp.controller.publish_diagnostics()
+        lp.spin_for_count(lp.diagnostics, count + 1)
+        status = lp.diagnostics[-1].status[0]
+        return status.level, next(iter(decoding.diagnostic_values(lp.diagnostics[-1]).values()))
+
+    t0 = 1_000_000_000
+    send_reference(lp, circle_trajectory(start_ns=t0))
+    lp.spin_until(lambda: lp.controller.tracker.reference is not None)
+    set_clock(t0)
+    receive(lp, t0)
+    set_clock(t0 + 40_000_000)  # 40 ms old: within the grace, the sample held
+    lp.spin_until(lambda: lp.controller.last_command is not None
+                  and lp.controller.last_command.engaged)
+    set_clock(t0 + 60_000_000)  # 60 ms old: past the grace, stopped
+    lp.spin_until(lambda: lp.controller.last_command.reason == 'odometry_late')
+    lp.spin_until(lambda: list(lp.torques[-1].effort) == [0.0, 0.0, 0.0])
+    level, values = diagnostics()
+    assert level == DiagnosticStatus.WARN and values['odometry_regime'] == 'late'
+    assert values['state'] == 'odometry_late' and int(values['late_zeros']) >= 1
+    set_clock(t0 + 600_000_000)  # 600 ms old: gone
+    lp.spin_until(lambda: lp.controller.last_command.reason == 'odometry_timeout')
+    level, values = diagnostics()
+    assert level == DiagnosticStatus.ERROR and values['odometry_regime'] == 'gone'
+    assert int(values['gone_zeros']) >= 1
+    assert 'odometry gone' in lp.diagnostics[-1].status[0].message
+
+
+def test_a_grace_not_shorter_than_odom_timeout_is_capped_at_it(loop):
+    lp = loop(odom_timeout=0.01)  # 25 periods of 2 ms = 50 ms > 10 ms: no late regime
+    node = lp.controller
+    assert node.tracker.odom_grace_ns == 10_000_000 == node.tracker.odom_timeout_ns
+    assert any(key.startswith('grace_capped.') for key in node._logged)
