@@ -29,6 +29,15 @@ uncertainty bounds); the plant conditions of :data:`CONDITION_TABLE` (``--scenar
 * ``lag``: actuator lag T_a = ``--lag`` (5 ms);
 * ``friction``: Coulomb wheel friction ``--friction`` (0.5 N*m per wheel);
 
+and, only when named in ``--scenarios``, the real-timing conditions (issue 17,
+``timing_defects``): ``jitter`` (control ticks late by up to 0.75 of a period),
+``missed_ticks`` (2 % of ticks start a burst of mean 2 missed periods),
+``odometry_delay`` (delivery delay p50 0.2 ms, p99 4 ms, max 6.5 ms), ``dropouts`` (1 %
+of samples start a drop-out of mean 3) and ``real_timing`` (all of them, at what the
+three-process loop showed on a loaded machine). Their cells run one robot at a time
+through the controller's own policy (``timed_run.simulate_timed``; ``zero_commands``
+counts its zero torques), about 50x a batch run's cost;
+
 and two references, circle (26) and the figure-eight of the same size, all from the
 config's initial error, ``--duration`` 30 s each. Every cell reports over the last
 ``--window`` s (default ``simulation.metrics_window``) the rms and max position and
@@ -61,10 +70,17 @@ import numpy as np
 
 from omni_msgs_config.params import Config, LAW_NAMES  # noqa: F401 (the laws of the matrix)
 from omni_msgs_config.references import make_reference, ReferenceSample
+from omni_relay_controller.metrics import chattering, rms
 
 from . import batch_runner
 from .offline_simulator import simulate_batch
+from .timed_run import simulate_timed
+from .timing_defects import TimingDefects
 
+#: Lateness quantiles (min, p50, p90, p99, max) of the jitter conditions, in periods.
+JITTER_PERIODS = (0.0, 0.25, 0.4, 0.65, 0.75)
+#: Odometry delivery delay quantiles of the delay conditions, s (measured at 500 Hz).
+ODOMETRY_DELAY_S = (1e-4, 2e-4, 6e-4, 4e-3, 6.5e-3)
 #: sd of position (m), heading (rad), velocity (m/s), yaw rate (rad/s).
 DEFAULT_NOISE = (0.001, 0.002, 0.005, 0.01)
 DEFAULT_LAG = 0.005  # s
@@ -86,6 +102,13 @@ class Condition:
     name: str
     plant: object
     mujoco: bool = True
+    #: ``timing(rate_hz, options)`` -> the run's ``TimingDefects`` (real loop timing,
+    #: omni_sim_plant.timing_defects): its cells run one robot at a time through
+    #: ``timed_run.simulate_timed`` instead of the batch. None: the ideal loop's timing.
+    timing: object = None
+    #: In the default matrix (``--scenarios`` without names). The timing conditions are
+    #: not: a run of one robot through the controller's policy is ~50x a batch run's cost.
+    default: bool = True
 
 
 #: The conditions, in the order of the summary. To add one, add a row here (and, for a
@@ -99,8 +122,26 @@ CONDITION_TABLE = (
     Condition('lag', lambda rate, o: {'actuator_lag': o['lag']}),
     # Coulomb friction is a defect of model (2)'s wheels; the MuJoCo wheels have their own.
     Condition('friction', lambda rate, o: {'coulomb_friction': o['friction']}, mujoco=False),
+    # Real loop timing (issue 17, item 2), each defect alone and all together at what
+    # analyze_bag measured of the three-process loop at 500 Hz on a loaded 2-core machine
+    # (docs/guide/simulation.md, "Real timing"); latenesses in fractions of the period.
+    Condition('jitter', lambda rate, o: {}, mujoco=False, default=False,
+              timing=lambda rate, o: _timing(rate, tick_jitter=JITTER_PERIODS)),
+    Condition('missed_ticks', lambda rate, o: {}, mujoco=False, default=False,
+              timing=lambda rate, o: _timing(rate, missed_ticks=0.02, missed_burst=2.0)),
+    Condition('odometry_delay', lambda rate, o: {}, mujoco=False, default=False,
+              timing=lambda rate, o: _timing(rate, odometry_delay=ODOMETRY_DELAY_S)),
+    Condition('dropouts', lambda rate, o: {}, mujoco=False, default=False,
+              timing=lambda rate, o: _timing(rate, odometry_dropouts=0.01, dropout_burst=3.0)),
+    Condition('real_timing', lambda rate, o: {}, mujoco=False, default=False,
+              timing=lambda rate, o: _timing(
+                  rate, tick_jitter=JITTER_PERIODS, missed_ticks=0.03, missed_burst=1.4,
+                  odometry_phase_periods=0.5, odometry_jitter=JITTER_PERIODS,
+                  odometry_delay=ODOMETRY_DELAY_S, odometry_dropouts=0.03, dropout_burst=1.8)),
 )
 CONDITIONS = tuple(c.name for c in CONDITION_TABLE)
+#: The conditions of the default matrix.
+DEFAULT_CONDITIONS = tuple(c.name for c in CONDITION_TABLE if c.default)
 #: Plant physics (``plant.engine``); the MuJoCo engine does not model the friction condition.
 ENGINES = ('model2', 'mujoco')
 REFERENCES = ('circle', 'figure_eight')
@@ -142,6 +183,22 @@ class StackedReference:
         return found
 
 
+def _timing(rate: float, tick_jitter=None, odometry_jitter=None, odometry_phase_periods=0.0,
+            **fields) -> TimingDefects:
+    """Return a timing section at ``rate`` Hz (latenesses given in periods, in seconds)."""
+    period = 1.0 / rate
+    for name, periods in (('tick_jitter', tick_jitter), ('odometry_jitter', odometry_jitter)):
+        if periods is not None:
+            fields[name] = tuple(p * period for p in periods)
+    return TimingDefects(odometry_phase=odometry_phase_periods * period, **fields)
+
+
+def condition_timing(condition: str, rate: float, options: dict | None = None):
+    """Return the ``TimingDefects`` of a timing condition at ``rate`` (Hz), else None."""
+    row = next(c for c in CONDITION_TABLE if c.name == condition)
+    return None if row.timing is None else row.timing(rate, options or {})
+
+
 def condition_defects(condition: str, rate: float, noise=DEFAULT_NOISE, lag=DEFAULT_LAG,
                       friction=DEFAULT_FRICTION) -> dict:
     """Return the ``plant`` values of one condition at ``rate`` (Hz): every key of NO_DEFECTS."""
@@ -167,8 +224,6 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
     One ``simulate`` per run, with the batch's metrics over the same window; each cell
     adds the run's rms wheel slip (m/s).
     """
-    from omni_relay_controller.metrics import chattering, rms
-
     from .offline_simulator import simulate
     config = Config.from_mapping(config_mapping).replace(
         law={'name': law}, plant={'engine': 'mujoco', 'wheel_model': options['wheel_model']})
@@ -185,18 +240,7 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
                        progress=None if progress is None else
                        (lambda k, done=done: progress(done + k)))
         wall += run.wall_time_s
-        n = min(len(run.t), int(round(window * rate)))  # the batch's window
-        metrics = run.metrics(window=options['duration'])  # effort, settling: whole run
-        pos = np.hypot(run.errors[-n:, 0], run.errors[-n:, 1])
-        head = np.abs(run.errors[-n:, 2])
-        tv, switches = chattering(run.t[-n:], run.u_applied[-n:])
-        saturated = np.any(np.abs(run.torques[-n:]) >= run.torque_limit, axis=1)
-        values = {'rms_position_error': rms(pos), 'max_position_error': pos.max(),
-                  'rms_heading_error': rms(head), 'max_heading_error': head.max(),
-                  'chattering_total_variation': tv, 'switching_rate': switches,
-                  'saturation_share': saturated.mean(),
-                  'control_effort': metrics.control_effort,
-                  'settling_time': metrics.settling_time}
+        values = run_values(run, rate, window, options['duration'])
         row = {'law': law, 'engine': 'mujoco', 'rate_hz': rate, 'reference': reference,
                'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
                'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
@@ -208,12 +252,66 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
     return cells, wall
 
 
+def run_values(run, rate: float, window: float, duration: float) -> dict:
+    """Return the batch's metrics of one recorded run (``SimulationResult``) over ``window``."""
+    n = min(len(run.t), int(round(window * rate)))  # the batch's window
+    metrics = run.metrics(window=duration)  # effort, settling: whole run
+    pos = np.hypot(run.errors[-n:, 0], run.errors[-n:, 1])
+    head = np.abs(run.errors[-n:, 2])
+    tv, switches = chattering(run.t[-n:], run.u_applied[-n:])
+    saturated = np.any(np.abs(run.torques[-n:]) >= run.torque_limit, axis=1)
+    return {'rms_position_error': rms(pos), 'max_position_error': pos.max(),
+            'rms_heading_error': rms(head), 'max_heading_error': head.max(),
+            'chattering_total_variation': tv, 'switching_rate': switches,
+            'saturation_share': saturated.mean(),
+            'control_effort': metrics.control_effort,
+            'settling_time': metrics.settling_time}
+
+
+def run_timed(config: Config, law: str, rate: float, options: dict, conditions):
+    """Every cell and reference of the timing ``conditions``: one ``simulate_timed`` each.
+
+    The robot and its controller policy one at a time (no batch); the metrics are the
+    batch's over the same window, from the sampled odometry instants.
+    """
+    dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound
+    cells, wall = [], 0.0
+    for reference, condition, (fm, fi) in itertools.product(options['references'],
+                                                            conditions, CELLS):
+        plant = condition_defects(condition, rate, options['noise'], options['lag'],
+                                  options['friction'])
+        run_config = config.replace(reference={'type': reference}, plant={
+            **plant, 'delta_mass': fm * dm0, 'delta_inertia': fi * di0})
+        timed = simulate_timed(run_config, condition_timing(condition, rate, options),
+                               duration=options['duration'], control_rate=rate)
+        wall += timed.result.wall_time_s
+        values = run_values(timed.result, rate, options['window'], options['duration'])
+        row = {'law': law, 'engine': 'model2', 'rate_hz': rate, 'reference': reference,
+               'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
+               'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
+        for name in METRICS:
+            value = values[name]
+            row[name] = None if value is None or not math.isfinite(value) else float(value)
+        row['zero_commands'] = int(sum(timed.zero_reasons.values()))
+        cells.append(row)
+    return cells, wall
+
+
 def run_batch(config_mapping: dict, law: str, rate: float, options: dict, progress=None):
-    """Every cell, condition and reference of one law at one rate: one vectorized batch."""
+    """Every cell, condition and reference of one law at one rate: one vectorized batch.
+
+    The timing conditions' cells run through :func:`run_timed` instead.
+    """
     if options.get('engine', 'model2') == 'mujoco':
         return run_mujoco(config_mapping, law, rate, options, progress)
     config = Config.from_mapping(config_mapping).replace(law={'name': law})
-    conditions, references = options['conditions'], options['references']
+    timed = [c for c in options['conditions'] if condition_timing(c, rate) is not None]
+    conditions, references = [c for c in options['conditions'] if c not in timed], \
+        options['references']
+    timed_cells, timed_wall = run_timed(config, law, rate, options, timed) if timed \
+        else ([], 0.0)
+    if not conditions:
+        return timed_cells, timed_wall
     dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound
     runs = list(itertools.product(range(len(references)), conditions, CELLS))
     n = len(runs)
@@ -245,7 +343,7 @@ def run_batch(config_mapping: dict, law: str, rate: float, options: dict, progre
             value = float(values[name][i])
             row[name] = value if math.isfinite(value) else None
         cells.append(row)
-    return cells, batch.wall_time_s
+    return cells + timed_cells, batch.wall_time_s + timed_wall
 
 
 # --------------------------------------------------------------------------- running

@@ -38,8 +38,8 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
-from .compare import (CELLS, CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG, DEFAULT_NOISE,
-                      DEFAULT_RATES, ENGINES, MAX_RATE, REFERENCES, run_matrix)
+from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG,
+                      DEFAULT_NOISE, DEFAULT_RATES, ENGINES, MAX_RATE, REFERENCES, run_matrix)
 from .compare_report import (chatter_plot_path, markdown_table, plot_chatter, plot_rates,
                              summary_lines, with_summary)
 from .monte_carlo import MAX_KEPT_BYTES
@@ -61,8 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f'laws to compare (default: all: {", ".join(LAW_NAMES)})')
     p.add_argument('--rates', nargs='+', type=float, default=list(DEFAULT_RATES),
                    metavar='HZ', help='control rates (default: 200 500 1000)')
-    p.add_argument('--scenarios', nargs='+', default=list(CONDITIONS), metavar='CONDITION',
-                   help=f'plant conditions (default: all: {", ".join(CONDITIONS)})')
+    p.add_argument('--scenarios', nargs='+', default=list(DEFAULT_CONDITIONS),
+                   metavar='CONDITION',
+                   help=f'plant conditions (default: {", ".join(DEFAULT_CONDITIONS)}; the '
+                   'real-timing ones, run one robot at a time through the controller\'s '
+                   'policy: ' + ', '.join(c for c in CONDITIONS if c not in DEFAULT_CONDITIONS)
+                   + ')')
     p.add_argument('--references', nargs='+', default=list(REFERENCES), metavar='REF',
                    help='references (default: circle figure_eight)')
     p.add_argument('--duration', type=float, default=30.0, help='simulated s per run (30)')

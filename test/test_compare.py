@@ -27,7 +27,7 @@ from omni_relay_controller.metrics import chattering, rms
 from omni_sim_plant import compare
 from omni_sim_plant.offline_simulator import simulate
 
-OPTIONS = {'conditions': compare.CONDITIONS, 'references': compare.REFERENCES,
+OPTIONS = {'conditions': compare.DEFAULT_CONDITIONS, 'references': compare.REFERENCES,
            'duration': 1.0, 'window': 0.5, 'noise': compare.DEFAULT_NOISE,
            'lag': compare.DEFAULT_LAG, 'friction': compare.DEFAULT_FRICTION}
 
@@ -65,10 +65,56 @@ def test_condition_table_gives_each_condition_its_plant_values():
                 'noise': {'odometry_noise': noise},
                 'noise_delay': {'odometry_noise': noise, 'measurement_delay': 0.004},
                 'lag': {'actuator_lag': 0.005}, 'friction': {'coulomb_friction': 0.5}}
-    assert compare.CONDITIONS == tuple(expected)
+    assert compare.DEFAULT_CONDITIONS == tuple(expected)
     for name, changed in expected.items():
         assert compare.condition_defects(name, 250.0) == {**none, **changed}, name
-    assert compare.mujoco_conditions(compare.CONDITIONS) == list(compare.CONDITIONS[:-1])
+        assert compare.condition_timing(name, 250.0) is None
+    assert compare.mujoco_conditions(compare.CONDITIONS) == list(compare.CONDITIONS[:5])
+
+
+def test_timing_conditions_give_their_timing_and_no_plant_defect():
+    from omni_sim_plant.timing_defects import TimingDefects
+    # By hand at 250 Hz (T = 4 ms): latenesses in periods times 4 ms.
+    jitter = (0.0, 0.001, 0.0016, 0.0026, 0.003)
+    delay = (1e-4, 2e-4, 6e-4, 4e-3, 6.5e-3)
+    expected = {
+        'jitter': TimingDefects(tick_jitter=jitter),
+        'missed_ticks': TimingDefects(missed_ticks=0.02, missed_burst=2.0),
+        'odometry_delay': TimingDefects(odometry_delay=delay),
+        'dropouts': TimingDefects(odometry_dropouts=0.01, dropout_burst=3.0),
+        'real_timing': TimingDefects(tick_jitter=jitter, missed_ticks=0.03, missed_burst=1.4,
+                                     odometry_phase=0.002, odometry_jitter=jitter,
+                                     odometry_delay=delay, odometry_dropouts=0.03,
+                                     dropout_burst=1.8)}
+    assert compare.CONDITIONS == compare.DEFAULT_CONDITIONS + tuple(expected)
+    for name, timing in expected.items():
+        got, want = compare.condition_timing(name, 250.0).to_mapping(), timing.to_mapping()
+        for key, value in want.items():
+            assert got[key] == pytest.approx(value, abs=1e-15), (name, key)
+        assert compare.condition_defects(name, 250.0) == compare.NO_DEFECTS
+        assert name not in compare.mujoco_conditions([name])
+
+
+def test_a_timing_condition_runs_each_cell_through_the_timed_run(monkeypatch):
+    from omni_sim_plant.timing_defects import TimingDefects
+    # A timing condition with the ideal timing: its cells are the batch's ideal cells
+    # (second implementation: the vectorized batch; equal up to numpy's last bits).
+    table = compare.CONDITION_TABLE + (compare.Condition(
+        'ideal_timed', lambda rate, o: {}, mujoco=False, default=False,
+        timing=lambda rate, o: TimingDefects()),)
+    monkeypatch.setattr(compare, 'CONDITION_TABLE', table)
+    options = {**OPTIONS, 'conditions': ('ideal', 'ideal_timed', 'missed_ticks'),
+               'references': ('circle',), 'duration': 0.6, 'window': 0.3}
+    cells, _ = compare.run_batch(Config().to_mapping(), 'relay', 200.0, options)
+    assert len(cells) == 9 * 3
+    by = {(c['condition'], c['dm_factor'], c['dI_factor']): c for c in cells}
+    for fm, fi in compare.CELLS:
+        ideal, timed = by['ideal', fm, fi], by['ideal_timed', fm, fi]
+        for name in ('rms_position_error', 'max_heading_error', 'switching_rate'):
+            assert timed[name] == pytest.approx(ideal[name], rel=1e-7, abs=1e-12), name
+        assert timed['zero_commands'] == 0
+    assert any(by['missed_ticks', fm, fi]['rms_position_error']
+               != by['ideal', fm, fi]['rms_position_error'] for fm, fi in compare.CELLS)
 
 
 def test_stacked_reference_gives_each_run_its_reference():
