@@ -253,3 +253,20 @@ def test_the_timing_config_reproduces_the_timing_it_was_measured_on(tmp_path):
     assert measured.missed_burst == pytest.approx(truth.missed_burst, rel=0.25)
     assert measured.odometry_dropouts == pytest.approx(truth.odometry_dropouts, rel=0.35)
     assert measured.dropout_burst == pytest.approx(truth.dropout_burst, rel=0.25)
+
+
+def test_the_recorded_control_rate_is_taken_when_the_bag_has_it():
+    from omni_relay_controller.bags.timing_stats import recorded_rate
+    assert recorded_rate({'controller_settings': '{"control_rate": 250.0, "x": 1}'}) == 250.0
+    assert recorded_rate({}) is None
+    assert recorded_rate({'controller_settings': 'not json'}) is None
+    assert recorded_rate({'controller_settings': '{"control_rate": -5}'}) is None
+
+
+def test_bunched_receipts_are_noted(tmp_path):
+    # A recorder that fell behind: 50 commands received 10 us apart after each other.
+    commands = [(T0 + k * T, T0 + 100 * MS + k * 10_000, False) for k in range(50)]
+    odometry = [(T0 + j * T, T0 + j * T + MS // 10) for j in range(50)]
+    stats = timing_statistics(read_timing(open_bag(write_bag(tmp_path / 'b', odometry,
+                                                             commands))), 500.0)
+    assert any('received in bunches' in note for note in stats['notes'])

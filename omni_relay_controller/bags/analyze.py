@@ -295,6 +295,7 @@ def _timing(bag: Bag, window: float, topics: dict) -> dict | None:
     names = {k: topics[k] for k in ('odom_topic', 'torques_topic') if topics.get(k)}
     try:
         return timing_stats.timing_statistics(timing_stats.read_timing(bag, **names),
+                                              timing_stats.recorded_rate(bag.run),
                                               window_s=window)
     except BagError:
         return None

@@ -53,6 +53,7 @@ every message of a topic to within its jitter.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import json
 import math
 
 import numpy as np
@@ -133,6 +134,20 @@ def read_timing(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
     return RecordedTiming(np.array(o_stamp, dtype=np.int64), np.array(o_log, dtype=np.int64),
                           np.array(c_stamp, dtype=np.int64), np.array(c_log, dtype=np.int64),
                           np.array(c_zero, dtype=bool), reports, notes)
+
+
+def recorded_rate(run: dict) -> float | None:
+    """Return the controller's control_rate (Hz) a bag's metadata records, or None.
+
+    ``run``: ``Bag.run``; ``controller_settings`` is the JSON ``record`` stores from the
+    controller's parameters. A timer's rate known is better than one estimated from
+    receipt times, which a recorder that falls behind bunches together.
+    """
+    try:
+        rate = float(json.loads(run['controller_settings'])['control_rate'])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return rate if math.isfinite(rate) and rate > 0.0 else None
 
 
 def percentiles(values) -> dict:
@@ -281,6 +296,11 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
     period_ns = 1e9 / control_rate_hz
     ticks = fit_grid(c_log, period_ns)
     missed = _burst_stats(ticks.missing())
+    notes = list(recorded.notes)
+    if float(np.median(intervals)) < 0.5 / control_rate_hz:
+        notes.append('the commands were received in bunches (median interval '
+                     f'{float(np.median(intervals)) * 1e3:.3g} ms at {control_rate_hz:g} Hz): '
+                     'the recorder fell behind, so its receipt times are not the loop\'s')
     out = {
         'control_rate_hz': control_rate_hz,
         'commands': int(c_log.size),
@@ -295,7 +315,7 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
             ticks.lateness_ns)))),
         'zero_commands': int(zero.sum()),
         'zeros_by_cause': zeros_by_cause,
-        'notes': list(recorded.notes),
+        'notes': notes,
     }
     if o_stamp.size >= 2:
         plant = fit_grid(o_stamp, period_ns)
