@@ -87,9 +87,13 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
     timing_path = workdir / f'{law}_timing.yaml'
     plant = {'time_mode': 'realtime', 'simulation.control_rate': rate}
     load_before = os.getloadavg()
+    # The recorder asks the controller for its parameters first (up to 20 s), so the bag
+    # holds its stale-odometry settings (controller_settings) for the offline run; it
+    # records --duration s from then on (the metrics window is the end of the run).
     recorder = common.start_process([common.venv_script('record'), '-o', str(bag),
-                                     '--duration', str(duration), '--overwrite'])
-    time.sleep(2.0)  # the recorder subscribes before the robot moves
+                                     '--duration', str(duration), '--overwrite',
+                                     '--controller-wait', '20'])
+    time.sleep(0.5)
     procs = [common.start_node(common.REFERENCE),
              common.start_node(common.CONTROLLER, controller_parameters(law, rate)),
              common.start_node(common.PLANT, plant)]
@@ -109,11 +113,13 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
         return {'error': analysis.stderr.strip()[-600:], 'exit_codes': codes,
                 'logs_tail': [log[-400:] for log in logs]}
     metrics = json.loads(analysis.stdout)
-    try:
-        controller = deterministic_replay.recorded_freshness(open_bag(bag).run)
-    except AttributeError:  # a tree without recorded controller settings: the defaults
-        controller = None
+    run = open_bag(bag).run
+    # The controller's recorded stale-odometry settings, else the node's defaults
+    # (timed_run.controller_options).
+    controller = deterministic_replay.recorded_freshness(run) \
+        if 'controller_settings' in run else None
     return {'metrics': metrics, 'timing_config': str(timing_path), 'controller': controller,
+            'controller_settings_recorded': 'controller_settings' in run,
             'exit_codes': codes, 'load_average_before': list(load_before),
             'load_average_after': list(os.getloadavg()), 'bag': str(bag)}
 
