@@ -24,7 +24,7 @@ three regimes the controller is:
   zero-order hold), so a sample a few periods late does not stop the robot.
 - ``grace < age <= odom_timeout``: **late**. Zero torques, reason ``odometry_late``: the
   robot is brought to a stop (it coasts: zero torque, not a braking command computed
-  from stale odometry; the rationale is in docs, "Stale odometry").
+  from stale odometry; the rationale is in docs/reference/nodes.md, "Stale odometry").
 - ``age > odom_timeout``: **gone**. Zero torques, reason ``odometry_timeout``.
 
 A grace equal to the timeout leaves no late regime: the policy before the grace existed
@@ -47,7 +47,7 @@ from omni_msgs_config.samples import ODOMETRY_TIMEOUT
 ODOMETRY_LATE = 'odometry_late'
 
 #: Default grace in control periods (the node's ``odom_grace_periods``): the rationale
-#: (measured lateness on the 2-core machine) is in docs, "Stale odometry".
+#: (measured lateness on the 2-core machine) is in docs/reference/nodes.md, "Stale odometry".
 DEFAULT_GRACE_PERIODS = 25
 
 #: Regimes of :meth:`OdometryFreshness.regime` (and no sample at all).
