@@ -156,7 +156,7 @@ def stale_files(config_dir: Path) -> list:
 
 def default_config_dir() -> Path:
     """Return the config/ folder of the source tree this module sits in."""
-    return Path(__file__).resolve().parent.parent / 'config'
+    return Path(__file__).resolve().parents[2] / 'config'
 
 
 def main(argv=None) -> int:
