@@ -48,6 +48,8 @@ import sys
 import threading
 import warnings
 
+from tqdm import tqdm
+
 from omni_msgs_config.params import ConfigError
 
 #: Default seconds to wait for a cluster to start, a client to connect, the cases to finish.
@@ -141,7 +143,6 @@ class ProgressBar:
     def __init__(self, total: int, unit: str, enabled: bool = True, desc: str | None = None):
         self._bar = None
         if enabled:
-            from tqdm import tqdm
             tty = sys.stderr.isatty()
             self._bar = tqdm(total=total, unit=unit, file=sys.stderr, desc=desc,
                              delay=0.0 if tty else PROGRESS_DELAY_S,
@@ -222,17 +223,27 @@ def _run_in_process(function, cases, shared, weights, bar, on_done) -> list:
     return results
 
 
+def _dask():
+    """Return (dask, distributed), imported here on first use: Dask is optional.
+
+    Only a run on a cluster needs it (the in-process default does not), and importing
+    distributed costs most of a second: this is its one import place.
+    """
+    import dask
+    import distributed
+    return dask, distributed
+
+
 def _run_on_client(client, function, cases, shared, weights, bar, on_done, timeout, name):
     """Submit every case to ``client``; return the results in case order."""
-    from distributed import as_completed
-
+    _, distributed = _dask()
     # One copy of the shared arguments on the cluster instead of one per case.
     shared_futures = client.scatter(list(shared), broadcast=True) if shared else []
     futures = [client.submit(function, *shared_futures, *case, pure=False,
                              key=f'{name}-{index}')
                for index, case in enumerate(cases)]
     index_of = {future.key: index for index, future in enumerate(futures)}
-    for future in as_completed(futures, timeout=timeout):
+    for future in distributed.as_completed(futures, timeout=timeout):
         index = index_of[future.key]
         if future.status == 'error':
             future.result()  # re-raises the worker's exception here
@@ -264,14 +275,12 @@ def _sigint_held():
 
 def _run_on_dask(function, cases, shared, weights, bar, on_done, workers, scheduler,
                  timeout, connect_timeout, name):
-    import dask
-    from distributed import Client, LocalCluster
-
+    dask, distributed = _dask()
     cluster = client = None
     try:
         if scheduler is not None:
             try:
-                client = Client(scheduler, timeout=connect_timeout)
+                client = distributed.Client(scheduler, timeout=connect_timeout)
             except OSError as error:  # TimeoutError and refused connections
                 raise SchedulerUnreachable(
                     f'no Dask scheduler answered at {scheduler} within {connect_timeout:g} s '
@@ -286,11 +295,11 @@ def _run_on_dask(function, cases, shared, weights, bar, on_done, workers, schedu
                 warnings.filterwarnings('ignore', message='Port .* is already in use')
                 # Warnings of the cluster's own life (a worker killed after Ctrl-C, a
                 # cancelled task) are no news to the user: errors still show.
-                cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                       processes=True, dashboard_address=None,
-                                       host='127.0.0.1', timeout=timeout,
-                                       silence_logs=logging.ERROR)
-                client = Client(cluster, timeout=timeout)
+                cluster = distributed.LocalCluster(
+                    n_workers=int(workers), threads_per_worker=1, processes=True,
+                    dashboard_address=None, host='127.0.0.1', timeout=timeout,
+                    silence_logs=logging.ERROR)
+                client = distributed.Client(cluster, timeout=timeout)
         return _run_on_client(client, function, cases, shared, weights, bar, on_done,
                               timeout, name)
     finally:

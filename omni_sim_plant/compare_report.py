@@ -27,6 +27,8 @@ import os
 
 import numpy as np
 
+from omni_relay_controller.optional import pyplot
+
 from .compare import CONDITIONS, DEFAULT_NOISE, METRICS, REFERENCES
 
 
@@ -141,9 +143,7 @@ def markdown_table(rows) -> str:
 
 def plot_rates(rows, path, laws, rates):
     """Worst-cell rms errors against the control rate, one line per law (circle and eight)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     conditions = [c for c in ('ideal', 'noise_delay') if any(r['condition'] == c for r in rows)]
     conditions = conditions or [rows[0]['condition']]
     fig, axes = plt.subplots(2, len(conditions), figsize=(5.5 * len(conditions), 7),
@@ -176,9 +176,7 @@ def plot_rates(rows, path, laws, rates):
 
 def plot_chatter(rows, path, laws):
     """Rms position error against chattering: each law a point per scenario."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for law in laws:
         pick = [r for r in rows if r['law'] == law and r['rms_position_error'] is not None

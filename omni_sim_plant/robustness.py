@@ -59,6 +59,7 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws import make_law
+from omni_relay_controller.optional import pyplot
 from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
@@ -217,9 +218,7 @@ def robustness(config: Config, laws=LAWS, rates=DEFAULT_RATES, ks=DEFAULT_UNCERT
 
 def plot_map(out: dict, path) -> None:
     """One panel per law and rate: converged points over the guaranteed region."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     s = out['settings']
     ks, ss = np.array(s['uncertainty_factors']), np.array(s['initial_scales'])
     laws, rates = s['laws'], sorted(s['rates_hz'])
