@@ -54,6 +54,8 @@ from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
 from .mujoco_frames import DEFAULT_FRAME_COUNT, MAX_FRAME_COUNT, RendererUnavailable
 from .offline_simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
+from .timed_run import simulate_timed
+from .timing_defects import load_timing
 
 #: Most runs of one ``--monte-carlo``.
 MAX_MONTE_CARLO_RUNS = 1_000_000
@@ -214,6 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
                    '--workers, 100 with --scheduler); without --workers/--scheduler the '
                    'chunks run one after another in this process (the same result, less '
                    'memory)')
+    p.add_argument('--timing-config', metavar='YAML',
+                   help='run with real loop timing (a timing: section, e.g. written by '
+                   'analyze_bag --timing-config) through the controller\'s policy '
+                   '(timed_run.simulate_timed; single run, model (2))')
     p.add_argument('--json', metavar='FILE|-', help='write the metrics as JSON (- = stdout)')
     p.add_argument('--csv', metavar='FILE', help='write the sampled run as CSV (single run)')
     p.add_argument('--plot', metavar='FILE.png', help='write a figure of the run (single run)')
@@ -318,7 +324,12 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
             def callback(k):
                 bar.update(k - done[0])
                 done[0] = k
-            result = simulate(config, progress=callback, wrap_engine=wrap_engine)
+            timed = None
+            if getattr(args, 'timing', None) is not None:
+                timed = simulate_timed(config, args.timing)
+                result = timed.result
+            else:
+                result = simulate(config, progress=callback, wrap_engine=wrap_engine)
         if renderer is not None:
             from .mujoco_frames import render_frames, write_strip
             images, times = render_frames(renderer, wrap_engine.recorders[-1], result)
@@ -338,6 +349,10 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
     out['wall_time_s'] = result.wall_time_s
     out['real_time_factor'] = sim.duration / result.wall_time_s
     out['engine'] = config.plant.engine
+    if timed is not None:
+        out['timing'] = {'zero_reasons': timed.zero_reasons, **timed.counters,
+                         'odometry_age_at_command_s_max': float(np.nanmax(timed.age_s))
+                         if np.isfinite(timed.age_s).any() else None}
     if result.traction is not None:
         # MuJoCo: wheel slip (m/s, along each wheel's drive direction) and normal forces (N).
         out['wheel_model'] = config.plant.wheel_model
@@ -466,6 +481,13 @@ def main(argv=None) -> int:
             raise ConfigError('--monte-carlo runs model (2) only: use --engine model2')
         if args.frame_count is not None and args.frames is None:
             raise ConfigError('--frame-count: only with --frames')
+        args.timing = None
+        if args.timing_config is not None:
+            if args.monte_carlo is not None or config.plant.engine != 'model2' or args.frames:
+                raise ConfigError('--timing-config: a single run of model (2) only (no '
+                                  '--monte-carlo, --engine mujoco or --frames)')
+            args.timing = load_timing(args.timing_config)
+            args.timing.check_rate(config.simulation.control_rate)
         if args.frames is not None and args.monte_carlo is None:
             if config.plant.engine != 'mujoco':
                 raise ConfigError('--frames: renders the MuJoCo robot; use --engine mujoco '

@@ -182,3 +182,26 @@ def test_a_tick_takes_only_the_newest_delivered_sample():
     # run, but from the state that tick 5's held command produced.
     assert np.array_equal(ideal.state[:6], timed.result.state[:6])
     assert not np.array_equal(ideal.state[6], timed.result.state[6])
+
+
+def test_simulate_runs_a_timing_config(tmp_path, capsys):
+    import json
+
+    from omni_sim_plant.simulate_cli import main
+    from omni_sim_plant.timing_defects import timing_yaml
+    off = tmp_path / 'off.yaml'
+    off.write_text(timing_yaml(TimingDefects()))
+    assert main(['--duration', '0.5', '--control-rate', '500', '--timing-config', str(off),
+                 '--json', '-', '--no-progress']) == 0
+    out = json.loads(capsys.readouterr().out)
+    ideal = simulate(Config(), duration=0.5, control_rate=RATE).metrics(10.0)
+    assert out['rms_position_error'] == ideal.rms_position_error  # all off: the same bits
+    assert out['timing']['zero_reasons'] == {}
+    late = tmp_path / 'late.yaml'
+    late.write_text(timing_yaml(TimingDefects(tick_jitter=(0.0, 0.0, 0.0, 0.0, 0.003))))
+    with pytest.raises(SystemExit) as stopped:  # simulate's usage errors exit through argparse
+        main(['--duration', '0.5', '--control-rate', '500', '--timing-config', str(late),
+              '--no-progress'])
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'below one control period' in err[0]
