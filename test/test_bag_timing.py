@@ -70,7 +70,8 @@ def _diagnostics(stamp_ns, counters):
     types = typestore().types
     time = types['builtin_interfaces/msg/Time'](*divmod(int(stamp_ns), 1_000_000_000))
     header = types['std_msgs/msg/Header'](time, '')
-    values = [types['diagnostic_msgs/msg/KeyValue'](f'zero_torque.{k}', str(v))
+    values = [types['diagnostic_msgs/msg/KeyValue'](k if '.' in k or k == 'ticks'
+                                                    else f'zero_torque.{k}', str(v))
               for k, v in counters.items()]
     values.append(types['diagnostic_msgs/msg/KeyValue']('engaged_commands', '90'))
     status = types['diagnostic_msgs/msg/DiagnosticStatus'](
@@ -122,8 +123,10 @@ def _command_run():
 
 def test_command_timing_by_hand(tmp_path):
     odometry, commands = _command_run()
-    reports = [(T0 + 50 * MS, {'odometry_timeout': 1, 'no_reference': 1}),
-               (T0 + 201 * MS, {'odometry_timeout': 3, 'no_reference': 1})]
+    reports = [(T0 + 50 * MS, {'odometry_timeout': 1, 'no_reference': 1, 'ticks': 20,
+                               'missed_periods.timer_late': 1}),
+               (T0 + 201 * MS, {'odometry_timeout': 3, 'no_reference': 1, 'ticks': 96,
+                                'missed_periods.timer_late': 4})]
     bag = open_bag(write_bag(tmp_path / 'commands', odometry, commands, reports))
     recorded = read_timing(bag)
     stats = timing_statistics(recorded)
@@ -154,9 +157,16 @@ def test_command_timing_by_hand(tmp_path):
     windowed = timing_statistics(recorded, window_s=0.1)
     assert windowed['zeros_by_cause'] == {'odometry_timeout': 2}
     assert windowed['commands'] == 50  # ticks 49..99 (receipts >= 98 ms) less tick 70
+    assert stats['controller'] == {'ticks': 96, 'missed_periods.timer_late': 4}
+    assert windowed['controller'] == {'ticks': 76, 'missed_periods.timer_late': 3}
     config = timing_config(stats)
-    assert config.missed_ticks == pytest.approx(2 / 96)  # 2 bursts per 96 free slots
+    # From the controller's count: f = 4 / 100 missed, bursts of mean m = 4 / 2 (the grid):
+    # p = f / (m (1 - f)) = 0.04 / 1.92 = 1 / 48, also 2 bursts per 96 free slots.
+    assert config.missed_ticks == pytest.approx(1 / 48)
     assert config.missed_burst == pytest.approx(2.0)  # 4 missed / 2 bursts
+    lossy = timing_config({**stats, 'controller': {'ticks': 90, 'missed_periods.timer_late':
+                                                   10}})
+    assert lossy.missed_ticks == pytest.approx(0.1 / (2.0 * 0.9))  # the controller's f
 
 
 def test_odometry_timing_by_hand(tmp_path):

@@ -28,6 +28,11 @@ command is zero, and the controller's zero-torque counters from ``/diagnostics``
   on which the receipt times' phases concentrate most, the origin that minimizes the
   median lateness); a slot without a command is a missed period, consecutive ones a
   burst;
+- **the controller's own view** (``controller``): its tick statistics in ``/diagnostics``
+  (ticks, commands, missed periods by cause, late commands over the window; command
+  odometry age and tick duration quantiles of its last report), which do not depend on
+  the recorder keeping up; the timing config takes the missed-period fraction from them
+  when they are there;
 - **zeros by cause**: the controller's own counters (``zero_torque.<reason>`` of its
   ``/diagnostics`` reports: the last one minus the last one before the window, so about a
   second more than the window at the usual report period), and the zero commands the bag
@@ -80,6 +85,8 @@ class RecordedTiming:
     #: The controller's zero_torque.* reports: [(receipt ns, {reason: count})], in order.
     zero_reports: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    #: The controller's whole /diagnostics status per report: [(receipt ns, {key: value})].
+    statuses: list = field(default_factory=list)
 
     @property
     def zero_counters(self) -> dict | None:
@@ -110,7 +117,7 @@ def read_timing(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
         raise BagError(f'{bag.path}: timing needs {odom_topic} and {torques_topic} messages '
                        f'(topics: {", ".join(bag.topics) or "none"})')
     o_stamp, o_log, c_stamp, c_log, c_zero = [], [], [], [], []
-    reports = []
+    reports, statuses = [], []
     topics = [t for t in (odom, tau, diag) if t is not None]
     for topic, log_ns, data in bag.messages(topics):
         where = f'{bag.path}: {topic} logged at {log_ns} ns'
@@ -129,11 +136,12 @@ def read_timing(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
                          if k.startswith(ZERO_PREFIX) and v.lstrip('-').isdigit()}
                 if found or 'engaged_commands' in values:
                     reports.append((log_ns, found))
+                    statuses.append((log_ns, dict(values)))
     notes = [] if reports else [
         'no controller /diagnostics recorded: zeros by cause unknown (zero commands counted)']
     return RecordedTiming(np.array(o_stamp, dtype=np.int64), np.array(o_log, dtype=np.int64),
                           np.array(c_stamp, dtype=np.int64), np.array(c_log, dtype=np.int64),
-                          np.array(c_zero, dtype=bool), reports, notes)
+                          np.array(c_zero, dtype=bool), reports, notes, statuses)
 
 
 def recorded_rate(run: dict) -> float | None:
@@ -148,6 +156,42 @@ def recorded_rate(run: dict) -> float | None:
     except (KeyError, TypeError, ValueError):
         return None
     return rate if math.isfinite(rate) and rate > 0.0 else None
+
+
+def controller_view(statuses: list, start_ns: int | None = None) -> dict | None:
+    """Return the controller's own timing counters (its tick statistics in /diagnostics).
+
+    Counters (``ticks``, ``commands``, ``missed_periods.<cause>``, ``late_commands``) as the
+    last report minus the last one before ``start_ns``; the last report's per-window
+    ``command_odometry_age_ms.*`` and ``tick_duration_ms.*``. None without a report that
+    has ``ticks``. Unlike receipt times, these do not depend on the recorder keeping up.
+    """
+    with_ticks = [(t, v) for t, v in statuses if 'ticks' in v]
+    if not with_ticks:
+        return None
+    before = {}
+    if start_ns is not None:
+        for receipt, values in with_ticks:
+            if receipt > start_ns:
+                break
+            before = values
+    last = with_ticks[-1][1]
+
+    def count(key):
+        try:
+            return int(last.get(key, 0)) - int(before.get(key, 0))
+        except ValueError:
+            return None
+    counted = ('ticks', 'commands', 'late_commands')
+    out = {key: count(key) for key in sorted(last)
+           if key in counted or key.startswith('missed_periods.')}
+    for key in sorted(last):
+        if key.startswith(('command_odometry_age_ms.', 'tick_duration_ms.')):
+            try:
+                out[key] = float(last[key])
+            except ValueError:
+                pass
+    return out
 
 
 def percentiles(values) -> dict:
@@ -234,8 +278,12 @@ def fit_grid(times_ns, period_ns: float) -> Grid:
         slots = np.floor((rel - origin) / period).astype(np.int64)
         if np.unique(slots).size < 2:
             break
-        # With the slots known, the least-squares slope is the period, unbiased.
-        period = float(np.polyfit(slots.astype(float), rel, 1)[0])
+        # With the slots known, the least-squares slope is the period, unbiased; a slope
+        # beyond the searched range means the slots were not known (bunched times).
+        slope = float(np.polyfit(slots.astype(float), rel, 1)[0])
+        if abs(slope / float(period_ns) - 1.0) > 5e-3:
+            break
+        period = slope
     slots = np.floor((rel - origin) / period).astype(np.int64)
     origin += float((rel - origin - slots * period).min())  # the earliest event is on time
     slots = np.floor((rel - origin) / period).astype(np.int64)
@@ -270,6 +318,7 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
     o_log, o_stamp = recorded.odom_receipt_ns, recorded.odom_stamp_ns
     zero = recorded.command_zero
     zeros_by_cause = recorded.zero_counters
+    start = None
     if c_log.size < 3:
         raise BagError(f'fewer than 3 commands ({c_log.size}): no timing to measure')
     if window_s is not None:
@@ -279,6 +328,7 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
         zeros_by_cause = recorded.zeros_since(start)
         keep = o_log >= start
         o_log, o_stamp = o_log[keep], o_stamp[keep]
+    controller = controller_view(recorded.statuses, start)
     intervals = np.diff(c_log) * 1e-9
     if control_rate_hz is None:
         # The median interval of late ticks is a little long; the grid's fitted period is
@@ -301,6 +351,10 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
         notes.append('the commands were received in bunches (median interval '
                      f'{float(np.median(intervals)) * 1e3:.3g} ms at {control_rate_hz:g} Hz): '
                      'the recorder fell behind, so its receipt times are not the loop\'s')
+    if controller and controller.get('commands') and c_log.size < 0.95 * controller['commands']:
+        notes.append(f"the bag holds {c_log.size} of the controller's {controller['commands']} "
+                     'commands of the window: the recorder lost some (their slots count as '
+                     'missed here; the controller\'s own missed periods are in controller)')
     out = {
         'control_rate_hz': control_rate_hz,
         'commands': int(c_log.size),
@@ -315,6 +369,7 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
             ticks.lateness_ns)))),
         'zero_commands': int(zero.sum()),
         'zeros_by_cause': zeros_by_cause,
+        'controller': controller,
         'notes': notes,
     }
     if o_stamp.size >= 2:
@@ -353,10 +408,21 @@ def timing_config(statistics: dict, seed: int = 0) -> TimingDefects:
         values = tuple(max(0.0, float(block[name])) for name in QUANTILE_NAMES)
         return values if cap is None else tuple(min(v, cap) for v in values)
     ticks, samples = statistics['_bursts']['ticks'], statistics['_bursts']['samples']
+    start_probability, mean_burst = ticks['start_probability'], max(1.0, ticks['mean_burst'])
+    controller = statistics.get('controller') or {}
+    ran = controller.get('ticks')
+    missed = sum(v for k, v in controller.items() if k.startswith('missed_periods.')
+                 and v is not None)
+    if ran and missed is not None and ran > 0:
+        # The controller's own count (the recorder may lose commands): a fraction f of the
+        # periods missed in bursts of mean m starts a burst at a free slot with
+        # probability p, f = p m / (1 + p m).
+        fraction = missed / (missed + ran)
+        start_probability = fraction / (mean_burst * (1.0 - fraction)) if fraction < 1 else 0.5
     fields = {
         'tick_jitter': five(statistics['tick_lateness_s'], below),
-        'missed_ticks': min(0.5, ticks['start_probability']),
-        'missed_burst': max(1.0, ticks['mean_burst']),
+        'missed_ticks': min(0.5, start_probability),
+        'missed_burst': mean_burst,
         'seed': int(seed),
     }
     if samples is not None:
