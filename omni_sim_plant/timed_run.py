@@ -60,7 +60,7 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, Reference
 from omni_msgs_config.samples import OdometrySample
 from omni_msgs_config.wheels import WheelMapping
-from omni_relay_controller.controller_settings import ControllerSettings
+from omni_relay_controller.controller_settings import ControllerSettings, freshness_options
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.interface import ControlLaw, tracking_errors
 from omni_relay_controller.tracking import TrackingController, TRIGGER_TIMER
@@ -116,20 +116,14 @@ def controller_options(overrides: dict | None = None,
                        control_rate_hz: float | None = None) -> dict:
     """Keyword arguments of ``TrackingController`` as the controller node builds it.
 
-    The node's defaults (``controller_settings.ControllerSettings``: ``odom_timeout``,
-    ``max_clock_skew`` and, where the settings have it, the grace ``odom_grace_periods``
-    periods at ``control_rate_hz``, default the node's ``control_rate``), then
+    The node's defaults (``controller_settings.freshness_options`` of its default
+    ``ControllerSettings`` at ``control_rate_hz``, default the node's ``control_rate``:
+    odom_timeout, the grace of odom_grace_periods periods, max_clock_skew), then
     ``overrides`` (TrackingController keyword names, e.g. ``{'odom_timeout_s': 0.05}``).
     """
-    settings = ControllerSettings()
-    options = {'odom_timeout_s': settings.odom_timeout,
-               'max_clock_skew_s': settings.max_clock_skew}
-    periods = getattr(settings, 'odom_grace_periods', None)
-    if periods is not None:
-        from omni_relay_controller.odometry_freshness import grace_ns_of
-
-        rate = settings.control_rate if control_rate_hz is None else control_rate_hz
-        options['odom_grace_s'] = grace_ns_of(int(periods), float(rate)) / 1e9
+    settings = ControllerSettings() if control_rate_hz is None else \
+        ControllerSettings(control_rate=float(control_rate_hz))
+    options = freshness_options(settings)
     options.update(overrides or {})
     return options
 
