@@ -16,8 +16,8 @@
 
 Two parts, both by default (about 2.5 minutes on the 2-core machine):
 
-``--parts``: the cost of each part of the tick, in this process, by ``perf_counter`` over
-loops (median of repeats, microseconds per call): the clock read, decoding the raw
+``--parts``: the cost of each part of the tick, in this process, as the thread's CPU time
+over loops (median of repeats, microseconds per call): the clock read, decoding the raw
 odometry, the law step (the tracking core: judge the sample, law, wheel torques,
 saturation), encoding the torques and controller_state (idiomatic rclpy messages and the
 pre-serialized CDR the node uses), publishing each (to one matched subscriber), the
@@ -209,13 +209,18 @@ def processes(args) -> dict:
 # --------------------------------------------------------------------------- parts
 
 def _per_call_us(fn, n, repeats) -> float:
-    """Median over ``repeats`` of the mean wall time (us) of ``n`` calls of ``fn``."""
+    """Median over ``repeats`` of the mean CPU time (us) of ``n`` calls of ``fn``.
+
+    The calling thread's CPU time (``time.thread_time_ns``), not the wall clock: on a busy
+    machine a wall-clock loop also counts the time the scheduler gave to others. DDS work
+    that other threads do for a publish is not in it (the process figures have it).
+    """
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.thread_time_ns()
         for _ in range(n):
             fn()
-        times.append((time.perf_counter() - start) / n * 1e6)
+        times.append((time.thread_time_ns() - start) / n * 1e-3)
     return statistics.median(times)
 
 
@@ -338,10 +343,22 @@ def parts(args) -> dict:
             raw[4:12] = sec.to_bytes(4, 'little', signed=True) + nanosec.to_bytes(4, 'little')
             return bytes(raw)
         cases.append(('whole tick: ControllerNode._on_timer (no executor)', whole_tick))
-        print(f'parts of a tick, in one process ({n} calls x {repeats}, median; us per call):')
+
+        def window():  # what 1000 ticks record, as at 1 kHz with the 1 s default
+            for _ in range(1000):
+                node.tick_statistics.tick(next(stamps), 100_000, True)
+                node.tick_statistics.command_age(1_000_000)
+
+        def diagnostics():
+            window()
+            node.publish_diagnostics()
+        cases.append(('diagnostics: 1000 ticks recorded (no report)', window))
+        cases.append(('diagnostics: 1000 ticks recorded, then publish_diagnostics', diagnostics))
+        print(f'parts of a tick, in one process ({n} calls x {repeats}, median; CPU us per '
+              f'call of this thread):')
         for name, fn in cases:
             fn()
-            results[name] = _per_call_us(fn, n, repeats)
+            results[name] = _per_call_us(fn, n if 'diagnostics' not in name else 20, repeats)
             print(f'  {name:<56} {results[name]:8.2f}', flush=True)
         node.destroy_node()
         listener.destroy_node()

@@ -128,8 +128,10 @@ class ControllerNode(LifecycleNode):
         # Diagnostics in every state: a supervisor sees an inactive controller too.
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                               qos.MONITOR_QOS)
-        self.diag_timer = self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
+        self.diag_timer = self.create_timer(settings.diagnostics_period,
+                                            self._on_diagnostics_timer,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._diagnostics_due = False  # a report for the next control tick to publish
         # Latched: whether torques may follow the reference now (active and holding one);
         # a lockstep plant started with wait_for_controller runs once it reads True.
         self._ready = None
@@ -267,7 +269,7 @@ class ControllerNode(LifecycleNode):
         # watches for stale odometry (zero torques once per stale episode), so it need not
         # wake every period: twice per odom_timeout bounds the detection delay.
         self.control_timer = self.create_timer(self._timer_period(self.params.settings),
-                                               self._on_timer)
+                                               self._on_control_timer)
         self.tick_statistics.set_period(self.control_timer.timer_period_ns
                                         if self.trigger == TRIGGER_TIMER else 0)
         result = super().on_activate(state)
@@ -493,6 +495,14 @@ class ControllerNode(LifecycleNode):
                 self._logged.discard('horizon')
                 self._publish_ready()
 
+    def _on_control_timer(self):
+        self._on_timer()
+        if self._diagnostics_due:
+            # Right after the command, in the period's slack: a report (about 0.3 ms) due
+            # at an arbitrary phase would delay the next tick instead.
+            self._diagnostics_due = False
+            self.publish_diagnostics()
+
     @_guarded
     def _on_timer(self):
         started = perf_counter_ns()
@@ -559,6 +569,14 @@ class ControllerNode(LifecycleNode):
         """'engaged' or the reason of the zero torques now."""
         return safe_stop_state(self.last_command)
 
+    def _on_diagnostics_timer(self):
+        # Timer trigger while active: the next control tick publishes the report.
+        if self.trigger == TRIGGER_TIMER and self.active:
+            self._diagnostics_due = True
+        else:
+            self._diagnostics_due = False
+            self.publish_diagnostics()
+
     @_guarded
     def publish_diagnostics(self):
         """One DiagnosticArray: lifecycle state, input ages, safe stop, counters, Theorem 1."""
@@ -573,8 +591,9 @@ class ControllerNode(LifecycleNode):
             superseded_odometry=self.superseded_odometry,
             theorem_satisfied=self.theorem_satisfied, theorem_failures=self.theorem_failures,
             tick_values=diagnostic_values(self.tick_statistics.window()))
-        self.diag_pub.publish(conversions.diagnostic_array(now, [
-            conversions.diagnostic_status(
+        # Serialized here (cdr): building ~45 KeyValue objects for rclpy cost 1 ms or more.
+        self.diag_pub.publish(cdr.diagnostic_array(now, [
+            cdr.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: relay controller',
                 conversions.ERROR if status.error else conversions.WARN if status.warn
                 else conversions.OK, status.message,

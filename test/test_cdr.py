@@ -26,6 +26,7 @@ import math
 import random
 import struct
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -180,6 +181,34 @@ def test_clock_encoder_matches_serialize_message():
         msg = ClockMsg(clock=conversions.ns_to_stamp(stamp_ns))
         assert_same_bytes(ours, encoder, serialize_message(msg))
         assert stamp_ns_of(deserialize_message(ours, ClockMsg).clock) == stamp_ns
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_diagnostic_array_matches_serialize_message(seed):
+    rng = random.Random(seed)
+    statuses = []
+    for _ in range(rng.randint(0, 3)):
+        values = {random_name(rng, 15): random_name(rng, 30)
+                  for _ in range(rng.randint(0, 12))}
+        level = rng.choice([DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                            DiagnosticStatus.STALE, 2])
+        statuses.append((level, random_name(rng, 40), random_name(rng, 40),
+                         random_name(rng, 5), values))
+    stamp_ns = random_stamp_ns(rng)
+    writer = cdr.diagnostic_array_writer(stamp_ns, statuses)
+    ours = cdr.diagnostic_array(stamp_ns, statuses)
+    assert ours == bytes(writer.buffer)
+    msg = conversions.diagnostic_array(stamp_ns, [
+        conversions.diagnostic_status(name, level if isinstance(level, bytes) else bytes([level]),
+                                      message, values, hardware_id)
+        for level, name, message, hardware_id, values in statuses])
+    assert_same_bytes(ours, writer, serialize_message(msg))
+    back = deserialize_message(ours, DiagnosticArray)
+    assert stamp_ns_of(back.header.stamp) == stamp_ns and back.header.frame_id == ''
+    assert [(s.level, s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+            for s in back.status] == [
+        (s.level, s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+        for s in msg.status]
 
 
 @pytest.mark.parametrize('seed', range(40))

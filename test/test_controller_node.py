@@ -274,6 +274,23 @@ def test_tick_cost_diagnostics_count_ticks_ages_and_missed_periods(loop):
     assert values['tick_duration_ms.p50'] == 'none'
 
 
+def test_timer_trigger_publishes_the_periodic_report_right_after_a_tick(loop):
+    # Active in timer trigger, the diagnostics timer only marks a report due; the next
+    # control tick publishes it after its command (in the period's slack). Sim time that
+    # nobody advances: no tick, so no report, however often the diagnostics timer fires.
+    lp = loop(trigger='timer', use_sim_time=True, control_rate=100.0,
+              diagnostics_period=0.02)
+    lp.spin_until(lambda: lp.controller._diagnostics_due)
+    for _ in range(10):
+        lp.executor.spin_once(timeout_sec=0.01)
+    assert lp.diagnostics == [] and lp.torques == []
+    lp.clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(10_000_000)))
+    lp.spin_for_count(lp.diagnostics, 1)
+    values = next(iter(decoding.diagnostic_values(lp.diagnostics[0]).values()))
+    assert values['ticks'] == '1'  # published by that tick, after its command
+    lp.spin_for_count(lp.torques, 1)
+
+
 def test_parameter_set_is_validated(loop):
     lp = loop()
     node = lp.controller

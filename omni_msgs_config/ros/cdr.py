@@ -43,6 +43,8 @@ from typing import NamedTuple, Sequence
 #: Encapsulation header: CDR, little endian, no options.
 CDR_LE = b'\x00\x01\x00\x00'
 _STAMP = struct.Struct('<iI')
+_U32 = struct.Struct('<I')
+_ZEROS = tuple(bytes(n) for n in range(8))
 _NS_PER_S = 1_000_000_000
 #: controller_state's values (CONTROLLER_STATE_FIELDS): stamp sec, nanosec, engaged, 12.
 CONTROLLER_STATE_SIZE = 15
@@ -77,8 +79,15 @@ class CdrWriter:
     def string(self, text: str):
         """Append a string: uint32 length with the NUL, the UTF-8 bytes, the NUL."""
         data = text.encode()
-        self.pack('I', len(data) + 1)
-        self.buffer += data + b'\x00'
+        buffer = self.buffer
+        at = len(buffer)
+        pad = -(at - 4) % 4
+        if pad:  # inline align(4): diagnostic_array writes some 80 strings a report
+            self.padding.extend(range(at, at + pad))
+            buffer += _ZEROS[pad]
+        buffer += _U32.pack(len(data) + 1)
+        buffer += data
+        buffer.append(0)
 
     def doubles(self, values: Sequence[float], sequence: bool = True) -> int:
         """Append doubles, a sequence with its uint32 count; return the first one's offset."""
@@ -226,6 +235,46 @@ class OdometryEncoder:
         self._twist.pack_into(buffer, self._twist_at, c * xi_dot + s * eta_dot,
                               -s * xi_dot + c * eta_dot, 0.0, 0.0, 0.0, psi_dot)
         return bytes(buffer)
+
+
+def diagnostic_status(name: str, level, message: str, values, hardware_id: str = '') -> tuple:
+    """One status for :func:`diagnostic_array`, in ``conversions.diagnostic_status``'s order."""
+    return (level, name, message, hardware_id, values)
+
+
+def diagnostic_array(stamp_ns: int, statuses) -> bytes:
+    """Serialize a diagnostic_msgs/DiagnosticArray (header frame_id empty) to CDR bytes.
+
+    See :func:`diagnostic_array_writer`.
+    """
+    return bytes(diagnostic_array_writer(stamp_ns, statuses).buffer)
+
+
+def diagnostic_array_writer(stamp_ns: int, statuses) -> CdrWriter:
+    """Write a diagnostic_msgs/DiagnosticArray (header frame_id empty) as CDR.
+
+    ``statuses``: (level, name, message, hardware_id, values) each, level an int or the
+    one-byte ``bytes`` rclpy uses (DiagnosticStatus.OK ... STALE), values a mapping whose
+    keys and values are written as str(). The bytes of ``conversions.diagnostic_array``
+    of the same statuses; written whole each time (the strings change), still several
+    times cheaper than building the message's objects in Python (bench_tick_cost --parts).
+    """
+    w = CdrWriter()
+    sec, nanosec = divmod(int(stamp_ns), _NS_PER_S)
+    w.pack('iI', sec, nanosec)
+    w.string('')
+    statuses = list(statuses)
+    w.pack('I', len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        w.buffer.append(level[0] if isinstance(level, bytes) else int(level))
+        w.string(name)
+        w.string(message)
+        w.string(hardware_id)
+        w.pack('I', len(values))
+        for key, value in values.items():
+            w.string(str(key))
+            w.string(str(value))
+    return w
 
 
 class JointStateFields(NamedTuple):
