@@ -63,6 +63,12 @@ PROCESS_BYTES = 200e6
 #: each here) and hands the workers the SIGINT it holds while they start (a spawned
 #: worker hears a Ctrl-C itself and dies with a traceback).
 WORKER_START_METHOD = 'fork' if sys.platform.startswith('linux') else 'spawn'
+#: Dask settings of a local cluster: the start method, and a worker that does not sample
+#: its task's stack every 10 ms (the statistical profiler, for a dashboard nobody sees
+#: here) nor check its event loop every 20 ms: both take the GIL from the case running.
+LOCAL_CLUSTER_CONFIG = {'distributed.worker.multiprocessing-method': WORKER_START_METHOD,
+                        'distributed.worker.profile.enabled': False,
+                        'distributed.admin.tick.interval': '500ms'}
 #: Show a progress bar on a non-terminal stderr only once a run has taken this long (s).
 PROGRESS_DELAY_S = 3.0
 
@@ -290,8 +296,7 @@ def _run_on_dask(function, cases, shared, weights, bar, on_done, workers, schedu
             # Everything on the loopback interface: with no dashboard the scheduler's HTTP
             # server (health routes) binds to 127.0.0.1 too, on 8787 or, when another
             # cluster holds that port, on a free one (a warning not worth showing).
-            with warnings.catch_warnings(), _sigint_held(), dask.config.set(
-                    {'distributed.worker.multiprocessing-method': WORKER_START_METHOD}):
+            with warnings.catch_warnings(), _sigint_held(), dask.config.set(LOCAL_CLUSTER_CONFIG):
                 warnings.filterwarnings('ignore', message='Port .* is already in use')
                 # Warnings of the cluster's own life (a worker killed after Ctrl-C, a
                 # cancelled task) are no news to the user: errors still show.
