@@ -31,7 +31,7 @@ from __future__ import annotations
 import functools
 import math
 import struct
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from rosbags.typesys import get_typestore, Stores
 
@@ -121,6 +121,24 @@ def odometry_to_sample(msg) -> OdometrySample:
                    twist.linear.x, twist.linear.y, twist.angular.z)
 
 
+class _OdometryLayout(NamedTuple):
+    """Where an Odometry's fields lie for one pair of frame ids (absolute offsets)."""
+
+    head: bytes  # the encapsulation header
+    frames: bytes  # from the first frame id's length to the end of the second's bytes
+    frames_end: int
+    frame_id: str
+    child_frame_id: str
+    stamp: struct.Struct
+    fields: struct.Struct  # position, orientation, (the 36 covariances skipped), twist
+    pose_at: int
+
+
+#: The layout of the last Odometry decoded: the next one with the same frame ids (the
+#: rest of a topic's messages) is read with one unpack (bench/bench_tick_cost.py --parts).
+_odometry_layout = None
+
+
 def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
     """Decode a serialized nav_msgs/Odometry (CDR) to the sample of :func:`odometry_to_sample`.
 
@@ -132,6 +150,19 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
     4), then 8-aligned doubles: position (3), orientation (4), the pose covariance (36),
     linear (3) and angular (3) velocity. ValueError for bytes too short to be one.
     """
+    global _odometry_layout
+    layout = _odometry_layout
+    if layout is not None and cdr[12:layout.frames_end] == layout.frames \
+            and cdr[:4] == layout.head:
+        # The frame ids of the previous message (a topic keeps its frames): one unpack.
+        try:
+            sec, nanosec = layout.stamp.unpack_from(cdr, 4)
+            px, py, _pz, qx, qy, qz, qw, vx, vy, _vz, _wx, _wy, wz = \
+                layout.fields.unpack_from(cdr, layout.pose_at)
+        except struct.error as error:
+            raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
+        return _sample(sec * 1_000_000_000 + nanosec, layout.frame_id, layout.child_frame_id,
+                       px, py, qx, qy, qz, qw, vx, vy, wz)
     order = '<' if cdr[1] == 1 else '>'
     body = memoryview(cdr)[4:]  # CDR aligns relative to the end of the header
     try:
@@ -143,12 +174,17 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
             offset += 4
             frames.append(bytes(body[offset:offset + max(length - 1, 0)]).decode())
             offset += length
+        frames_end = offset
         offset = (offset + 7) & ~7
         px, py, _pz, qx, qy, qz, qw = struct.unpack_from(order + '7d', body, offset)
         offset += (7 + 36) * 8
         vx, vy, _vz, _wx, _wy, wz = struct.unpack_from(order + '6d', body, offset)
     except (struct.error, UnicodeDecodeError) as error:
         raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
+    pose_at = 4 + offset - (7 + 36) * 8
+    _odometry_layout = _OdometryLayout(
+        bytes(cdr[:4]), bytes(cdr[12:4 + frames_end]), 4 + frames_end, frames[0], frames[1],
+        struct.Struct(order + 'iI'), struct.Struct(order + '7d288x6d'), pose_at)
     return _sample(sec * 1_000_000_000 + nanosec, frames[0], frames[1], px, py, qx, qy, qz, qw,
                    vx, vy, wz)
 

@@ -34,6 +34,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from omni_msgs_config import decoding
 from omni_msgs_config.contract import CONTROLLER_STATE_FIELDS
 from omni_msgs_config.ros import cdr, conversions
 from omni_msgs_config.samples import Command
@@ -209,6 +210,30 @@ def test_diagnostic_array_matches_serialize_message(seed):
             for s in back.status] == [
         (s.level, s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
         for s in msg.status]
+
+
+def test_odometry_decoder_follows_the_frames_from_message_to_message():
+    # decoding.cdr_odometry_to_sample keeps the last message's layout: alternating frame
+    # ids (each a new layout) and repeats (the kept one) must both decode as rclpy does.
+    rng = random.Random(11)
+    frames = [(random_name(rng, 20), random_name(rng, 20)) for _ in range(6)]
+    for i in range(200):
+        frame_id, child = frames[rng.randrange(len(frames))] if i % 3 else frames[0]
+        stamp_ns = random_stamp_ns(rng)
+        state = [random_double(rng) for _ in range(6)]
+        state[2] = rng.uniform(-7.0, 7.0)  # a yaw (the encoder's sin and cos need it finite)
+        msg = conversions.sample_to_odometry(stamp_ns, state, frame_id, child)
+        msg.pose.pose.orientation.x = random_double(rng)  # a quaternion with every part
+        msg.pose.pose.position.z = random_double(rng)
+        msg.pose.covariance = [random_double(rng) for _ in range(36)]
+        data = serialize_message(msg)
+        ours = decoding.cdr_odometry_to_sample(data)
+        want = decoding.odometry_to_sample(deserialize_message(data, Odometry))
+        assert (ours.stamp_ns, ours.frame_id, ours.child_frame_id, ours.defect) == (
+            want.stamp_ns, want.frame_id, want.child_frame_id, want.defect)
+        assert bits(ours.state) == bits(want.state)
+    with pytest.raises(ValueError, match='not a serialized nav_msgs/Odometry'):
+        decoding.cdr_odometry_to_sample(data[:200])  # the kept layout, too short
 
 
 @pytest.mark.parametrize('seed', range(40))
