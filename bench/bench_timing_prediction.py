@@ -90,9 +90,10 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
     # The recorder asks the controller for its parameters first (up to 20 s), so the bag
     # holds its stale-odometry settings (controller_settings) for the offline run; it
     # records --duration s from then on (the metrics window is the end of the run).
-    recorder = common.start_process([common.venv_script('record'), '-o', str(bag),
-                                     '--duration', str(duration), '--overwrite',
-                                     '--controller-wait', '20'])
+    env = dict(os.environ, PYTHONPATH=str(common.ROOT))  # the tree's record and analyze_bag
+    recorder = common.start_process([sys.executable, '-m', 'omni_relay_controller.bags.record',
+                                     '-o', str(bag), '--duration', str(duration), '--overwrite',
+                                     '--controller-wait', '20'], env=env)
     time.sleep(0.5)
     procs = [common.start_node(common.REFERENCE),
              common.start_node(common.CONTROLLER, controller_parameters(law, rate)),
@@ -104,7 +105,6 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
         common.stop_process(recorder)
     logs = [common.node_log(p) for p in procs]
     common.remove_logs(procs)
-    env = dict(os.environ, PYTHONPATH=str(common.ROOT))
     analysis = subprocess.run(
         [sys.executable, '-m', 'omni_relay_controller.bags.analyze', str(bag), '--json', '-',
          '--window', str(window), '--timing-config', str(timing_path)],

@@ -310,9 +310,10 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
                       window_s: float | None = None) -> dict:
     """Measure the timing block of ``analyze_bag`` (module docstring), JSON-ready, in s.
 
-    ``control_rate_hz``: the controller's rate (default: 1 / the fitted grid's period, taken
-    as the whole Hz value within 0.5 %). ``window_s``: only the last ``window_s`` s of commands and
-    samples (by receipt); None: the whole run.
+    ``control_rate_hz``: the controller's rate (default: the odometry stamps' rate, else the
+    commands', refined by the fitted grid and taken as the whole Hz value within 0.5 %).
+    ``window_s``: only the last ``window_s`` s of commands and samples (by receipt); None:
+    the whole run.
     """
     c_log, c_stamp = recorded.command_receipt_ns, recorded.command_stamp_ns
     o_log, o_stamp = recorded.odom_receipt_ns, recorded.odom_stamp_ns
@@ -332,13 +333,17 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
     intervals = np.diff(c_log) * 1e-9
     if control_rate_hz is None:
         # The median interval of late ticks is a little long; the grid's fitted period is
-        # not, and a rate within 0.5 % of a whole Hz value is taken as that value.
-        median = float(np.median(intervals))
+        # not, and a rate within 0.5 % of a whole Hz value is taken as that value. The
+        # odometry stamps are the plant's tick times, which a recorder that falls behind
+        # does not bunch: their rate (the plant's, which is the controller's here) first.
+        source = np.diff(o_stamp) * 1e-9 if o_stamp.size >= 3 else intervals
+        median = float(np.median(source))
         if median > 0:  # without the missed periods' multiples
-            median = float(np.median(intervals[np.abs(intervals - median) < 0.5 * median]))
+            median = float(np.median(source[np.abs(source - median) < 0.5 * median]))
         control_rate_hz = 1.0 / median if median > 0 else math.nan
         if math.isfinite(control_rate_hz):
-            control_rate_hz = 1e9 / fit_grid(c_log, 1e9 / control_rate_hz).period_ns
+            events = o_stamp if o_stamp.size >= 3 else c_log
+            control_rate_hz = 1e9 / fit_grid(events, 1e9 / control_rate_hz).period_ns
             if abs(control_rate_hz - round(control_rate_hz)) < 0.005 * control_rate_hz:
                 control_rate_hz = float(round(control_rate_hz))
     if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
