@@ -154,7 +154,7 @@ def table(rows) -> str:
              'real / offline-timed (pos, head) | within 2x | zeros real / offline | load |',
              '|---|---:|---:|---:|---:|:---:|---|---:|']
     for r in rows:
-        if 'error' in r:
+        if 'error' in r or 'offline' not in r:
             lines.append(f"| {r['law']} | failed: {r['error'][:80]} |||||||")
             continue
         real = _rms(r['real']['metrics'])
@@ -213,11 +213,14 @@ def main(argv=None) -> int:
                 row.update(real)
             else:
                 row['real'] = real
-                row['offline'] = offline(law, args.rate, args.duration, args.window,
-                                         real['timing_config'], real['controller'])
+                try:
+                    row['offline'] = offline(law, args.rate, args.duration, args.window,
+                                             real['timing_config'], real['controller'])
+                except ValueError as error:  # a measured timing the model refuses
+                    row['error'] = f'offline run: {error}'
             rows.append(row)
             print(table([row]).splitlines()[-1], flush=True)
-            if 'error' not in row:
+            if 'real' in row:
                 print('  ' + timing_line(row), flush=True)
     print(table(rows))
     print(f'(total {time.monotonic() - started:.0f} s)')
