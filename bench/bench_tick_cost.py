@@ -168,6 +168,13 @@ def processes(args) -> dict:
         except (RuntimeError, KeyError, OSError) as error:
             print(f'  [{repeat + 1}/{args.repeats}] failed: {error}', flush=True)
             continue
+        lost = [name for name, r in (('floor', floor), ('controller', controller),
+                                     ('bare', bare)) if r['messages'] < 0.5 * r['nominal']]
+        if lost:
+            # A stream this thin is a starved listener or node, not a cost: leave it out.
+            print(f'  [{repeat + 1}/{args.repeats}] left out: under half the nominal messages '
+                  f'from {", ".join(lost)} (load {load[0]})', flush=True)
+            continue
         runs['floor'].append(floor)
         runs['controller'].append(controller)
         runs['bare'].append(bare)
