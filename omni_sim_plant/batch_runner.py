@@ -46,6 +46,7 @@ import os
 import signal
 import sys
 import threading
+import uuid
 import warnings
 
 from tqdm import tqdm
@@ -245,18 +246,20 @@ def _run_on_client(client, function, cases, shared, weights, bar, on_done, timeo
     _, distributed = _dask()
     # One copy of the shared arguments on the cluster instead of one per case.
     shared_futures = client.scatter(list(shared), broadcast=True) if shared else []
+    # Keys unique to this call: on a shared scheduler another run's "case-0" is not ours.
+    token = uuid.uuid4().hex[:12]
     futures = [client.submit(function, *shared_futures, *case, pure=False,
-                             key=f'{name}-{index}')
+                             key=f'{name}-{token}-{index}')
                for index, case in enumerate(cases)]
     index_of = {future.key: index for index, future in enumerate(futures)}
+    results = [None] * len(cases)
     for future in distributed.as_completed(futures, timeout=timeout):
         index = index_of[future.key]
-        if future.status == 'error':
-            future.result()  # re-raises the worker's exception here
+        results[index] = future.result()  # re-raises a case's exception here
         bar.update(weights[index])
         if on_done is not None:
-            on_done(index, future.result())
-    return client.gather(futures)
+            on_done(index, results[index])
+    return results
 
 
 @contextlib.contextmanager
@@ -264,7 +267,7 @@ def _sigint_held():
     """Hold SIGINT in this thread while the cluster starts; Ctrl-C arrives after it.
 
     A Ctrl-C reaches the whole process group. The cluster's event-loop thread and the
-    worker processes it spawns inherit the held signal, so only this process hears it
+    worker processes it forks inherit the held signal, so only this process hears it
     and closes the cluster (a worker that heard it too shut itself down half-way and the
     close ended in a traceback); a Ctrl-C in the start window is delivered on leaving.
     """

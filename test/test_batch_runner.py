@@ -60,6 +60,19 @@ def test_in_process_and_two_local_workers_give_the_same_bits_in_case_order():
     assert here[0]['max_position_error'][0] != here[2]['max_position_error'][0]
 
 
+def _fail_on_two(offset, value, progress=None):
+    if value == 2:
+        raise ValueError(f'case {value} failed')
+    return offset + value
+
+
+@needs_dask
+def test_a_failing_case_on_a_worker_raises_here():
+    with pytest.raises(ValueError, match='^case 2 failed$'):
+        run_cases(_fail_on_two, [(1,), (2,), (3,)], shared=(0,), workers=2,
+                  timeout=TIMEOUT_S)
+
+
 def _echo(offset, value, progress=None):
     if progress is not None:
         progress(1)
