@@ -266,7 +266,8 @@ def parts(args) -> dict:
     from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.parameter import Parameter
-    from rclpy.serialization import serialize_message
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
@@ -350,6 +351,27 @@ def parts(args) -> dict:
             raw[4:12] = sec.to_bytes(4, 'little', signed=True) + nanosec.to_bytes(4, 'little')
             return bytes(raw)
         cases.append(('whole tick: ControllerNode._on_timer (no executor)', whole_tick))
+
+        # The plant's step (plant_node): its odometry out, the wheel torques in.
+        odom_pub = listener.create_publisher(Odometry, 'bench_tick_cost_odom', qos.CONTROL_QOS)
+        node.create_subscription(Odometry, 'bench_tick_cost_odom', lambda _data: None,
+                                 qos.CONTROL_QOS, raw=True)
+        common.wait_until(lambda: odom_pub.get_subscription_count() > 0, 10.0)
+        odom_encoder = cdr.OdometryEncoder(contract.ODOM_FRAME, contract.BASE_FRAME)
+        odom_msg = conversions.sample_to_odometry(now, state)
+        odom_bytes = odom_encoder.encode(now, state)
+        cases += [
+            ('plant: encode odometry: Odometry message', lambda: conversions.sample_to_odometry(
+                now, state)),
+            ('plant: encode odometry: pre-serialized CDR', lambda: odom_encoder.encode(
+                now, state)),
+            ('plant: publish odometry: message', lambda: odom_pub.publish(odom_msg)),
+            ('plant: publish odometry: bytes', lambda: odom_pub.publish(odom_bytes)),
+            ('plant: torques in: rclpy deserialize JointState', lambda: deserialize_message(
+                js_bytes, JointState)),
+            ('plant: torques in: raw CDR (cdr.cdr_joint_state)', lambda: cdr.cdr_joint_state(
+                js_bytes)),
+        ]
 
         def window():  # what 1000 ticks record, as at 1 kHz with the 1 s default
             for _ in range(1000):
