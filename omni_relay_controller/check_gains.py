@@ -34,6 +34,7 @@ from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller import theorem1
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.conditions import ConditionReport, evaluate_condition
+from omni_relay_controller.traction import traction_report
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -214,7 +215,6 @@ def main(argv=None) -> int:
         return EXIT_USAGE
     print(text)
     # Traction (issue 18): a warning beside Theorem 1, never its verdict; stderr under --json.
-    from omni_relay_controller.traction import traction_report
     print(traction_report(config).line(), file=sys.stderr if args.json else sys.stdout)
     return EXIT_OK if law_ok else EXIT_FAIL
 

@@ -14,23 +14,20 @@
 
 """Figures of a run (simulated or recorded): the path as in Fig. 2, errors, wheel torques.
 
-matplotlib with the Agg backend (no display needed); the functions write a PNG and
-return nothing. A figure shows one or more runs of the same reference, so the two
-mass extremes (dm = +dm0 and -dm0) can be compared in one picture.
+matplotlib with the Agg backend (no display needed), imported on the first figure
+(:mod:`omni_relay_controller.optional`); the functions write a PNG and return nothing. A
+figure shows one or more runs of the same reference, so the two mass extremes
+(dm = +dm0 and -dm0) can be compared in one picture.
 """
 
 from __future__ import annotations
 
 from typing import Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use('Agg')
-
-import matplotlib.pyplot as plt  # noqa: E402 (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from omni_relay_controller.metrics import position_error  # noqa: E402
+from omni_relay_controller.metrics import position_error
+from omni_relay_controller.optional import pyplot
 
 #: Line colours of successive runs.
 COLOURS = ('tab:blue', 'tab:red', 'tab:green', 'tab:purple')
@@ -62,6 +59,7 @@ def plot_runs(runs: Sequence[tuple], path, title: str = '', band: tuple | None =
     """
     if not runs:
         raise ValueError('plot_runs needs at least one run')
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 9))
     ax_path, ax_pos, ax_head, ax_tau = axes.ravel()
     first = runs[0][1]

@@ -36,7 +36,11 @@ import tempfile
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
+from omni_relay_controller.plotting import plot_runs
+from omni_relay_controller.theorem1 import evaluate
+from omni_sim_plant.harness import HarnessError, run_lockstep
 
+from .offline_simulator import simulate
 from .simulate_cli import (check_run_periods, check_substeps, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE,
                            OneLineParser)
 
@@ -110,12 +114,6 @@ def main(argv=None) -> int:
 
 def run_demo(config: Config, duration: float, out: Path) -> int:
     """Run the lockstep loop and the offline simulator; write the outputs; exit code."""
-    from omni_relay_controller.plotting import plot_runs
-    from omni_relay_controller.theorem1 import evaluate
-    from omni_sim_plant.harness import HarnessError, run_lockstep
-
-    from .offline_simulator import simulate
-
     sim = config.simulation
     window = min(sim.metrics_window, duration / 2)
     report = evaluate(config)

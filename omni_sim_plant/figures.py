@@ -41,6 +41,7 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws.interface import sigma_generalized
+from omni_relay_controller.optional import pyplot
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import in_initial_region
 
@@ -120,7 +121,7 @@ def band_table(config: Config, out: Path, duration: float = 40.0) -> None:
         print(f'| {rate:g} Hz | {pos * 1e3:.2f} mm | {rms * 1e3:.2f} mm | {head:.4f} rad | '
               f'{bpos * 1e3:.1f} mm | {bhead:.3f} rad | {pos / bpos:.3f}, {head / bhead:.3f} |')
     rates = np.array([r[0] for r in rows])
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     ax.loglog(rates, [r[1] for r in rows], 'o-', label='measured max position error (m)')
     ax.loglog(rates, [r[2] for r in rows], 's-', label='measured max heading error (rad)')

@@ -45,6 +45,7 @@ import sys
 import numpy as np
 
 from omni_msgs_config.params import Config
+from omni_relay_controller.optional import agg_figure
 
 from .mjcf import build_mjcf, MjcfSpec
 from .mujoco_engine import import_mujoco
@@ -261,17 +262,13 @@ def write_strip(path, images, times, columns: int = COLUMNS) -> None:
     The file has exactly columns x width by rows x height pixels (rows = ceil(n / columns),
     columns at most n): one frame pixel per file pixel, the labels drawn inside the frames.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     count = len(images)
     columns = min(columns, count)
     rows = -(-count // columns)
     height, width = images[0].shape[:2]
     dpi = 100
-    figure = Figure(figsize=(columns * width / dpi, rows * height / dpi), dpi=dpi,
-                    facecolor='white')
-    FigureCanvasAgg(figure)
+    figure = agg_figure(figsize=(columns * width / dpi, rows * height / dpi), dpi=dpi,
+                        facecolor='white')
     for i, (image, t) in enumerate(zip(images, times)):
         row, column = divmod(i, columns)
         axes = figure.add_axes((column / columns, 1.0 - (row + 1) / rows, 1.0 / columns,

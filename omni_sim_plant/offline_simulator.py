@@ -59,6 +59,7 @@ from omni_relay_controller.metrics import (chattering, control_effort, position_
 
 from .defects import ActuatorLag, DefectSettings, friction_function, Sensor
 from .dynamics import PlantModel, substeps_for, zoh_stepper
+from .mujoco_engine import MujocoPlant  # mujoco itself is imported when a plant is built
 
 #: Most control periods :func:`simulate` records: it keeps every period (about
 #: :data:`BYTES_PER_PERIOD` while it runs), so a longer run is refused before it starts
@@ -208,8 +209,6 @@ def mujoco_plant_for(config: Config, period: float, defects: DefectSettings):
     ValueError for what it does not model: a period that is not a whole number of physics
     steps, and the Coulomb wheel friction (the defect is written for model (2)).
     """
-    from .mujoco_engine import MujocoPlant  # needs mujoco: imported only for this engine
-
     step = config.plant.physics_step
     ratio = period / step
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:

@@ -47,12 +47,15 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
+from omni_relay_controller.optional import agg_figure
+from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
 from .dynamics import check_integration_stable
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
-from .mujoco_frames import DEFAULT_FRAME_COUNT, MAX_FRAME_COUNT, RendererUnavailable
+from .mujoco_frames import (DEFAULT_FRAME_COUNT, frame_rows, FrameRenderer, MAX_FRAME_COUNT,
+                            QposRecorder, render_frames, RendererUnavailable, write_strip)
 from .offline_simulator import BYTES_PER_PERIOD, initial_state, MAX_RECORDED_PERIODS, simulate
 from .timed_run import simulate_timed
 from .timing_defects import load_timing
@@ -116,8 +119,7 @@ def check_plot_format(flag: str, path) -> None:
     suffix = os.path.splitext(str(path))[1].lower().lstrip('.')
     if not suffix:
         return
-    from matplotlib.figure import Figure
-    formats = Figure().canvas.get_supported_filetypes()
+    formats = agg_figure().canvas.get_supported_filetypes()
     if suffix not in formats:
         raise ConfigError(f'{flag}: cannot write a .{suffix} figure; use one of '
                           f'{", ".join(sorted(formats))}')
@@ -294,7 +296,6 @@ def open_frames(config: Config, steps: int, count: int) -> tuple:
 
     RendererUnavailable (one line, what to install) when it does not come up here.
     """
-    from .mujoco_frames import frame_rows, FrameRenderer, QposRecorder
     renderer = FrameRenderer(config)  # sets MUJOCO_GL=egl if unset, before mujoco's import
     rows = frame_rows(steps, count)
     recorders = []
@@ -331,7 +332,6 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
             else:
                 result = simulate(config, progress=callback, wrap_engine=wrap_engine)
         if renderer is not None:
-            from .mujoco_frames import render_frames, write_strip
             images, times = render_frames(renderer, wrap_engine.recorders[-1], result)
             write_strip(args.frames, images, times)
     finally:
@@ -364,7 +364,6 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
     if args.csv:
         write_csv(result, args.csv)
     if args.plot:
-        from omni_relay_controller.plotting import plot_runs
         plot_runs([(f'dm = {config.plant.delta_mass:g} kg, dI = '
                     f'{config.plant.delta_inertia:g} kg*m^2', result)], args.plot,
                   title=f'{config.name}: {config.reference.type}, '

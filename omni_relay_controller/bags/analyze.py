@@ -70,6 +70,8 @@ from omni_relay_controller.bags.salvage import write_recovered
 from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 from omni_relay_controller.metrics import tracking_metrics
+from omni_relay_controller.optional import pyplot
+from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
 
@@ -247,9 +249,7 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
 
 def plot_sliding(run: RecordedRun, path, title: str = '') -> None:
     """Write the sliding variables z1, z2, z3 of (13) against time to ``path``."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     for j, label in enumerate(('z1 (m)', 'z2 (m)', 'z3 (rad)')):
         ax.plot(run.t, run.sliding[:, j], lw=0.8, label=label)
@@ -430,7 +430,6 @@ def _write_timing(result: dict, path: str, bag: Bag) -> None:
 def _plot(run: RecordedRun, path: str, title: str) -> None:
     # simulate's figure (omni_relay_controller.plotting.plot_runs) takes any object with the
     # SimulationResult attributes it reads; RecordedRun has them.
-    from omni_relay_controller.plotting import plot_runs
     plot_runs([('recorded', run)], path, title=title)
     target = Path(path)
     plot_sliding(run, target.with_name(target.stem + '_sliding' + target.suffix), title)

@@ -21,6 +21,7 @@ import math
 import sys
 
 from omni_relay_controller.bags.errors import BagError, EXIT_USAGE, one_line, UsageError
+from omni_relay_controller.bags.provenance import describe_machine, machine_info, recorded_machine
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,8 +57,6 @@ def finite(name: str, value: float, *, minimum: float | None = None, exclusive: 
 
 def print_provenance(prog: str, bag) -> None:
     """Print, on stderr, the run and machine a bag records and the machine reading it."""
-    from omni_relay_controller.bags.provenance import (describe_machine, machine_info,
-                                                       recorded_machine)
     run = bag.run
     print(f'{prog}: recorded by omni_relay_controller {run.get("package_version", "?")} '
           f'(commit {run.get("git_commit", "unknown")}) on '

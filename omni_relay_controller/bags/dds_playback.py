@@ -28,6 +28,11 @@ import signal
 import sys
 import time
 
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
 from omni_relay_controller.bags.bag import Bag
 from omni_relay_controller.bags.errors import BagError, UsageError
 from omni_relay_controller.bags.qos import adapted_durability, adapted_reliability
@@ -71,7 +76,6 @@ class Player:
     """Publishers for the selected topics and the timed loop."""
 
     def __init__(self, node, bag: Bag, topics, remaps, qos_depth: int, clock_hz: float):
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         self.node = node
         self.bag = bag
         self.publishers = {}
@@ -89,7 +93,6 @@ class Player:
         self.clock_publisher = None
         self.clock_period_ns = 0
         if clock_hz:
-            from rosgraph_msgs.msg import Clock
             self.clock_cls = Clock
             self.clock_publisher = node.create_publisher(Clock, '/clock', QoSProfile(
                 depth=10, reliability=ReliabilityPolicy.RELIABLE))
@@ -136,8 +139,6 @@ def play(bag: Bag, *, topics=None, remaps=None, rate: float = 1.0, loop: bool = 
          start_offset_s: float = 0.0, clock_hz: float = 0.0, qos_depth: int = 1000,
          wait_subscribers_s: float = 0.0, log=None) -> dict:
     """Publish ``bag`` until done (or SIGINT/SIGTERM with ``loop``); return timing stats."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
     log = log or (lambda text: print(f'replay: {text}', file=sys.stderr))
     remaps = dict(remaps or {})
     topics = list(bag.topics) if not topics else list(topics)

@@ -32,6 +32,10 @@ import sys
 import time
 from typing import Sequence
 
+import numpy
+import yaml
+
+from omni_msgs_config.params import Config, ConfigError, drop_retired, load_config
 from omni_relay_controller.bags.errors import BagError, one_line, UsageError
 
 #: Prefix of this package's keys in the bag's ``custom_data``.
@@ -92,7 +96,6 @@ def git_commit() -> str:
 
 
 def _built_commit() -> str:
-    import importlib
     try:
         commit = importlib.import_module(BUILD_INFO_MODULE).GIT_COMMIT
     except (ImportError, AttributeError):
@@ -141,7 +144,6 @@ def numpy_simd() -> dict[str, str]:
     out = {'numpy_simd_baseline': 'unknown', 'numpy_simd_found': 'unknown',
            'numpy_simd_not_found': 'unknown'}
     try:
-        import numpy
         simd = numpy.show_config(mode='dicts')['SIMD Extensions']
     except Exception:  # noqa: B902 - numpy < 2 has no mode='dicts'; any failure: unknown
         return out
@@ -166,7 +168,6 @@ def machine_info() -> dict[str, str]:
     import, no side effect but reading /proc/cpuinfo and asking git.
     """
     libc = ' '.join(part for part in platform.libc_ver() if part) or 'unknown'
-    import numpy
     return {'cpu_model': cpu_model(), 'machine': platform.machine() or 'unknown',
             **numpy_simd(), 'numpy_version': numpy.__version__,
             'python_version': platform.python_version(), 'libc': libc,
@@ -214,7 +215,6 @@ def load_config_file(path):
     Missing, unreadable, not UTF-8, not YAML, or a value that breaks a rule
     (``omni_msgs_config.params.load_config``).
     """
-    from omni_msgs_config.params import ConfigError, load_config
     try:
         return load_config(path)
     except ConfigError as error:
@@ -266,9 +266,6 @@ def config_of(bag, config_path=None, *, default_fallback: bool = False, warn=Non
     with ``default_fallback`` gives the package default config (``Config()``, what the
     nodes and ``simulate`` use without a config file) after one line to ``warn``.
     """
-    import yaml
-
-    from omni_msgs_config.params import Config, ConfigError, drop_retired
     if config_path is not None:
         return load_config_file(config_path)
     text = bag.run.get('config_yaml')

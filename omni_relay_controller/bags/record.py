@@ -41,6 +41,15 @@ import signal
 import sys
 import time
 
+from rcl_interfaces.srv import GetParameters, ListParameters
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from omni_msgs_config import contract
 from omni_relay_controller.bags.cli import Parser, report
 from omni_relay_controller.bags.dds_playback import message_class
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
@@ -56,7 +65,6 @@ from omni_relay_controller.bags.writer import (BagWriter, check_output, DEFAULT_
 
 def contract_topics() -> list[str]:
     """Every topic of the contract (omni_msgs_config.contract: its ``*_TOPIC`` names)."""
-    from omni_msgs_config import contract
     return [value for name, value in vars(contract).items()
             if name.endswith('_TOPIC') and isinstance(value, str)]
 
@@ -92,7 +100,6 @@ class Recorder:
 
     def poll_graph(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not yet recorded."""
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         for name, types in self.node.get_topic_names_and_types():
             if name in self.subscriptions or name in self.skipped or not self.wanted(name):
                 continue
@@ -353,10 +360,6 @@ def _record(args, topics, output, stop) -> int:
         key, _, value = item.partition('=')
         custom[CUSTOM_PREFIX + key] = value
     check_output(output, args.overwrite)  # at once, not after the controller's wait
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
     context = Context()
     writer = recorder = None
     finished = False
@@ -418,8 +421,6 @@ def ask_controller(node, executor, controller: str, wait_s: float, stop) -> dict
     there); returns ``{name: value}`` (rclpy's Python values), or None if nobody answered
     in time or a signal came.
     """
-    from rcl_interfaces.srv import GetParameters, ListParameters
-    from rclpy.parameter import parameter_value_to_python
     clients = [node.create_client(ListParameters, f'{controller}/list_parameters'),
                node.create_client(GetParameters, f'{controller}/get_parameters')]
     deadline = time.monotonic() + wait_s

@@ -34,6 +34,9 @@ import dataclasses
 import json
 from typing import Any, Mapping
 
+import yaml
+
+from omni_msgs_config.params import Config, ConfigError, drop_retired, flatten, SECTIONS, unflatten
 from omni_relay_controller.bags.errors import BagError, one_line, UsageError
 
 #: The controller ``record`` asks by default (the node's default name, no namespace).
@@ -58,7 +61,6 @@ def config_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
     Values are given as the dataclasses take them (arrays as lists); other parameters
     of the node (``config_file``, ``trigger``, ``use_sim_time`` ...) are left out.
     """
-    from omni_msgs_config.params import SECTIONS
     fields = {f'{section}.{fld.name}' for section, cls in SECTIONS.items()
               for fld in dataclasses.fields(cls)}
     # rclpy gives double arrays as array.array.
@@ -77,7 +79,6 @@ def node_config(values: Mapping[str, Any], base=None):
     Raises :class:`~omni_msgs_config.params.ConfigError` if they do not make a valid
     config together.
     """
-    from omni_msgs_config.params import Config, unflatten
     base = Config() if base is None else base
     updates = unflatten(config_parameters(values))
     return base.replace(**updates) if updates else base
@@ -90,7 +91,6 @@ def differences(file_config, node_cfg, names) -> list[str]:
     the same value; floats are compared exactly (a parameter is the double the file
     gives, so a written-out value compares equal).
     """
-    from omni_msgs_config.params import flatten
     given, actual = flatten(file_config), flatten(node_cfg)
     return [f'{name} = {given[name]!r} in the file, {actual[name]!r} on the node'
             for name in sorted(names) if given[name] != actual[name]]
@@ -98,7 +98,6 @@ def differences(file_config, node_cfg, names) -> list[str]:
 
 def config_yaml(config, header: str) -> str:
     """Return ``config`` as the YAML of a config file (the schema's keys), after a comment."""
-    import yaml
     comment = ''.join(f'# {line}\n' for line in header.splitlines())
     return comment + yaml.safe_dump(config.to_mapping(), sort_keys=False)
 
@@ -128,7 +127,6 @@ def recorded_config(controller: str, values: Mapping[str, Any] | None, *,
             f'warning: --config {config_path} is stored unchecked: {unanswered} '
             f'({controller}, --controller-node NAME names another); analyze_bag and '
             'replay will say so']
-    from omni_msgs_config.params import ConfigError, SECTIONS
     try:
         cfg = node_config(params, file_config)
     except ConfigError as error:
@@ -203,15 +201,11 @@ def describe_source(run: Mapping[str, str], config_path: str | None = None, *,
 
 
 def _stored_differences(run: Mapping[str, str], config) -> list[str]:
-    import yaml
-
-    from omni_msgs_config.params import Config, ConfigError, drop_retired
     try:
         stored = Config.from_mapping(drop_retired(yaml.safe_load(run['config_yaml']))[0])
     except (ConfigError, yaml.YAMLError, TypeError, AttributeError):
         return []  # config_of reports an invalid stored config
     sections = [s.strip() for s in run.get('config_sections_from_node', '').split(',')]
-    from omni_msgs_config.params import flatten
     names = [n for n in flatten(stored) if n.split('.')[0] in sections]
     return [line.replace('in the file', 'given').replace('on the node', 'recorded')
             for line in differences(config, stored, names)]

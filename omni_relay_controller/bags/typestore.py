@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from rosbags.typesys import get_typestore, Stores
 
+from omni_relay_controller.bags.errors import BagError, one_line
+
 _TYPESTORE = None
 
 
@@ -48,7 +50,6 @@ def deserialize(data: bytes, msgtype: str, where: str = ''):
     try:
         return typestore().deserialize_cdr(data, msgtype)
     except Exception as error:  # noqa: B902 - rosbags raises SerdeError, struct, Unicode...
-        from omni_relay_controller.bags.errors import BagError, one_line
         place = f' ({where})' if where else ''
         raise BagError(f'a {msgtype} message{place} does not decode: {one_line(error)}; '
                        'the bag is damaged') from None

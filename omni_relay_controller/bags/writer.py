@@ -30,6 +30,7 @@ version 9 with ``ros_distro: jazzy``, ``topic_type_hash`` in every MCAP channel)
 
 from __future__ import annotations
 
+import fnmatch
 from pathlib import Path
 import sqlite3
 import time
@@ -37,6 +38,7 @@ from typing import Sequence
 
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+import yaml
 
 from omni_relay_controller.bags import layout, mcap_format, rosbags_adapter
 from omni_relay_controller.bags.errors import BagError, one_line, UsageError
@@ -228,9 +230,6 @@ def bag_files(path: Path) -> list[Path]:
     lists, or, without metadata.yaml (a killed recorder), storage files; either way
     nothing else (:data:`BAG_FILE_PATTERNS`). An empty directory holds no file.
     """
-    import fnmatch
-
-    import yaml
     children = sorted(path.iterdir())
     listed = set()
     meta = path / 'metadata.yaml'
