@@ -37,6 +37,7 @@ node runs on sim time; 0 before the first), else the message's recorded (log) ti
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import json
 import math
 import struct
 
@@ -47,6 +48,7 @@ from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.provenance import machine_info, recorded_machine, same_machine
 from omni_relay_controller.bags.typestore import deserialize
+from omni_relay_controller.odometry_freshness import grace_ns_of
 from omni_relay_controller.reproducibility import ULP_BOUND, ulp_distance
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
@@ -66,9 +68,6 @@ def recorded_freshness(run, odom_timeout_s: float | None = None) -> dict:
     (``replay --odom-timeout``) overrides the timeout. A malformed entry is a
     :class:`BagError`.
     """
-    import json
-
-    from omni_relay_controller.odometry_freshness import grace_ns_of
     text = run.get('controller_settings')
     options = {'odom_timeout_s': DEFAULT_ODOM_TIMEOUT_S}
     if text is not None:
