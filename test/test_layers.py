@@ -22,7 +22,9 @@
 - only the ROS shell (the modules in :data:`ROS_SHELL`) imports ROS (:func:`is_ros`:
   rclpy, launch, ament, rosbag2_py, tf2, rosidl, message and service packages);
   everything else is the pure core, and a pure module may not reach the shell either,
-  directly or through any chain of our own modules (reported with the chain).
+  directly or through any chain of our own modules (reported with the chain);
+- an optional dependency (:data:`OPTIONAL`: matplotlib, mujoco, dask) is imported in one
+  module only, the one that imports it on first use.
 
 Every ``import`` and ``from ... import`` counts, also inside functions and under
 ``if TYPE_CHECKING``, and so do ``importlib.import_module('name')`` and
@@ -71,6 +73,14 @@ ROS_ROOTS = {'rclpy', 'rcl', 'launch', 'launch_ros', 'ament_index_python', 'rosb
              'tf2_ros', 'tf2_py', 'message_filters', 'rpyutils', 'builtin_interfaces'}
 ROS_PREFIXES = ('rosidl_', 'rcl_', 'ros2')
 ROS_SUFFIXES = ('_msgs', '_interfaces', '_srvs')
+#: Optional dependencies (imported on first use, so a run without them, or without their
+#: import cost, works) and the one module of ours that imports each.
+OPTIONAL = {
+    'matplotlib': 'omni_relay_controller.optional',
+    'mujoco': 'omni_sim_plant.mujoco_engine',
+    'dask': 'omni_sim_plant.batch_runner',
+    'distributed': 'omni_sim_plant.batch_runner',
+}
 
 
 def is_ros(name: str) -> bool:
@@ -171,6 +181,9 @@ class ImportGraph:
             if root in PACKAGES and root not in ALLOWED[package]:
                 found.append(f'{module} imports {name}: {package} may import only '
                              f'{", ".join(sorted(ALLOWED[package]))}')
+            if root in OPTIONAL and module != OPTIONAL[root]:
+                found.append(f'{module} imports {name}: the optional dependency {root} is '
+                             f'imported only in {OPTIONAL[root]}')
         if in_shell(module):
             return found
         for name in self.imports[module]:
@@ -284,6 +297,13 @@ def test_the_contract_outside_ros_is_pure_and_the_bag_tools_too():
     ('from .record import x\n', 'omni_relay_controller.bags.analyze',
      'reaches the ROS shell: omni_relay_controller.bags.analyze -> '
      'omni_relay_controller.bags.record'),
+    # An optional dependency outside its one place, also in the shell.
+    ('def f():\n    import matplotlib.pyplot as plt\n', 'omni_sim_plant.robustness',
+     'imported only in omni_relay_controller.optional'),
+    ('from mujoco import MjModel\n', 'omni_sim_plant.plant_node',
+     'imported only in omni_sim_plant.mujoco_engine'),
+    ('def f():\n    from distributed import Client\n', 'omni_sim_plant.compare',
+     'imported only in omni_sim_plant.batch_runner'),
     # A relative import that climbs into another package's rules.
     ('from ..tracking import x\n', 'omni_relay_controller.bags.analyze', None),
     # The shell may import ROS.
