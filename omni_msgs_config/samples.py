@@ -14,10 +14,10 @@
 
 """The core form of the contract: odometry samples, commands, verdicts and their causes.
 
-These are what the message conversions (``conversions``) produce and consume, and what
-the controller's tracking core (``omni_relay_controller.tracking``) reasons about. They
-live in the leaf package so that both sides and the bag tools share one definition
-without importing each other. Times are integer nanoseconds; no rclpy here.
+These are what the decoders (``decoding``) produce and the encoders (``ros.conversions``)
+consume, and what the controller's tracking core (``omni_relay_controller.tracking``)
+reasons about. They live in the leaf package so that both sides and the bag tools share
+one definition without importing each other. Times are integer nanoseconds; no rclpy here.
 """
 
 from __future__ import annotations

@@ -17,7 +17,9 @@
 Everything here imports rclpy or a message package (or serves only code that does):
 
 * :mod:`.qos`: the QoS profile of every topic of the contract;
-* :mod:`.conversions`: messages to and from the core types of :mod:`omni_msgs_config.samples`;
+* :mod:`.conversions`: the core types of :mod:`omni_msgs_config.samples` encoded as rclpy
+  messages (decoding needs no message class: :mod:`omni_msgs_config.decoding`);
+* :mod:`.cdr`: the per-period messages as pre-serialized CDR, updated in place;
 * :mod:`.parameters`: ROS parameters and descriptors generated from the parameter schema;
 * :mod:`.params_files`: the package YAML configs written as ``--params-file`` files;
 * :mod:`.node_main`: the ``main`` of every node (help, start-up errors, spin, signals);
@@ -26,6 +28,8 @@ Everything here imports rclpy or a message package (or serves only code that doe
 * :mod:`.startup`: the executables' entry (Ctrl-C while importing is one line);
 * :mod:`.rclpy_adapter`: every use of rclpy beyond its public API.
 
-The pure contract (topic names, frames, parameters, samples, trajectories, references,
-wheels, numerics) is the rest of :mod:`omni_msgs_config` and imports none of this.
+The pure contract (topic names, frames, parameters, node settings fields, samples,
+decoding, trajectories, references, wheels, numerics, timing) is the rest of
+:mod:`omni_msgs_config` and imports none of this (test/test_layers.py checks the import
+graph).
 """
