@@ -149,6 +149,8 @@ def _deterministic(bag, args, config) -> int:
 
 
 def _timed(bag, args) -> int:
+    # Only the timed playback needs rclpy: replay --deterministic and every usage error run
+    # without it (test/test_bag_tools_without_ros.py).
     from omni_relay_controller.bags import dds_playback as play
     stats = play.play(bag, topics=args.topics, remaps=play.parse_remaps(args.remap),
                       rate=args.rate, loop=args.loop, start_offset_s=args.start_offset,
