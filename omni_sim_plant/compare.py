@@ -73,7 +73,7 @@ from omni_msgs_config.references import make_reference, ReferenceSample
 from omni_relay_controller.metrics import chattering, rms
 
 from . import batch_runner
-from .offline_simulator import simulate_batch
+from .offline_simulator import simulate, simulate_batch
 from .timed_run import simulate_timed
 from .timing_defects import TimingDefects
 
@@ -224,7 +224,6 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
     One ``simulate`` per run, with the batch's metrics over the same window; each cell
     adds the run's rms wheel slip (m/s).
     """
-    from .offline_simulator import simulate
     config = Config.from_mapping(config_mapping).replace(
         law={'name': law}, plant={'engine': 'mujoco', 'wheel_model': options['wheel_model']})
     dm0, di0 = config.uncertainty.delta_mass_bound, config.uncertainty.delta_inertia_bound

@@ -43,6 +43,7 @@ from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, D
 from .compare_report import (chatter_plot_path, markdown_table, plot_chatter, plot_rates,
                              summary_lines, with_summary)
 from .monte_carlo import MAX_KEPT_BYTES
+from .mujoco_engine import import_mujoco, MujocoMissing
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
                            EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
 
@@ -130,7 +131,6 @@ def check_batch_size(duration: float, rate: float, runs: int) -> None:
 
 def _check_mujoco(config: Config, rates) -> None:
     """Refuse ``--engines mujoco`` without the mujoco module or at a rate it cannot run."""
-    from .mujoco_engine import import_mujoco, MujocoMissing
     try:
         import_mujoco()
     except MujocoMissing as error:
