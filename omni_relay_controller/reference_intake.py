@@ -30,6 +30,7 @@ result is ready.
 
 from __future__ import annotations
 
+import os
 import threading
 from typing import Callable
 
@@ -83,6 +84,13 @@ class ReferenceIntake:
         self._thread.join(timeout_s)
 
     def _run(self):
+        # Started by a FIFO thread (a configure after the node's realtime_priority), the
+        # worker would inherit FIFO and hold a core for a long decode: it runs ordinary.
+        try:
+            if os.sched_getscheduler(0) != os.SCHED_OTHER:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
         while True:
             with self._lock:
                 while self._pending is None and not self._closed:

@@ -76,3 +76,44 @@ def test_a_cpu_that_does_not_exist_is_a_warning():
     warnings, _, cpus = _child(0, False, 1023)
     assert len(warnings) == 1 and warnings[0].startswith('cpu_affinity 1023 refused')
     assert cpus == sorted(os.sched_getaffinity(0))
+
+
+HELPERS = ('import json, os, threading, time; '
+           'from omni_msgs_config.ros.realtime import raise_helper_threads; '
+           'ev = threading.Event(); '
+           'ts = [threading.Thread(target=ev.wait) for _ in range(2)]; '
+           '[t.start() for t in ts]; time.sleep(0.05); '
+           'w = raise_helper_threads({p}, exclude={{ts[1].native_id}}); '
+           'out = [(os.sched_getscheduler(t.native_id), '
+           'os.sched_getparam(t.native_id).sched_priority) for t in ts]; '
+           'me = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority); '
+           'ev.set(); print(json.dumps([w, out, me]))')
+
+
+def _helpers(priority, preexec=None):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, '-c', HELPERS.format(p=priority)],
+                          capture_output=True, text=True, timeout=60, cwd=root,
+                          preexec_fn=preexec)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='needs CAP_SYS_NICE to grant SCHED_FIFO')
+def test_helper_threads_get_fifo_one_below_the_excluded_and_the_caller_stay():
+    warnings, (helper, excluded), caller = _helpers(80)
+    assert warnings == []
+    assert helper == [os.SCHED_FIFO, 79]
+    assert excluded == [os.SCHED_OTHER, 0] and caller == [os.SCHED_OTHER, 0]
+
+
+def test_no_priority_no_helper_changed():
+    warnings, (helper, excluded), _ = _helpers(0)
+    assert warnings == [] and helper == excluded == [os.SCHED_OTHER, 0]
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='the refusal is produced by dropping root')
+def test_refused_helper_priority_is_one_warning():
+    warnings, (helper, _), _ = _helpers(50, _unprivileged)
+    assert len(warnings) == 1 and warnings[0].startswith('realtime_priority 49 for')
+    assert 'refused' in warnings[0] and helper == [os.SCHED_OTHER, 0]

@@ -18,6 +18,10 @@ Ordering is forced with events (the decoder blocks until the test releases it), 
 every wait is bounded, so nothing here depends on how fast the machine is.
 """
 
+import json
+import os
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -104,3 +108,22 @@ def test_close_stops_the_worker():
     item = ReferenceIntake(lambda data: data)
     item.close()
     assert not item.alive
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='needs CAP_SYS_NICE to grant SCHED_FIFO')
+def test_a_worker_started_by_a_fifo_thread_runs_ordinary():
+    # In a child: the main thread at FIFO 10 starts the intake, whose worker inherits FIFO
+    # and must drop back to SCHED_OTHER before it decodes anything.
+    code = ('import json, os, time; '
+            'from omni_relay_controller.reference_intake import ReferenceIntake; '
+            'os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10)); '
+            'intake = ReferenceIntake(lambda data: data); '
+            'intake.submit(b"x", 1); deadline = time.monotonic() + 10; '
+            'exec("while not intake.take() and time.monotonic() < deadline: time.sleep(0.01)"); '
+            'print(json.dumps([os.sched_getscheduler(intake._thread.native_id), '
+            'os.sched_getscheduler(0)])); intake.close()')
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60, cwd=root)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [os.SCHED_OTHER, os.SCHED_FIFO]

@@ -31,6 +31,7 @@ import dataclasses
 import gc
 import signal
 import sys
+import threading
 import time
 
 import rclpy
@@ -42,7 +43,7 @@ from rclpy.utilities import remove_ros_args
 from omni_msgs_config.params import Config, ConfigError, SECTIONS
 from omni_msgs_config.ros.params_files import params_file_problem
 from omni_msgs_config.ros.rclpy_adapter import RCLError
-from omni_msgs_config.ros.realtime import apply_realtime
+from omni_msgs_config.ros.realtime import apply_realtime, raise_helper_threads
 
 #: Interpreter thread switch interval (s) of a node running with a real-time priority.
 REALTIME_SWITCH_INTERVAL_S = 0.0002
@@ -102,8 +103,13 @@ def apply_node_realtime(node):
     misses at 500 Hz with it).
     """
     priority = node.get_parameter('realtime_priority').value
-    for line in apply_realtime(priority, node.get_parameter('lock_memory').value,
-                               node.get_parameter('cpu_affinity').value):
+    warnings = apply_realtime(priority, node.get_parameter('lock_memory').value,
+                              node.get_parameter('cpu_affinity').value)
+    if priority > 0 and not any('realtime_priority' in line for line in warnings):
+        # The DDS and executor threads one below, Python's own workers left alone.
+        python_threads = {t.native_id for t in threading.enumerate()}
+        warnings += raise_helper_threads(priority, exclude=python_threads)
+    for line in warnings:
         node.get_logger().warning(line)
     if priority > 0:
         sys.setswitchinterval(REALTIME_SWITCH_INTERVAL_S)

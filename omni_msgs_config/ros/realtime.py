@@ -38,10 +38,44 @@ from __future__ import annotations
 import ctypes
 import errno
 import os
+import threading
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 _LIMITS_HINT = ('add "@realtime - rtprio 98" and "@realtime - memlock unlimited" to '
                 '/etc/security/limits.conf and join the realtime group (see docs/guide/robot.md)')
+
+
+def raise_helper_threads(priority: int, exclude=()) -> list:
+    """Give the process's other threads SCHED_FIFO ``priority - 1`` (at least 1); warnings.
+
+    The DDS threads (Fast DDS's event, shared-memory and writer threads) and the executor's
+    helper threads do part of every publish and every receipt: left at normal priority, a
+    FIFO control thread preempts them while they hold what its publish needs, and its tick
+    waits (measured beside the odometry feeder at 1 kHz: 22-24 missed periods in 5 s,
+    3-8 with them at FIFO 79; bench/bench_tick_cost.py). One below the control thread, so
+    the tick still comes first. ``exclude``: native thread ids to leave alone (Python
+    worker threads, which must not hold a core at FIFO). Threads started later inherit
+    their creator's policy.
+    """
+    if priority <= 0:
+        return []
+    helper = max(1, priority - 1)
+    skip, refused = set(exclude) | {threading.get_native_id()}, []
+    try:
+        tids = [int(t) for t in os.listdir('/proc/self/task')]
+    except OSError:
+        return []
+    for tid in tids:
+        if tid in skip:
+            continue
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(helper))
+        except OSError as error:
+            refused.append(os.strerror(error.errno))
+    if refused:
+        return [f'realtime_priority {helper} for {len(refused)} helper thread(s) refused '
+                f'({refused[0]}); {_LIMITS_HINT}']
+    return []
 
 
 def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) -> list:
