@@ -81,6 +81,14 @@ OPTIONAL = {
     'dask': 'omni_sim_plant.batch_runner',
     'distributed': 'omni_sim_plant.batch_runner',
 }
+#: The modules that may import inside a function, and why: an optional dependency imported
+#: on first use (:data:`OPTIONAL`; launch and ament exist only in a ROS installation), or
+#: ``replay``'s timed playback, the one part of ``replay`` that needs rclpy.
+LAZY_IMPORTS = {
+    'omni_msgs_config.ros.launch_support': 'launch, launch_ros, ament_index_python',
+    'omni_relay_controller.bags.replay_cli': 'dds_playback (rclpy) for the timed playback',
+    **{module: root for root, module in OPTIONAL.items()},
+}
 
 
 def is_ros(name: str) -> bool:
@@ -363,3 +371,25 @@ def test_relative_imports_resolve_to_their_package():
     assert imported_modules('from . import bagio\n', 'omni_relay_controller.bags',
                             True) == ['omni_relay_controller.bags',
                                       'omni_relay_controller.bags.bagio']
+
+
+def function_local_imports(source: str) -> list:
+    """Return (line, statement) of every import inside a function body of ``source``."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for inner in ast.walk(node):
+                if isinstance(inner, (ast.Import, ast.ImportFrom)):
+                    found.append((inner.lineno, ast.unparse(inner)))
+    return sorted(set(found))
+
+
+def test_function_local_imports_only_keep_an_optional_dependency_optional():
+    # Anything else is imported at the top, where the dependency is visible.
+    lazy = {m: function_local_imports(s) for m, (s, _) in _tree_sources().items()}
+    assert {m: found for m, found in lazy.items() if found and m not in LAZY_IMPORTS} == {}
+
+
+def test_function_local_import_finder():
+    source = 'import os\ndef f():\n    import yaml\n    def g():\n        from a import b\n'
+    assert function_local_imports(source) == [(3, 'import yaml'), (5, 'from a import b')]
