@@ -19,7 +19,9 @@ real process the way a user runs it, with a bounded time-out: the exit status mu
 stderr must carry exactly one ``<tool>: error: ...`` line and no ``Traceback``. The
 offline tools (check_gains, simulate, demo, figures) print nothing else on stderr; the
 ROS nodes may log other lines (rcl warnings), which start with ``[``. The exit codes
-themselves are documented in docs/reference/cli.md.
+themselves are documented in docs/reference/cli.md. The offline tools' processes are forked
+from a warm interpreter (test/warm_cli.py: the same status, stdout and stderr, without
+re-importing numpy each time); the nodes, which start DDS, run as fresh processes.
 """
 
 import os
@@ -28,6 +30,8 @@ import subprocess
 import sys
 
 import pytest
+
+import warm_cli
 
 ROOT = Path(__file__).resolve().parent.parent
 PY = sys.executable
@@ -217,8 +221,9 @@ def run_tool(tool, argv, files):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         filter(None, [str(ROOT), os.environ.get('PYTHONPATH')])), MPLBACKEND='Agg')
     args = [a.format(**files) for a in argv]
-    return subprocess.run(TOOLS[tool] + args, capture_output=True, text=True,
-                          timeout=TIMEOUT_S, cwd=files['tmp'], env=env)
+    runner = subprocess.run if tool in NODES else warm_cli.run
+    return runner(TOOLS[tool] + args, capture_output=True, text=True,
+                  timeout=TIMEOUT_S, cwd=files['tmp'], env=env)
 
 
 def assert_one_line_error(tool, proc, fragment, status=2):
