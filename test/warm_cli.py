@@ -45,12 +45,14 @@ environment, ROS nodes on DDS) keep calling ``subprocess`` themselves.
 
 import ast
 import atexit
+import builtins
 import importlib
 import importlib.util
 import json
 import locale
 import os
 from pathlib import Path
+import runpy
 import selectors
 import signal
 import socket
@@ -58,6 +60,7 @@ import subprocess
 import sys
 import threading
 import time
+import types
 
 #: Set WARM_CLI=0 to run every call as a plain subprocess (to compare, or to rule it out).
 ENABLED = os.environ.get('WARM_CLI', '1') != '0'
@@ -284,9 +287,6 @@ def _exit_status(code) -> int:
 
 def _child(kind, target, argv, env):
     """Run ``target`` as the interpreter would, then end the process as it would."""
-    import builtins
-    import runpy
-    import types
     main = types.ModuleType('__main__')
     main.__builtins__ = builtins
     main.__annotations__ = {}
