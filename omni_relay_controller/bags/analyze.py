@@ -59,8 +59,8 @@ from omni_relay_controller.bags import timing_stats
 from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
-                                                             DEFAULT_ODOM_TIMEOUT_S,
-                                                             deterministic_replay, NodeClock)
+                                                             deterministic_replay, NodeClock,
+                                                             recorded_freshness)
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
 from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
                                                    machine_info, recorded_machine)
@@ -167,8 +167,8 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
     node_clock = NodeClock(clock is not None)
     # The controller's policy decides which samples count and which reference is in
     # force; its commands are not used here (the recorded torques are analysed).
-    core = TrackingController(config, odom_timeout_s=DEFAULT_ODOM_TIMEOUT_S,
-                              trigger=TRIGGER_ODOMETRY)
+    core = TrackingController(config, trigger=TRIGGER_ODOMETRY,
+                              **recorded_freshness(bag.run))
     samples, torques = [], {}
     rejected_reference = rejected_odometry = 0
     plausible = Plausibility(bag, config.wheels.torque_limit)
