@@ -64,12 +64,19 @@ PROCESS_BYTES = 200e6
 #: each here) and hands the workers the SIGINT it holds while they start (a spawned
 #: worker hears a Ctrl-C itself and dies with a traceback).
 WORKER_START_METHOD = 'fork' if sys.platform.startswith('linux') else 'spawn'
-#: Dask settings of a local cluster: the start method, and a worker that does not sample
-#: its task's stack every 10 ms (the statistical profiler, for a dashboard nobody sees
-#: here) nor check its event loop every 20 ms: both take the GIL from the case running.
+#: Dask settings of a local cluster: the start method, and workers that wake up their event
+#: loop less often. A case is numpy-bound Python holding the GIL; every wake-up of the
+#: worker's loop thread takes it away, and on a busy machine each hand-over waits for the
+#: OS to schedule the other thread (a worker ran at half speed beside other jobs). So no
+#: statistical profiler sampling the case's stack every 10 ms (for a dashboard nobody sees
+#: here), the loop's health tick every 2 s instead of 20 ms, the system monitor every 2 s
+#: instead of 0.5 s, the memory monitor every 1 s instead of 0.1 s.
 LOCAL_CLUSTER_CONFIG = {'distributed.worker.multiprocessing-method': WORKER_START_METHOD,
                         'distributed.worker.profile.enabled': False,
-                        'distributed.admin.tick.interval': '500ms'}
+                        'distributed.admin.tick.interval': '2s',
+                        'distributed.admin.tick.limit': '30s',
+                        'distributed.admin.system-monitor.interval': '2s',
+                        'distributed.worker.memory.monitor-interval': '1s'}
 #: Show a progress bar on a non-terminal stderr only once a run has taken this long (s).
 PROGRESS_DELAY_S = 3.0
 
