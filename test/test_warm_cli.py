@@ -46,7 +46,7 @@ PROBES = {
                      '"probe_at_exit.py"), sys.path[0] == __import__("os").getcwd())\n'
                      'raise SystemExit(7)\n',
     'probe_env': 'import os, sys\nprint(os.environ["PROBE_VALUE"], os.getcwd(), '
-                 'sys.stdin.read() == "")\n',
+                 'sys.stdin.read() == "", sys.orig_argv, sys.argv)\n',
     'probe_sleep': 'import time\nprint("started", flush=True)\ntime.sleep(30)\n',
 }
 

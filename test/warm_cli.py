@@ -134,8 +134,9 @@ class _Server:
     def run(self, args, argv, env, stdin_fd, timeout):
         out_r, out_w = os.pipe()
         err_r, err_w = os.pipe()
+        request = {'argv': argv, 'env': env, 'orig_argv': list(map(os.fspath, args))}
         try:
-            socket.send_fds(self.sock, [json.dumps({'argv': argv, 'env': env}).encode() + b'\n'],
+            socket.send_fds(self.sock, [json.dumps(request).encode() + b'\n'],
                             [stdin_fd, out_w, err_w])
         finally:
             os.close(out_w)
@@ -285,8 +286,10 @@ def _exit_status(code) -> int:
     return 1
 
 
-def _child(kind, target, argv, env):
+def _child(kind, target, request):
     """Run ``target`` as the interpreter would, then end the process as it would."""
+    argv, env = request['argv'], request['env']
+    sys.orig_argv = request['orig_argv']
     main = types.ModuleType('__main__')
     main.__builtins__ = builtins
     main.__annotations__ = {}
@@ -407,6 +410,11 @@ def _serve(sock_fd: int, kind: str, target: str):
             break
         if not message:
             break
+        while not message.endswith(b'\n'):  # a stream socket may split a long request
+            more = sock.recv(1 << 20)
+            if not more:
+                return
+            message += more
         request = json.loads(message)
         why = _fit()
         if why or len(fds) != 3:
@@ -421,7 +429,7 @@ def _serve(sock_fd: int, kind: str, target: str):
                 for number, fd in enumerate(fds):
                     os.dup2(fd, number)
                     os.close(fd)
-                _child(kind, target, request['argv'], request['env'])
+                _child(kind, target, request)
             finally:
                 os._exit(70)
         for fd in fds:
