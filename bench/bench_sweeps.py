@@ -49,6 +49,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from omni_msgs_config.params import Config  # noqa: E402
+from omni_sim_plant.batch_runner import LOCAL_CLUSTER_CONFIG  # noqa: E402
 from omni_sim_plant.monte_carlo import draw_runs, METRICS, run_monte_carlo  # noqa: E402
 from omni_sim_plant.offline_simulator import simulate_batch  # noqa: E402
 
@@ -103,9 +104,12 @@ def main(argv=None) -> int:
     one, cold, warm, same = [], [], [], True
     cluster = None
     if args.warm:
+        import dask
         from distributed import LocalCluster
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, host='127.0.0.1', timeout=60)
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the workers run_cases starts
+            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1,
+                                   processes=True, dashboard_address=None, host='127.0.0.1',
+                                   timeout=60)
     try:
         for _ in range(args.repeats):
             wall = time.perf_counter()
