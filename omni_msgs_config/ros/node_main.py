@@ -38,6 +38,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from omni_msgs_config.params import Config, ConfigError, SECTIONS
@@ -235,8 +236,11 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         # frozen). Per process, here in the executable's main: nodes made and dropped in
         # one process (tests) stay collectable.
         gc.freeze()
-        return spin_then_stop(name, lambda: executor.spin_once(timeout_sec=0.05),
-                              lambda: bool(stop), lambda: _stop(node, executor))
+        # Spin up to 50 ms at a time (the stop flag is looked at in between), all events in
+        # that time in one call: spin_once per event costs the EventsExecutor some 15-35 us
+        # of CPU more per callback (a 1 kHz timer: 50 against 67-100 us per tick here).
+        return spin_then_stop(name, lambda: executor.spin_until_future_complete(
+            Future(), timeout_sec=0.05), lambda: bool(stop), lambda: _stop(node, executor))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
