@@ -17,11 +17,18 @@
 Every pytest run takes a ROS_DOMAIN_ID that no other run on this machine holds (an
 exclusive lock file per domain), and sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
 before anything imports rclpy. Subprocesses started by tests inherit both.
+
+Where PYTHONDONTWRITEBYTECODE is set (this sandbox, some CI images), each of the suite's
+hundreds of subprocesses compiled every module it imported again, ours and the venv's: about
+0.2 s of CPU per process (0.73 s -> 0.54 s for importing simulate_cli and analyze_bag,
+measured). The run compiles them once into a cache outside the tree and the venv instead
+(PYTHONPYCACHEPREFIX); the code that runs is the same.
 """
 
 import os
 from pathlib import Path
 import sys
+import tempfile
 
 import pytest
 
@@ -33,6 +40,11 @@ from ros_env import claim_ros_domain  # noqa: E402 (after the path)
 
 claim_ros_domain()
 os.environ.setdefault('MPLBACKEND', 'Agg')
+if os.environ.pop('PYTHONDONTWRITEBYTECODE', None) is not None:
+    os.environ.setdefault('PYTHONPYCACHEPREFIX', os.path.join(
+        tempfile.gettempdir(), f'omni_relay_controller_pycache_{os.getuid()}'))
+    sys.dont_write_bytecode = False
+    sys.pycache_prefix = os.environ['PYTHONPYCACHEPREFIX']
 
 
 @pytest.fixture
