@@ -24,6 +24,8 @@ import sys
 import threading
 import time
 
+import warm_cli
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -42,13 +44,20 @@ BAG_TOOL_MODULES = {'record': 'record', 'replay': 'replay_cli', 'analyze': 'anal
 
 
 def run_cli(tool: str, *args, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
-    """Run the bag tool ``tool`` (``python -m omni_relay_controller.bags...``) from the tree."""
+    """Run the bag tool ``tool`` (``python -m omni_relay_controller.bags...``) from the tree.
+
+    ``analyze`` and ``replay --deterministic`` (offline, no rclpy) are forked from a warm
+    interpreter (test/warm_cli.py, the same status and output); ``record`` and the DDS
+    playback start DDS and run as fresh processes.
+    """
     if tool == 'record':
         args = _no_controller_wait(args)
     module = BAG_TOOL_MODULES[tool]
-    return subprocess.run([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
-                           *map(str, args)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout, env=_env(), **kwargs)
+    offline = tool == 'analyze' or (tool == 'replay' and '--deterministic' in map(str, args))
+    runner = warm_cli.run if offline else subprocess.run
+    return runner([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
+                   *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                  timeout=timeout, env=_env(), **kwargs)
 
 
 def _env():
