@@ -169,7 +169,11 @@ class _Server:
                         selector.unregister(key.fd)
         os.close(out_r)
         os.close(err_r)
-        status = json.loads(self.file.readline())['status']
+        answer = self.file.readline()
+        if not answer:  # killed from outside: say so rather than guess a status
+            self.fit, self.why = False, 'the server died during a run'
+            raise RuntimeError(f'warm_cli: the server died while running {args}')
+        status = json.loads(answer)['status']
         stdout, stderr = b''.join(chunks[out_r]), b''.join(chunks[err_r])
         if timed_out:
             raise subprocess.TimeoutExpired(args, timeout, stdout, stderr)
