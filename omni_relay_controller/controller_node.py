@@ -454,8 +454,9 @@ class ControllerNode(LifecycleNode):
             return
         started = perf_counter_ns()
         sample = decoding.cdr_odometry_to_sample(data)
-        self._take_references()
         paced = received_ns is None  # from the subscription (odometry trigger), not a tick
+        if paced:  # a tick has just taken them
+            self._take_references()
         received_ns = self.now_ns() if received_ns is None else received_ns
         verdict, command = self.tracker.on_sample(sample, received_ns=received_ns)
         commanded = False
