@@ -39,7 +39,8 @@ All at ``--priority`` (SCHED_FIFO 80 by default). Printed: the CPU time per tick
 (``/proc/PID/stat`` utime + stime over the window / messages published in it) of the
 controller and the floor, their ratio (target <= 0.5), and the missed periods
 (``round(gap / period) - 1`` summed over the published stream) of the controller and the
-bare timer, their ratio (target <= 1.5); medians over ``--repeats``.
+bare timer, their ratio (target <= 1.5; over all repeats together: they are small
+counts); medians over ``--repeats``.
 
     .venv/bin/python bench/bench_tick_cost.py                      # both, < 3 minutes
     .venv/bin/python bench/bench_tick_cost.py --parts              # in-process breakdown
@@ -197,19 +198,25 @@ def processes(args) -> dict:
               for c, f in zip(runs['controller'], runs['floor'])]
     missed = [c['missed_periods'] / max(b['missed_periods'], 1)
               for c, b in zip(runs['controller'], runs['bare'])]
+    # Missed periods are small counts: their ratio is taken over all repeats together.
+    pooled = sum(c['missed_periods'] for c in runs['controller']) / max(
+        sum(b['missed_periods'] for b in runs['bare']), 1)
     result = {'runs': runs, 'median': med, 'cpu_ratio_median': statistics.median(ratios),
-              'missed_ratio_median': statistics.median(missed), 'cpu_ratios': ratios,
-              'missed_ratios': missed}
+              'missed_ratio_pooled': pooled, 'missed_ratio_median': statistics.median(missed),
+              'cpu_ratios': ratios, 'missed_ratios': missed}
     print(f'\nprocesses at {args.rate:g} Hz, priority {args.priority}, {args.duration:g} s x '
           f'{len(ratios)} repeats (medians):')
     print(f'  CPU per tick: controller {med["controller"]["cpu_per_tick_ms"]:.3f} ms, '
           f'idiomatic floor {med["floor"]["cpu_per_tick_ms"]:.3f} ms: ratio '
           f'{result["cpu_ratio_median"]:.2f} (target <= {TARGET_CPU_RATIO}; per repeat '
           f'{", ".join(f"{r:.2f}" for r in ratios)})')
-    print(f'  missed periods: controller {med["controller"]["missed_periods"]:.0f}, bare timer '
-          f'{med["bare"]["missed_periods"]:.0f}, floor {med["floor"]["missed_periods"]:.0f}: '
-          f'controller / bare {result["missed_ratio_median"]:.2f} (target <= '
-          f'{TARGET_MISSED_RATIO}; a bare count of 0 counts as 1)')
+    print(f'  missed periods (median): controller {med["controller"]["missed_periods"]:.0f}, '
+          f'bare timer {med["bare"]["missed_periods"]:.0f}, floor '
+          f'{med["floor"]["missed_periods"]:.0f}; controller / bare over all repeats '
+          f'{sum(c["missed_periods"] for c in runs["controller"])} / '
+          f'{sum(b["missed_periods"] for b in runs["bare"])} = {pooled:.2f} (target <= '
+          f'{TARGET_MISSED_RATIO}; per repeat {", ".join(f"{r:.2f}" for r in missed)}, a bare '
+          f'count of 0 counts as 1)')
     return result
 
 
