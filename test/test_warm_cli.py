@@ -48,6 +48,7 @@ PROBES = {
     'probe_env': 'import os, sys\nprint(os.environ["PROBE_VALUE"], os.getcwd(), '
                  'sys.stdin.read() == "", sys.orig_argv, sys.argv)\n',
     'probe_sleep': 'import time\nprint("started", flush=True)\ntime.sleep(30)\n',
+    'probe_closed': 'import os, time\nos.close(1)\nos.close(2)\ntime.sleep(30)\n',
 }
 
 
@@ -131,12 +132,14 @@ def test_a_console_script_runs_as_the_script(probes):
     assert warm == real
 
 
-def test_a_time_out_kills_the_run_as_subprocess_does(probes):
+@pytest.mark.parametrize('probe', ['probe_sleep', 'probe_closed'])
+def test_a_time_out_kills_the_run_as_subprocess_does(probes, probe):
+    # probe_closed closes its stdout and stderr and keeps running: the wait times out.
     for runner in (subprocess.run, warm_cli.run):
         with pytest.raises(subprocess.TimeoutExpired) as caught:
-            runner([PY, '-m', 'probe_sleep'], capture_output=True, timeout=3,
+            runner([PY, '-m', probe], capture_output=True, timeout=3,
                    cwd=probes['cwd'], env=probes['env'])
-        assert caught.value.timeout == 3
+        assert 0 < caught.value.timeout <= 3
     # The warm run is gone: the server answers the next request.
     real, warm = both([PY, '-m', 'probe_exit_text'], probes)
     assert warm == real

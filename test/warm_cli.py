@@ -53,6 +53,7 @@ import locale
 import os
 from pathlib import Path
 import runpy
+import select
 import selectors
 import signal
 import socket
@@ -67,6 +68,8 @@ ENABLED = os.environ.get('WARM_CLI', '1') != '0'
 #: Variables a server may differ in from the call (the child gets the call's): pytest sets
 #: PYTEST_CURRENT_TEST per test, and no import reads it.
 VOLATILE = frozenset({'PYTEST_CURRENT_TEST'})
+#: Longest wait for a server's imports.
+START_TIMEOUT_S = 120
 _SERVERS = {}
 _LOCK = threading.Lock()
 
@@ -115,10 +118,26 @@ class _Server:
             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         theirs.close()
         self.sock = ours
-        self.file = ours.makefile('r')
-        ready = json.loads(self.file.readline() or '{"fit": false, "why": "no answer"}')
+        self._buffer = b''
+        # Imports take seconds on a loaded machine; one that hangs is not worth a test's time.
+        ready = json.loads(self._readline(START_TIMEOUT_S)
+                           or '{"fit": false, "why": "no answer in time"}')
         self.fit = ready['fit'] and not self._printed()
         self.why = ready.get('why', '')
+
+    def _readline(self, timeout=None) -> str:
+        """Return the server's next line, '' at EOF or after ``timeout`` seconds."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while b'\n' not in self._buffer:
+            wait = None if deadline is None else deadline - time.monotonic()
+            if wait is not None and (wait <= 0 or not select.select([self.sock], [], [], wait)[0]):
+                return ''
+            data = self.sock.recv(65536)
+            if not data:
+                return ''
+            self._buffer += data
+        line, self._buffer = self._buffer.split(b'\n', 1)
+        return line.decode()
 
     def _printed(self) -> bool:
         """Whether the server wrote anything (a real process would show it to the test)."""
@@ -141,7 +160,7 @@ class _Server:
         finally:
             os.close(out_w)
             os.close(err_w)
-        first = json.loads(self.file.readline() or '{"refused": "server gone"}')
+        first = json.loads(self._readline() or '{"refused": "server gone"}')
         if 'refused' in first:
             os.close(out_r)
             os.close(err_r)
@@ -169,7 +188,14 @@ class _Server:
                         selector.unregister(key.fd)
         os.close(out_r)
         os.close(err_r)
-        answer = self.file.readline()
+        # The output ended; as subprocess.run, wait for the exit within what is left.
+        wait = None if deadline is None or timed_out else max(0.0, deadline - time.monotonic())
+        answer = self._readline(wait)
+        if not answer and wait is not None and self.proc.poll() is None:
+            # subprocess.run names the time that was left for the wait, as here.
+            timed_out, timeout = True, wait
+            os.kill(pid, signal.SIGKILL)
+            answer = self._readline()
         if not answer:  # killed from outside: say so rather than guess a status
             self.fit, self.why = False, 'the server died during a run'
             raise RuntimeError(f'warm_cli: the server died while running {args}')
@@ -181,7 +207,6 @@ class _Server:
 
     def close(self):
         self.sock.close()
-        self.file.close()
         try:
             self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
