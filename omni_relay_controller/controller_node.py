@@ -57,7 +57,7 @@ from omni_msgs_config.ros.node_main import run_node, StartupRefused
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.samples import INTERNAL_ERROR
-from omni_relay_controller.check_gains import law_verdict
+from omni_relay_controller.check_gains import law_condition, law_verdict
 from omni_relay_controller.controller_diagnostics import controller_status, safe_stop_state
 # Re-exported: the executables, harness and tests import the settings from the node.
 from omni_relay_controller.controller_settings import (  # noqa: F401
@@ -208,18 +208,19 @@ class ControllerNode(LifecycleNode):
             f'{settings.control_rate:g} Hz, odom_timeout {settings.odom_timeout:g} s, '
             f'max_clock_skew {settings.max_clock_skew:g} s, reference durability '
             f'{settings.reference_durability}')
-        satisfied, failures = law_verdict(config, settings.control_rate)
+        # The law's own condition names itself ('relay: Theorem 1 fails: ...').
+        report = law_condition(config, settings.control_rate)
+        satisfied, failures = bool(report.holds), report.messages
         self.theorem_satisfied, self.theorem_failures = satisfied, failures
         if satisfied:
-            self.get_logger().info(f'{config.law.name}: its condition holds for these gains')
+            self.get_logger().info(f'{report.verdict()} for these gains')
         else:
-            text = '; '.join(failures)
             if settings.strict_theorem:
-                self._refusal = f'strict_theorem: Theorem 1 fails: {text}'
+                self._refusal = f'strict_theorem: {report.verdict()}'
                 if not settings.autostart:  # else main prints it as the one error line
                     self.get_logger().error(self._refusal)
                 return TransitionCallbackReturn.FAILURE
-            self.get_logger().warning(f'Theorem 1 does not hold: {text}')
+            self.get_logger().warning(report.verdict())
         self.tracker = self._make_tracker(config, settings)
         self.torque_pub = self.create_lifecycle_publisher(
             JointState, contract.WHEEL_TORQUES_TOPIC, qos.CONTROL_QOS)
@@ -389,17 +390,17 @@ class ControllerNode(LifecycleNode):
     def _check_theorem(self, config, settings) -> str | None:
         """Refuse a change whose condition overflows; under strict_theorem, one that fails."""
         try:
-            satisfied, failures = law_verdict(config, settings.control_rate)
+            report = law_condition(config, settings.control_rate)
         except ConfigError as error:
             return str(error)
-        if settings.strict_theorem and not satisfied:
-            return f'strict_theorem: Theorem 1 fails: {"; ".join(failures)}'
+        if settings.strict_theorem and not report.holds:
+            return f'strict_theorem: {report.verdict()}'
         return None
 
     def _on_parameters(self, config, settings, names):
         # Validated by _check_theorem just before, so this cannot raise; first anyway, so
         # that nothing is applied should it raise.
-        verdict = law_verdict(config, settings.control_rate)
+        report = law_condition(config, settings.control_rate)
         if self.tracker is not None:
             if any('.' in n for n in names):
                 # Gains or geometry changed: a new core with the new config, same inputs
@@ -415,12 +416,9 @@ class ControllerNode(LifecycleNode):
             self.control_timer.timer_period_ns = int(round(self._timer_period(settings) * 1e9))
             if self.trigger == TRIGGER_TIMER:
                 self.tick_statistics.set_period(self.control_timer.timer_period_ns)
-        self.theorem_satisfied, self.theorem_failures = verdict
-        if self.theorem_satisfied:
-            self.get_logger().info(f'parameters changed: {", ".join(names)}; Theorem 1 holds')
-        else:
-            self.get_logger().warning(f'parameters changed: {", ".join(names)}; Theorem 1 '
-                                      f'does not hold: {"; ".join(self.theorem_failures)}')
+        self.theorem_satisfied, self.theorem_failures = bool(report.holds), report.messages
+        log = self.get_logger().info if report.holds else self.get_logger().warning
+        log(f'parameters changed: {", ".join(names)}; {report.verdict()}')
 
     # --- callbacks ------------------------------------------------------------------
 

@@ -29,6 +29,9 @@ all headings this reaches |f12|, and for amplitudes (F1, F2, F3) on the three ax
 
 for sign patterns that align the yaw term with the translation term.
 
+Each law gives its axis amplitudes itself, ``law.wheel_force_bound(config)``
+(:mod:`omni_relay_controller.laws.bounds`, no branch on the law's name here):
+
 - ``relay`` (7): F = sigma (N, N, N*m), every component +-sigma_i. The maximum is attained at
   the headings where d_i points along (s1 sigma1, s2 sigma2).
 - ``boundary_layer``: |f_i| <= sigma_i, and it equals sigma_i outside the layer. Same
@@ -51,14 +54,10 @@ import math
 
 from omni_msgs_config.params import Config, LAW_NAMES
 from omni_msgs_config.wheels import WheelMapping
-from omni_relay_controller.laws.interface import sigma_generalized
-from omni_relay_controller.theorem1 import theorem_inputs
+from omni_relay_controller.laws import make_law
 
 #: Standard gravity, m/s^2.
 GRAVITY = 9.81
-#: Laws whose output has no bound fixed by the configuration alone.
-UNBOUNDED = {'super_twisting': 'its integral term w is not limited',
-             'computed_torque_pd': 'its PD term grows with the error'}
 
 
 @dataclass(frozen=True)
@@ -144,24 +143,6 @@ def largest_wheel_force(wheels: WheelMapping, amplitudes) -> float:
     return (2.0 / n) * math.hypot(f1, f2) + f3 / (n * wheels.wheel_distance)
 
 
-def _amplitudes(config: Config, law: str):
-    """Return (axis amplitudes, attained, basis) of ``law``, or None where unbounded."""
-    if law in UNBOUNDED:
-        return None
-    p = theorem_inputs(config)
-    if law in ('relay', 'boundary_layer'):
-        sigma = sigma_generalized(config.gains, config.coefficients.kappa)
-        return sigma, True, 'sigma of (7), every sign pattern and heading'
-    if law == 'feedforward_relay':
-        b, s = p.bounds, config.law.feedforward_sigma
-        coupling = p.m_d * b.psi1 + abs(p.c_F)
-        return ((p.m * b.xi2 + p.h * b.xi1 + coupling * b.eta1 + s[0],
-                 p.m * b.eta2 + p.h * b.eta1 + coupling * b.xi1 + s[1],
-                 p.inertia * b.psi2 + p.h_rotation * b.psi1 + s[2]), False,
-                'nominal inverse dynamics at the reference bounds plus law.feedforward_sigma')
-    raise ValueError(f'no traction bound for law {law!r}')
-
-
 def traction_report(config: Config) -> TractionReport:
     """Return every law's largest wheel force against mu*N of ``config``'s robot."""
     wheels = WheelMapping.from_config(config)
@@ -170,15 +151,15 @@ def traction_report(config: Config) -> TractionReport:
     traction = config.plant.floor_friction * normal
     entries = []
     for law in LAW_NAMES:
-        found = _amplitudes(config, law)
-        if found is None:
+        bound = make_law(config, law).wheel_force_bound(config)
+        if not bound.bounded:
             entries.append(WheelForce(law, None, None, None, False,
-                                      f'not bounded a priori: {UNBOUNDED[law]}', None))
+                                      f'not bounded a priori: {bound.basis}', None))
             continue
-        amplitudes, attained, basis = found
-        force = largest_wheel_force(wheels, amplitudes)
+        attained = bound.attained
+        force = largest_wheel_force(wheels, bound.amplitudes)
         applied = force if force * R <= limit else limit / R
         fits = True if applied <= traction else (False if attained else None)
-        entries.append(WheelForce(law, force, force * R, applied, attained, basis, fits))
+        entries.append(WheelForce(law, force, force * R, applied, attained, bound.basis, fits))
     return TractionReport(config.plant.floor_friction, normal, traction,
                           wheels.geometry.count, R, limit, config.law.name, tuple(entries))

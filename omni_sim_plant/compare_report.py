@@ -31,6 +31,10 @@ from omni_relay_controller.optional import pyplot
 
 from .compare import CONDITIONS, DEFAULT_NOISE, METRICS, REFERENCES
 
+#: The law whose chattering the offline target is measured against: the paper's relay (7).
+#: A named baseline of the report, not a decision about how a law behaves.
+BASELINE_LAW = 'relay'
+
 
 def _worst(values):
     """Largest value; None (never settled, or diverged) wins."""
@@ -72,19 +76,20 @@ def summarize(cells) -> list:
     return rows
 
 
-def target_check(cells, noise=DEFAULT_NOISE) -> dict | None:
+def target_check(cells, noise=DEFAULT_NOISE, baseline: str = BASELINE_LAW) -> dict | None:
     """Check the offline target: 500 Hz, +dm0, +dI0, one period of delay, default noise.
 
-    The best law must reach <= 1 mm and <= 1 mrad rms and <= 1/10 of the relay's
-    chattering in the same cell (circle (26)): the law meeting the most of the three
-    targets, ties broken by the smaller rms position error.
+    The best law must reach <= 1 mm and <= 1 mrad rms and <= 1/10 of the ``baseline``
+    law's chattering (the relay's) in the same cell (circle (26)): the law meeting the
+    most of the three targets, ties broken by the smaller rms position error. The keys
+    ``relay_chattering`` and ``chattering_ratio`` carry the baseline's figures.
     """
     pick = [c for c in cells if c['rate_hz'] == 500.0 and c['condition'] == 'noise_delay'
             and c['dm_factor'] == 1.0 and c['dI_factor'] == 1.0 and c['reference'] == 'circle'
             and c.get('engine', 'model2') == 'model2']
     if not pick or tuple(noise) != DEFAULT_NOISE:
         return None
-    relay = next((c for c in pick if c['law'] == 'relay'), None)
+    relay = next((c for c in pick if c['law'] == baseline), None)
     finite = [c for c in pick if c['rms_position_error'] is not None
               and c['rms_heading_error'] is not None]
     if not finite:

@@ -30,11 +30,12 @@ Two axes, for the relay law (7) and the feed-forward relay, at each control rate
 
 **Empirical**: a point (k, s) converges when, in all four corners, the largest position
 and heading errors over the last ``--window`` s are within the law's sampling band at
-that rate (``monte_carlo.sampling_band`` for the relay; the same first-order formula
-step_i = mu_i (sigma_i + D_i) T / M_min, band_i = step_i / v with the feed-forward
-amplitudes and residual loads D = (dm0 xi2max, dm0 eta2max, dI0 psi2max) for the
-feed-forward relay), evaluated with the bounds k dm0, k dI0 of the point: the band the
-first-order argument predicts for that much uncertainty.
+that rate: step_i = mu_i (sigma_i + D_i) T / M_min, band_i = step_i / v with the law's
+own sigma and load D (``law.sampling_band_terms``: for the relay (8)-(10)'s reference
+loads, i.e. ``monte_carlo.sampling_band``; for the feed-forward relay its amplitudes and
+the residual loads D = (dm0 xi2max, dm0 eta2max, dI0 psi2max)), evaluated with the
+bounds k dm0, k dI0 of the point: the band the first-order argument predicts for that
+much uncertainty.
 
 **Guaranteed**: the theorem covers (k, s) when its conditions hold with the uncertainty
 bounds k dm0, k dI0 and the region (12) scaled by s (x(0) then lies in the region):
@@ -64,7 +65,7 @@ from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
 from .batch_runner import check_process_count, process_limit
-from .monte_carlo import MAX_KEPT_BYTES, sampling_band
+from .monte_carlo import MAX_KEPT_BYTES
 from .offline_simulator import simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
                            EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
@@ -83,14 +84,19 @@ SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 
 
 def band(config: Config, law: str, rate: float) -> tuple:
-    """Return the (position m, heading rad) band of ``law`` at ``rate`` (module docstring)."""
-    if law == 'relay':
-        b = sampling_band(config, rate)
-        return b.position, b.heading
+    """Return the (position m, heading rad) band of ``law`` at ``rate`` (module docstring).
+
+    The law gives its relay amplitude sigma and the load D it must outweigh
+    (``sampling_band_terms``: (8)-(10)'s reference loads for the relay, which makes this
+    ``monte_carlo.sampling_band``; the residual loads for the feed-forward relay); then
+    step_i = mu_i (sigma_i + D_i) T / M_min and band_i = step_i / v.
+    """
+    terms = make_law(config, law).sampling_band_terms(config)
+    if terms is None:
+        raise ValueError(f'{law}: no sampling band (the first-order relay argument does '
+                         f'not cover it)')
     p = theorem_inputs(config)
-    bounds = p.bounds
-    loads = (p.dm0 * bounds.xi2, p.dm0 * bounds.eta2, p.dI0 * bounds.psi2)
-    sigma = config.law.feedforward_sigma
+    sigma, loads = terms.amplitude, terms.load
     period = 1.0 / rate
     step = (p.mu1 * (sigma[0] + loads[0]) * period / (p.m - p.dm0),
             p.mu1 * (sigma[1] + loads[1]) * period / (p.m - p.dm0),

@@ -34,6 +34,7 @@ from test_theorem1 import section4, SIGMA1_MIN_N, SIGMA3_MIN_NM
 from omni_msgs_config.params import Config, ConfigError
 from omni_relay_controller import check_gains, laws
 from omni_relay_controller.laws import LAWS, make_law
+from omni_relay_controller.laws.bounds import SamplingBandTerms, WheelForceBound
 from omni_relay_controller.laws.conditions import (ConditionFailure, ConditionReport,
                                                    evaluate_condition)
 
@@ -222,7 +223,7 @@ def test_evaluate_condition_turns_an_overflow_into_a_config_error():
 # --- structure: one method, no ladder on the name --------------------------------------
 
 class FakeLaw:
-    """A law whose condition is a sentinel report; it records the rate it was asked at."""
+    """A law whose condition and bounds are sentinels; it records the rate it was asked at."""
 
     name = 'relay'
 
@@ -230,11 +231,22 @@ class FakeLaw:
         self.rates = []
         self.report = ConditionReport(
             'relay', 'fake condition', 'this test', False,
-            (ConditionFailure('fake.quantity', 2.0, '<', 1.0, 'kg', 'the fake fails'),))
+            (ConditionFailure('fake.quantity', 2.0, '<', 1.0, 'kg', 'the fake fails'),),
+            title='fake bound')
+        # 3 N along x only: max_i |f_i| = (2/N_w) * 3 = 2 N (traction.py's formula, by hand).
+        self.force = WheelForceBound((3.0, 0.0, 0.0), True, 'the fake force')
+        # sigma + D = (4, 0, 0) N, (0, 0, 0.5) N*m: the band by hand below.
+        self.terms = SamplingBandTerms((3.0, 0.0, 0.25), (1.0, 0.0, 0.25), 'the fake terms')
 
     def condition(self, config, control_rate_hz):
         self.rates.append(control_rate_hz)
         return self.report
+
+    def wheel_force_bound(self, config):
+        return self.force
+
+    def sampling_band_terms(self, config):
+        return self.terms
 
 
 @pytest.fixture
@@ -277,19 +289,81 @@ def test_controller_node_asks_the_law_at_its_control_rate(fake):
     from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
     settings = ControllerSettings.from_mapping({'control_rate': 250.0, 'strict_theorem': True})
     reason = ControllerNode._check_theorem(None, Config(), settings)
-    assert reason == 'strict_theorem: Theorem 1 fails: the fake fails'
+    # The refusal names the law and its own condition, with the report's reasons.
+    assert reason == 'strict_theorem: relay: fake bound fails: the fake fails'
     assert fake.rates == [250.0]
     lenient = ControllerSettings.from_mapping({'control_rate': 250.0})
     assert ControllerNode._check_theorem(None, Config(), lenient) is None
 
 
-CONDITION_MODULES = ('omni_relay_controller/check_gains.py',
-                     'omni_relay_controller/controller_node.py',
-                     'omni_relay_controller/laws', 'omni_relay_controller/theorem1')
+@pytest.mark.parametrize('name, rate, starts', [
+    # Section 4's sigma read in N fails (8)-(10) (test_relay_failures_...): Theorem 1.
+    ('relay', 1000.0, 'strict_theorem: relay: Theorem 1 fails: v = 1'),
+    # k2 = 15 N*m/s is below k2_min = 15.7288 N*m/s on z3 (test_super_twisting_k2_bound_...).
+    ('super_twisting', 1000.0,
+     'strict_theorem: super_twisting: Moreno-Osorio k2 bound fails: z3: k2 = 15 N*m/s'),
+    # At 400 Hz eps_r = 0.25 rad is below the 0.2988 rad the layer needs (by hand above).
+    ('boundary_layer', 400.0,
+     'strict_theorem: boundary_layer: boundary-layer band fails: eps_r = 0.25 rad'),
+])
+def test_strict_theorem_names_the_laws_own_condition(name, rate, starts):
+    from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
+    config = {'relay': section4('newton'),
+              'super_twisting': Config().replace(law={'name': 'super_twisting',
+                                                      'super_twisting_k2': [1000.0, 15.0]}),
+              'boundary_layer': Config().replace(law={'name': 'boundary_layer'})}[name]
+    settings = ControllerSettings.from_mapping({'control_rate': rate, 'strict_theorem': True})
+    reason = ControllerNode._check_theorem(None, config, settings)
+    assert reason.startswith(starts) and '\n' not in reason
+    lenient = ControllerSettings.from_mapping({'control_rate': rate})
+    assert ControllerNode._check_theorem(None, config, lenient) is None
+
+
+def test_every_law_names_its_condition_in_one_line():
+    # Holds: '<law>: <title> holds'; the titles as docs/paper/laws.md lists them.
+    titles = {'relay': 'Theorem 1', 'boundary_layer': 'boundary-layer band',
+              'feedforward_relay': '(8ff)-(10ff)', 'super_twisting': 'Moreno-Osorio k2 bound',
+              'computed_torque_pd': 'Kp, Kd > 0 (nominal model only)'}
+    assert set(titles) == set(LAWS)
+    for name, title in titles.items():
+        report = condition_of(Config().replace(law={'name': name}))
+        assert report.title == title and report.verdict() == f'{name}: {title} holds'
+        assert report.as_dict()['title'] == title
+
+
+def test_traction_takes_each_laws_own_force_bound(fake):
+    # The fake relay's 3 N along x: max_i |f_i| = (2/3) * 3 = 2 N, 0.16 N*m at R = 0.08 m.
+    from omni_relay_controller.traction import traction_report
+    entry = traction_report(Config()).of('relay')
+    assert entry.force == pytest.approx(2.0, rel=1e-12) and entry.attained
+    assert entry.torque == pytest.approx(0.16, rel=1e-12)
+    assert entry.basis == 'the fake force' and entry.fits is True  # 2 N < 65.4 N
+    fake.force = WheelForceBound(None, False, 'the fake is not limited')
+    entry = traction_report(Config()).of('relay')
+    assert entry.force is None and entry.fits is None
+    assert entry.basis == 'not bounded a priori: the fake is not limited'
+
+
+def test_robustness_band_takes_each_laws_own_terms(fake):
+    # step_1 = mu1 (sigma1 + D1) T / (m - dm0) = 3.5 * 4 * 1e-3 / 15.4330375 m,
+    # step_3 = mu2 (sigma3 + D3) T / (I - dI0) = 2 * 0.5 * 1e-3 / 0.2401087 rad; / v = 1.05.
+    from omni_sim_plant import robustness
+    position, heading = robustness.band(Config(), 'relay', 1000.0)
+    assert position == pytest.approx(3.5 * 4.0 * 1e-3 / M_MIN / 1.05, rel=1e-6)
+    assert heading == pytest.approx(2.0 * 0.5 * 1e-3 / I_MIN / 1.05, rel=1e-6)
+    fake.terms = None
+    with pytest.raises(ValueError, match='no sampling band'):
+        robustness.band(Config(), 'relay', 1000.0)
+
+
+#: Every product module: the conditions (check_gains, the controller, laws, theorem1) and
+#: what else asks a law about itself (traction's wheel force bound, robustness's sampling
+#: band, compare's baseline, the simulators) - none of it decides by the law's name.
+PRODUCT_PACKAGES = ('omni_msgs_config', 'omni_relay_controller', 'omni_sim_plant')
 
 
 def law_name_comparisons(source: str) -> list:
-    """Comparisons (==, !=, in, not in) with a law name as a literal, e.g. name == 'relay'."""
+    """Comparisons (==, !=, in, not in) or match cases with a law name as a literal."""
     names = set(LAWS)
     found = []
     for node in ast.walk(ast.parse(source)):
@@ -299,19 +373,26 @@ def law_name_comparisons(source: str) -> list:
                     else [part]
                 if any(isinstance(x, ast.Constant) and x.value in names for x in literals):
                     found.append(node.lineno)
+        elif isinstance(node, ast.MatchValue) and isinstance(node.value, ast.Constant) \
+                and node.value.value in names:
+            found.append(node.value.lineno)
     return found
 
 
 def test_the_test_finds_a_ladder():
     assert law_name_comparisons("if config.law.name == 'super_twisting':\n    pass\n") == [1]
     assert law_name_comparisons("x = law in ('relay', 'boundary_layer')\n") == [1]
+    # traction's and compare's former forms: by the name in a mapping, on either side.
+    assert law_name_comparisons("if 'feedforward_relay' != e.law:\n    pass\n") == [1]
+    assert law_name_comparisons("r = next(c for c in cells if c['law'] == 'relay')\n") == [1]
+    assert law_name_comparisons("match law:\n    case 'relay':\n        pass\n") == [2]
     assert law_name_comparisons("LAWS = {'relay': 1}\nname = 'relay'\n") == []
+    assert law_name_comparisons("r = next(c for c in cells if c['law'] == baseline)\n") == []
 
 
-def test_no_condition_code_branches_on_a_laws_name():
-    files = []
-    for entry in CONDITION_MODULES:
-        path = ROOT / entry
-        files += sorted(path.rglob('*.py')) if path.is_dir() else [path]
+def test_no_product_code_branches_on_a_laws_name():
+    files = [path for package in PRODUCT_PACKAGES
+             for path in sorted((ROOT / package).rglob('*.py'))]
+    assert len(files) > 50 and ROOT / 'omni_relay_controller/traction.py' in files
     found = {str(p.relative_to(ROOT)): law_name_comparisons(p.read_text()) for p in files}
     assert {k: v for k, v in found.items() if v} == {}

@@ -46,6 +46,8 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
 from omni_relay_controller import theorem1
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.bounds import (relay_force_bound, SamplingBandTerms,
+                                               WheelForceBound)
 from omni_relay_controller.laws.conditions import (ConditionFailure, ConditionReport,
                                                    THEOREM1_NEEDS)
 from omni_relay_controller.laws.interface import (sigma_generalized, sliding_variables,
@@ -110,7 +112,15 @@ class BoundaryLayerLaw:
             self.name, BOUNDARY_LAYER_CONDITION, BOUNDARY_LAYER_REFERENCE,
             theorem.satisfied and band.width_ok, tuple(failed),
             THEOREM1_NEEDS + ('law.boundary_layer_width',), control_rate_hz,
-            (('theorem1', theorem), ('boundary_layer', band)))
+            (('theorem1', theorem), ('boundary_layer', band)), 'boundary-layer band')
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """|f_i| <= sigma_i, equal outside the layer: the relay's maximum (traction.py)."""
+        return relay_force_bound(config)
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms | None:
+        """None: the first-order relay argument does not apply; see :func:`boundary_layer_band`."""
+        return None
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.bounds import not_bounded, SamplingBandTerms, WheelForceBound
 from omni_relay_controller.laws.conditions import ConditionFailure, ConditionReport
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 
@@ -101,4 +102,13 @@ class ComputedTorquePDLaw:
                         f'x\'\' + Kd x\' + Kp x = 0 need Kp, Kd > 0'))
         return ConditionReport(
             self.name, COMPUTED_TORQUE_CONDITION, COMPUTED_TORQUE_REFERENCE, not failed,
-            tuple(failed), ('law.pd_stiffness', 'law.pd_damping'), None, ())
+            tuple(failed), ('law.pd_stiffness', 'law.pd_damping'), None, (),
+            'Kp, Kd > 0 (nominal model only)')
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """None fixed by the configuration: its PD term grows with the error."""
+        return not_bounded('its PD term grows with the error')
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms | None:
+        """None: not a relay, the first-order relay argument does not apply."""
+        return None

@@ -42,6 +42,7 @@ from omni_relay_controller.theorem1.failure import ConditionFailure
 #: The config sections Theorem 1 reads: the robot's model (2), the relay gains, the
 #: uncertainty bounds, the region (12) and the reference's derivative bounds.
 THEOREM1_NEEDS = ('robot', 'wheels', 'gains', 'uncertainty', 'theorem', 'reference')
+THEOREM1_TITLE = 'Theorem 1'
 THEOREM1_CONDITION = 'Theorem 1: v > 1, dm0 < m, dI0 < I and the left-hand sides of (8)-(10) < 0'
 THEOREM1_REFERENCE = 'Theorem 1 of the paper, conditions (8)-(10) (docs/paper/theorem1.md)'
 
@@ -55,7 +56,9 @@ class ConditionReport:
     :class:`ConditionFailure` per broken one (empty when it holds); needs: the config
     keys (sections or ``section.field``) it reads; control_rate_hz: the rate it was
     evaluated at, None when it does not depend on the sampling; details: (key, report)
-    pairs of the evaluations it is made of (``theorem1.TheoremReport``, ...).
+    pairs of the evaluations it is made of (``theorem1.TheoremReport``, ...); title: the
+    condition's short name ('Theorem 1', 'Moreno-Osorio k2 bound', ...), what the node's
+    messages say (:meth:`verdict`); None: ``condition`` itself.
     """
 
     law: str
@@ -66,11 +69,19 @@ class ConditionReport:
     needs: tuple = ()
     control_rate_hz: float | None = None
     details: tuple = ()
+    title: str | None = None
 
     @property
     def messages(self) -> tuple:
         """The failures' one-line reasons (what the node logs)."""
         return tuple(failure.message for failure in self.failures)
+
+    def verdict(self) -> str:
+        """One line: '<law>: <title> holds' or '<law>: <title> fails: <reason>; <reason>'."""
+        title = self.condition if self.title is None else self.title
+        if self.holds:
+            return f'{self.law}: {title} holds'
+        return f'{self.law}: {title} fails: {"; ".join(self.messages)}'
 
     def lines(self) -> list:
         """Return the report as text, one string per row (check_gains prints them)."""
@@ -86,7 +97,8 @@ class ConditionReport:
 
     def as_dict(self, details: bool = True) -> dict:
         """JSON-ready mapping; ``details=False`` leaves the evaluations out."""
-        data = {'law': self.law, 'condition': self.condition, 'reference': self.reference,
+        data = {'law': self.law, 'title': self.title, 'condition': self.condition,
+                'reference': self.reference,
                 'holds': self.holds, 'failures': [f.as_dict() for f in self.failures],
                 'needs': list(self.needs), 'control_rate_hz': self.control_rate_hz}
         if details:
@@ -102,7 +114,8 @@ def theorem1_condition(law: str, config: Config) -> ConditionReport:
     """Theorem 1 for the config's relay gains, as the condition of ``law``."""
     report = theorem1.evaluate(config)
     return ConditionReport(law, THEOREM1_CONDITION, THEOREM1_REFERENCE, report.satisfied,
-                           report.failed, THEOREM1_NEEDS, None, (('theorem1', report),))
+                           report.failed, THEOREM1_NEEDS, None, (('theorem1', report),),
+                           THEOREM1_TITLE)
 
 
 def _numbers(value):
@@ -147,4 +160,4 @@ def evaluate_condition(law, config: Config, control_rate_hz: float) -> Condition
 
 
 __all__ = ['ConditionFailure', 'ConditionReport', 'evaluate_condition', 'THEOREM1_CONDITION',
-           'theorem1_condition', 'THEOREM1_NEEDS', 'THEOREM1_REFERENCE']
+           'theorem1_condition', 'THEOREM1_NEEDS', 'THEOREM1_REFERENCE', 'THEOREM1_TITLE']

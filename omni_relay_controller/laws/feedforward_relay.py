@@ -38,6 +38,8 @@ from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
 from omni_relay_controller import theorem1
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.bounds import (feedforward_band_terms, feedforward_force_bound,
+                                               SamplingBandTerms, WheelForceBound)
 from omni_relay_controller.laws.conditions import ConditionReport, THEOREM1_NEEDS
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 
@@ -91,4 +93,12 @@ class FeedforwardRelayLaw:
         return ConditionReport(
             self.name, FEEDFORWARD_CONDITION, FEEDFORWARD_REFERENCE, report.satisfied,
             report.failed, THEOREM1_NEEDS + ('law.feedforward_sigma',), None,
-            (('feedforward', report),))
+            (('feedforward', report),), '(8ff)-(10ff)')
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """Nominal inverse dynamics at the reference bounds plus the relay (an upper bound)."""
+        return feedforward_force_bound(config)
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms:
+        """law.feedforward_sigma and the residual loads of (8ff)-(10ff) (robustness.band)."""
+        return feedforward_band_terms(config)

@@ -27,6 +27,7 @@ from typing import NamedTuple, Protocol
 from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller.laws.bounds import SamplingBandTerms, WheelForceBound
 from omni_relay_controller.laws.conditions import ConditionReport
 # Re-exported: every law imports them from here; they live below theorem1 (sliding_surface).
 from omni_relay_controller.sliding_surface import (sigma_generalized,  # noqa: F401
@@ -73,6 +74,15 @@ class ControlLaw(Protocol):
         unit. The rate is the runner's (the node's ``control_rate``, offline
         ``simulation.control_rate``); a continuous-time condition ignores it.
         """
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """Return the world force (F1, F2 N, F3 N*m) its output reaches, or that it has none.
+
+        :mod:`omni_relay_controller.laws.bounds`; traction.py compares it with mu*N.
+        """
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms | None:
+        """Return its relay part's sigma and load D for the sampled band, None without one."""
 
 
 def tracking_errors(state, reference: ReferenceSample, ops=SCALAR):

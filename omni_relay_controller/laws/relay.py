@@ -32,6 +32,8 @@ from __future__ import annotations
 from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config, RelayGains
 from omni_msgs_config.references import ReferenceSample
+from omni_relay_controller.laws.bounds import (relay_band_terms, relay_force_bound,
+                                               SamplingBandTerms, WheelForceBound)
 from omni_relay_controller.laws.conditions import ConditionReport, theorem1_condition
 from omni_relay_controller.laws.interface import (_new_output, ControlOutput, sigma_generalized,
                                                   sliding_variables, tracking_errors)
@@ -70,3 +72,11 @@ class RelayLaw:
         A continuous-time condition: ``control_rate_hz`` is not used.
         """
         return theorem1_condition(self.name, config)
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """Return the world force of (7) (traction.py): every component is +-sigma_i."""
+        return relay_force_bound(config)
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms:
+        """Return sigma and the reference loads c of (8)-(10) (robustness.band)."""
+        return relay_band_terms(config)

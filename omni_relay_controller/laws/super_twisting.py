@@ -69,6 +69,7 @@ from omni_msgs_config.numerics import SCALAR
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference, ReferenceSample
 from omni_relay_controller.laws._frame import body_output, exact_ops
+from omni_relay_controller.laws.bounds import not_bounded, SamplingBandTerms, WheelForceBound
 from omni_relay_controller.laws.conditions import (ConditionFailure, ConditionReport,
                                                    THEOREM1_NEEDS)
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
@@ -142,7 +143,16 @@ class SuperTwistingLaw:
                     f'(L = {report.rate_bound[i]:.4g} {unit}, k1 = {report.k1[i]:g})'))
         return ConditionReport(
             self.name, SUPER_TWISTING_CONDITION, SUPER_TWISTING_REFERENCE, report.satisfied,
-            tuple(failed), SUPER_TWISTING_NEEDS, None, (('super_twisting', report),))
+            tuple(failed), SUPER_TWISTING_NEEDS, None, (('super_twisting', report),),
+            'Moreno-Osorio k2 bound')
+
+    def wheel_force_bound(self, config: Config) -> WheelForceBound:
+        """None fixed by the configuration: its integral term w is not limited."""
+        return not_bounded('its integral term w is not limited')
+
+    def sampling_band_terms(self, config: Config) -> SamplingBandTerms | None:
+        """None: not a relay, the first-order relay argument does not apply."""
+        return None
 
 
 def moreno_osorio_k2_min(k1: float, delta1: float, delta2: float) -> float:
