@@ -70,6 +70,8 @@ from .offline_simulator import simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
                            EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
 
+#: The laws the map covers: those with a relay part whose sampled band the first-order
+#: argument gives (``law.sampling_band_terms`` is not None; test_law_conditions checks).
 LAWS = ('relay', 'feedforward_relay')
 DEFAULT_RATES = (200.0, 500.0, 1000.0)
 DEFAULT_UNCERTAINTY = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.3)

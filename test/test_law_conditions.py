@@ -356,6 +356,17 @@ def test_robustness_band_takes_each_laws_own_terms(fake):
         robustness.band(Config(), 'relay', 1000.0)
 
 
+def test_robustness_maps_the_laws_that_have_a_sampling_band():
+    # Its --laws choices are the laws with a relay part (sigma and a load D); the others
+    # say so themselves (None), and band() refuses them.
+    from omni_sim_plant import robustness
+    config = Config()
+    with_terms = tuple(n for n in LAWS if make_law(config, n).sampling_band_terms(config))
+    assert robustness.LAWS == with_terms == ('relay', 'feedforward_relay')
+    with pytest.raises(ValueError, match='super_twisting: no sampling band'):
+        robustness.band(config, 'super_twisting', 1000.0)
+
+
 #: Every product module: the conditions (check_gains, the controller, laws, theorem1) and
 #: what else asks a law about itself (traction's wheel force bound, robustness's sampling
 #: band, compare's baseline, the simulators) - none of it decides by the law's name.
