@@ -65,6 +65,7 @@ import time
 import numpy as np
 
 from omni_msgs_config.params import Config
+from omni_relay_controller.laws.bounds import relay_band_terms
 from omni_relay_controller.theorem1 import in_initial_region, theorem_inputs
 
 from . import batch_runner
@@ -194,12 +195,10 @@ def sampling_band(config: Config, control_rate: float | None = None) -> Sampling
     rate = config.simulation.control_rate if control_rate is None else float(control_rate)
     period = 1.0 / rate
     p = theorem_inputs(config)
-    b = p.bounds
-    d1 = (p.m + p.dm0) * b.xi2 + p.h * b.xi1 + (p.m_d * b.psi1 + p.c_F) * b.eta1
-    d2 = (p.m + p.dm0) * b.eta2 + p.h * b.eta1 + (p.m_d * b.psi1 + p.c_F) * b.xi1
-    d3 = (p.inertia + p.dI0) * b.psi2 + p.h_rotation * b.psi1
+    # The relay's own terms (laws/bounds.py): sigma in N and the reference loads c of (8)-(10).
+    terms = relay_band_terms(config)
+    (s1, s2, s3), (d1, d2, d3) = terms.amplitude, terms.load
     mass_low, inertia_low = p.m - p.dm0, p.inertia - p.dI0
-    s1, s2, s3 = p.sigma_newton
     step = (p.mu1 * (s1 + d1) * period / mass_low, p.mu1 * (s2 + d2) * period / mass_low,
             p.mu2 * (s3 + d3) * period / inertia_low)
     axis = tuple(s / p.v for s in step)
