@@ -297,7 +297,7 @@ def test_demo_limit_fits_the_reference_chunk_limit():
 
 
 def test_exit_codes_are_documented(repo_root):
-    text = (repo_root / 'docs' / 'cli.md').read_text()
+    text = (repo_root / 'docs' / 'reference' / 'cli.md').read_text()
     for row in ('| 0 |', '| 1 |', '| 2 |', '| 3 |'):
         assert row in text
 
