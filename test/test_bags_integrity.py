@@ -25,6 +25,7 @@ import struct
 
 from bag_helpers import copy_bag, run_cli
 import pytest
+from rosbags.rosbag2 import Reader
 
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.reader import open_bag
@@ -366,3 +367,65 @@ def test_a_bag_recovered_from_an_unverified_one_stays_unverified(tmp_path):
         result.stderr
     import json
     assert json.loads(result.stdout)['integrity'] == 'unverified'
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_bag_is_read_many_times_through_the_reader_it_opened(tmp_path, monkeypatch, storage):
+    """Every messages() pass of a complete bag reuses its open rosbags reader.
+
+    Opening one parses metadata.yaml (pure-Python YAML): once per bag, not once per pass.
+    Two passes at a time, and a pass after close(), read through a reader of their own.
+    """
+    types = typestore().types
+    out = tmp_path / storage
+    writer = BagWriter(out, storage=storage)
+    writer.add_topic('/a', 'std_msgs/msg/Float64')
+    writer.add_topic('/b', 'std_msgs/msg/Float64')
+    for k in range(20):
+        writer.write('/a', 1000 + 2 * k, _float_cdr(k * 0.5))
+        writer.write('/b', 1001 + 2 * k, serialize(types['std_msgs/msg/Float64'](
+            data=-k * 1.0), 'std_msgs/msg/Float64'))
+    writer.close()
+    written_a = [('/a', 1000 + 2 * k, _float_cdr(k * 0.5)) for k in range(20)]
+    written_b = [('/b', 1001 + 2 * k, _float_cdr(-k * 1.0)) for k in range(20)]
+    opens = []
+    original = Reader.open
+    monkeypatch.setattr(Reader, 'open', lambda self: opens.append(self.path) or original(self))
+    bag = open_bag(out)
+    opened = len(opens)
+    assert out in opens  # the directory (metadata.yaml) was opened once
+    both = sorted(written_a + written_b, key=lambda m: m[1])
+    for _ in range(3):
+        assert [(t, s, bytes(d)) for t, s, d in bag.messages()] == both
+        assert [(t, s, bytes(d)) for t, s, d in bag.messages(['/b'])] == written_b
+    assert len(opens) == opened
+    pairs = list(zip(bag.messages(['/a']), bag.messages(['/b'])))
+    assert [(a[1], bytes(a[2]), b[1], bytes(b[2])) for a, b in pairs] == [
+        (a[1], a[2], b[1], b[2]) for a, b in zip(written_a, written_b)]
+    assert opens[opened:] == [out]  # the second pass at a time opened its own
+    with bag:
+        pass
+    assert [(t, s, bytes(d)) for t, s, d in bag.messages(['/a'])] == written_a
+    assert opens[opened + 1:] == [out]
+
+
+def test_damage_found_on_a_later_pass_is_one_line_on_every_pass(tmp_path):
+    out = tmp_path / 'later'
+    writer = BagWriter(out, chunk_bytes=200)
+    writer.add_topic('/v', 'std_msgs/msg/Float64')
+    for k in range(100):
+        writer.write('/v', 1000 + k, _float_cdr(1000.0 + k))
+    writer.close()
+    bag = open_bag(out)
+    assert len(list(bag.messages())) == 100
+    mcap = next(out.glob('*.mcap'))
+    data = bytearray(mcap.read_bytes())
+    at = data.index(struct.pack('<d', 1050.0))  # inside an uncompressed chunk
+    data[at] ^= 0x01
+    mcap.write_bytes(bytes(data))
+    lines = []
+    for _ in range(2):
+        with pytest.raises(BagError, match='cannot read messages') as caught:
+            list(bag.messages())
+        lines.append(str(caught.value))
+    assert '\n' not in lines[0] and 'checksum' in lines[0].lower() and lines[1] == lines[0]

@@ -50,7 +50,9 @@ class BagTopic:
 class Bag:
     """An opened bag: complete (read by rosbags) or salvaged (complete chunks only).
 
-    ``notes`` say what was wrong and what was recovered, one line each.
+    ``notes`` say what was wrong and what was recovered, one line each. A complete bag
+    keeps its rosbags reader open for every :meth:`messages` pass (metadata.yaml is parsed
+    once); :meth:`close` (or ``with``) closes it, as does dropping the last reference.
     """
 
     path: Path
@@ -64,6 +66,8 @@ class Bag:
     iterate: object = None  # wanted topics -> (topic, stamp, data) iterator
     #: Whether checksums cover every message (MCAP CRCs); False: damage may go unnoticed.
     verified: bool = True
+    #: Closes what ``iterate`` holds open (a complete bag's reader); None: nothing held.
+    release: object = field(default=None, repr=False, compare=False)
 
     @property
     def message_count(self) -> int:
@@ -83,6 +87,17 @@ class Bag:
             raise
         except Exception as error:  # noqa: B902 - rosbags raises several types on corrupt data
             raise BagError(f'{self.path}: cannot read messages: {one_line(error)}') from None
+
+    def close(self) -> None:
+        """Close the reader the bag holds open; a later :meth:`messages` opens its own."""
+        if self.release is not None:
+            self.release()
+
+    def __enter__(self) -> Bag:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def resolve_topic(bag: Bag, name: str) -> str | None:

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+import threading
+import weakref
 
 from rosbags.rosbag2 import Reader
 
@@ -75,10 +77,13 @@ def _open_bag(path: Path, salvage: bool) -> Bag:
     except OSError as error:
         raise BagError(f'cannot read {path}: {error.strerror}') from None
     if closed:
+        bag = None
         try:
             bag = _open_complete(path)
             disagreement = _metadata_disagreement(bag, files)
         except Exception as error:  # noqa: B902 - rosbags raises many types on corrupt bags
+            if bag is not None:
+                bag.close()
             damage = [integrity.Damage(f'bag is damaged ({one_line(error)})')]
             return _damaged(path, files, damage, salvage)
         bag = _checked(bag, files, salvage)
@@ -179,6 +184,7 @@ def _checked(bag: Bag, files, salvage: bool) -> Bag:
         bag.notes.extend(unverified)
         bag.verified = not unverified
         return bag
+    bag.close()  # the undamaged part is read by the salvager, or nothing is
     return _damaged(bag.path, files, damage, salvage, bag.start_ns)
 
 
@@ -217,18 +223,58 @@ def _open_complete(path: Path) -> Bag:
         bag = Bag(path, storage, 'complete', topics, custom,
                   reader.start_time if reader.message_count else 0,
                   reader.end_time - 1 if reader.message_count else 0)
-    finally:
+    except BaseException:
         reader.close()
-
-    def iterate(wanted):
-        with Reader(path) as rd:
-            conns = [c for c in rd.connections if c.topic in wanted]
-            if not conns:
-                return
-            for conn, timestamp, data in rd.messages(connections=conns):
-                yield conn.topic, timestamp, data
-    bag.iterate = iterate
+        raise
+    held = _HeldReader(path, reader)
+    bag.iterate = held.messages
+    bag.release = weakref.finalize(bag, held.close)
     return bag
+
+
+class _HeldReader:
+    """The rosbags reader a complete bag opened, kept open for each messages() pass.
+
+    Opening a Reader parses metadata.yaml (ruamel.yaml in pure Python, ~13 ms) and reads
+    the storage summary; a bag is read several times (analysis, timing statistics), so it
+    is opened once. rosbags allows repeated ``messages()`` on one open reader. A pass that
+    starts while another is still running (or after ``close``) opens its own reader, as
+    every pass did before: an unindexed MCAP is read through the shared file position.
+    """
+
+    def __init__(self, path: Path, reader: Reader):
+        self.path = path
+        self.reader = reader
+        self.busy = threading.Lock()
+
+    def messages(self, wanted):
+        if not self.busy.acquire(blocking=False):
+            yield from self._fresh(wanted)
+            return
+        try:
+            if not self.reader.is_open:
+                yield from self._fresh(wanted)
+                return
+            yield from _select(self.reader, wanted)
+        finally:
+            self.busy.release()
+
+    def _fresh(self, wanted):
+        with Reader(self.path) as reader:
+            yield from _select(reader, wanted)
+
+    def close(self) -> None:
+        if self.reader.is_open:
+            self.reader.close()
+
+
+def _select(reader: Reader, wanted):
+    """(topic, stamp, data) of the ``wanted`` topics from an open reader."""
+    conns = [c for c in reader.connections if c.topic in wanted]
+    if not conns:
+        return
+    for conn, timestamp, data in reader.messages(connections=conns):
+        yield conn.topic, timestamp, data
 
 
 def describe(bag: Bag) -> str:
