@@ -18,7 +18,9 @@ A link is ``[text](target)`` or ``![alt](target)`` outside code; ``target`` with
 (``https:``, ``mailto:``) is not checked. ``path#anchor`` must name an existing file whose
 headings give that anchor the way GitHub makes it (lower case, punctuation dropped, spaces
 to hyphens, ``-1``, ``-2`` for repeats); ``#anchor`` alone is a heading of the same file.
-Documentation paths cited in the sources (``docs/....md``) must exist too.
+Documentation paths cited in the sources (``docs/....md``) must exist too, and so must the
+tests the pages cite (``test/test_x.py``, ``test_x.py::test_name``, and a following
+``::test_other`` of the same file).
 """
 
 import pathlib
@@ -34,6 +36,7 @@ INLINE_CODE = re.compile(r'(`+)(?:(?!\1).)+\1')
 HEADING = re.compile(r'^(#{1,6})\s+(.*?)\s*#*\s*$')
 SCHEME = re.compile(r'^[a-zA-Z][a-zA-Z0-9+.-]*:')
 CITED_DOC = re.compile(r'\b(docs/[\w./-]+\.md)\b')
+CITED_TEST = re.compile(r'(?:\b(test_\w+\.py)|(?<![\w.>])(?=::test))(?:::(test\w*))?')
 
 
 def documentation_files(root):
@@ -113,6 +116,27 @@ def missing_cited_docs(root):
     return problems
 
 
+def missing_cited_tests(root):
+    """'page:line: test' for every cited test file or test function that does not exist."""
+    problems = []
+    for page in documentation_files(root):
+        current = None
+        for number, line in enumerate(page.read_text(encoding='utf-8').splitlines(), 1):
+            for match in CITED_TEST.finditer(line):
+                name, function = match.groups()
+                if name:
+                    current = root / 'test' / name
+                    if not current.is_file():
+                        problems.append(f'{page.relative_to(root)}:{number}: test/{name}')
+                        current = None
+                        continue
+                if function and current is not None and not re.search(
+                        rf'^def {function}\b', current.read_text(encoding='utf-8'), re.M):
+                    problems.append(f'{page.relative_to(root)}:{number}: '
+                                    f'{current.name}::{function}')
+    return problems
+
+
 def test_every_relative_link_resolves():
     assert documentation_files(ROOT), 'no README.md or docs/ found'
     assert broken_links(ROOT) == []
@@ -120,6 +144,10 @@ def test_every_relative_link_resolves():
 
 def test_every_cited_docs_page_exists():
     assert missing_cited_docs(ROOT) == []
+
+
+def test_every_cited_test_exists():
+    assert missing_cited_tests(ROOT) == []
 
 
 def test_slug_is_githubs():
@@ -176,3 +204,12 @@ def test_the_checker_catches_a_missing_cited_page(tree):
     (tree / 'test' / 'test_x.py').write_text('# see docs/guide/page.md and docs/old.md\n',
                                              encoding='utf-8')
     assert missing_cited_docs(tree) == ['test/test_x.py:1: docs/old.md']
+
+
+def test_the_checker_catches_a_missing_cited_test(tree):
+    (tree / 'test').mkdir()
+    (tree / 'test' / 'test_x.py').write_text('def test_a():\n    pass\n', encoding='utf-8')
+    page = tree / 'docs' / 'guide' / 'page.md'
+    page.write_text('`test/test_x.py::test_a`, `::test_b`; `test_y.py`\n', encoding='utf-8')
+    assert missing_cited_tests(tree) == ['docs/guide/page.md:1: test_x.py::test_b',
+                                         'docs/guide/page.md:1: test/test_y.py']
