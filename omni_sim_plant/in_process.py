@@ -34,7 +34,7 @@ from __future__ import annotations
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, flatten
-from omni_msgs_config.ros.node_main import EXECUTORS
+from omni_msgs_config.ros.node_main import EXECUTORS, spin_slice, SPIN_SLICE_S
 from omni_msgs_config.ros.parameters import parameter_overrides_of
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
                                                    ControllerSettings)
@@ -130,6 +130,21 @@ class InProcessNodes:
             self.plant.waiting_for_controller = False
             self.plant.set_parameters([Parameter('paused', value=False)])
             self.plant.get_logger().info('controller holds the reference: lockstep running')
+
+    def spin_slice(self, timeout_sec: float = SPIN_SLICE_S):
+        """Run every event of the next ``timeout_sec`` s in one call (``node_main.spin_slice``).
+
+        ``sim``'s real-time loop, as every executable's: one executor call per event cost
+        the EventsExecutor CPU the 500 Hz loop of three nodes in one process has not got.
+        In lockstep, one event per call (``spin_once``): the loop then has no idle moment
+        and the EventsExecutor's timed call did not return to look at the stop flag (the
+        SIGINT test of test_sim_cli hung), and the held plant is released as soon as the
+        controller holds the reference.
+        """
+        if self.plant.lockstep:
+            self.spin_once(timeout_sec=timeout_sec)
+        else:
+            spin_slice(self.executor, timeout_sec)
 
     def stop(self):
         """Run the controller's shutdown transition: one zero command, acknowledged.

@@ -59,8 +59,9 @@ from rclpy.utilities import remove_ros_args
 import yaml
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.ros.node_main import (apply_node_realtime, parameter_help,
-                                            params_files_problem, spin_then_stop, StartupRefused)
+from omni_msgs_config.ros.node_main import (apply_node_realtime, freeze_start_up,
+                                            parameter_help, params_files_problem,
+                                            spin_then_stop, StartupRefused)
 from omni_msgs_config.ros.parameters import CONFIG_FILE
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_sim_plant.in_process import InProcessNodes, NODES
@@ -249,10 +250,13 @@ def main(args=None) -> int:
         # One process, one executor thread: the controller's real-time settings are the
         # process's (as node_main.run_node applies them for each executable).
         apply_node_realtime(sim.controller)
-        # Whatever ends the spin (a signal, or an exception a callback lets escape), the
-        # controller's stop path runs: its zero torque command goes out.
-        return spin_then_stop(PROG, lambda: sim.spin_once(timeout_sec=0.05),
-                              lambda: bool(stop), lambda: sim.stop() if rclpy.ok() else None)
+        # The executables' loop (node_main.run_node): start-up's objects frozen, every
+        # event of up to 50 ms in one executor call. Whatever ends the spin (a signal, or
+        # an exception a callback lets escape), the controller's stop path runs: its zero
+        # torque command goes out.
+        freeze_start_up()
+        return spin_then_stop(PROG, sim.spin_slice, lambda: bool(stop),
+                              lambda: sim.stop() if rclpy.ok() else None)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:

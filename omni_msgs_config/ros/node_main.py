@@ -49,6 +49,10 @@ from omni_msgs_config.ros.realtime import apply_realtime, raise_helper_threads
 #: Interpreter thread switch interval (s) of a node running with a real-time priority.
 REALTIME_SWITCH_INTERVAL_S = 0.0002
 
+#: Longest one spin call runs (s): every event of that time in one call, the stop flag
+#: looked at in between (``spin_slice``).
+SPIN_SLICE_S = 0.05
+
 #: The rclpy executors a node can spin in, by the name of the ``executor`` setting.
 #: ``events`` is rclpy's experimental C++ EventsExecutor: it does not rebuild a wait set
 #: on every ``spin_once``; ``single`` is the standard SingleThreadedExecutor. The names are
@@ -149,6 +153,28 @@ def params_files_problem(args) -> str | None:
     return None
 
 
+def freeze_start_up():
+    """Freeze what start-up built: the garbage collector's full passes skip it from now on.
+
+    What start-up built (modules, rclpy, the nodes, a configured core) lives as long as
+    the process: frozen, a full collection during the loop scans only what the loop made
+    (the controller's 42,000 objects: a 58 ms gen-2 pause here, 0.002 ms frozen). Called
+    once per process, from the executable's main, just before its spin loop: nodes made
+    and dropped in one process (tests) stay collectable.
+    """
+    gc.freeze()
+
+
+def spin_slice(executor, timeout_sec: float = SPIN_SLICE_S):
+    """Run every event of the next ``timeout_sec`` s in one executor call.
+
+    ``spin_until_future_complete`` on a future nobody completes: one spin_once per event
+    costs the EventsExecutor some 15-35 us of CPU more per callback (a 1 kHz timer: 50
+    against 67-100 us per tick here). The ``spin_once`` of ``spin_then_stop``.
+    """
+    executor.spin_until_future_complete(Future(), timeout_sec=timeout_sec)
+
+
 def spin_then_stop(name: str, spin_once, stop_requested, stop) -> int:
     """Call ``spin_once()`` until ``stop_requested()`` or rclpy is down; then ``stop()``.
 
@@ -230,17 +256,9 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
             else 'single'
         executor = EXECUTORS[kind]()
         executor.add_node(node)
-        # What start-up built (modules, rclpy, the node, a configured core) lives as long as
-        # the process: frozen, a full collection during the loop scans only what the loop
-        # made (the controller's 42,000 objects: a 58 ms gen-2 pause here, 0.002 ms
-        # frozen). Per process, here in the executable's main: nodes made and dropped in
-        # one process (tests) stay collectable.
-        gc.freeze()
-        # Spin up to 50 ms at a time (the stop flag is looked at in between), all events in
-        # that time in one call: spin_once per event costs the EventsExecutor some 15-35 us
-        # of CPU more per callback (a 1 kHz timer: 50 against 67-100 us per tick here).
-        return spin_then_stop(name, lambda: executor.spin_until_future_complete(
-            Future(), timeout_sec=0.05), lambda: bool(stop), lambda: _stop(node, executor))
+        freeze_start_up()
+        return spin_then_stop(name, lambda: spin_slice(executor), lambda: bool(stop),
+                              lambda: _stop(node, executor))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
