@@ -58,6 +58,7 @@ from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.samples import INTERNAL_ERROR
 from omni_relay_controller.check_gains import law_condition, law_verdict
+from omni_relay_controller.command_publisher import CommandPublisher
 from omni_relay_controller.controller_diagnostics import controller_status, safe_stop_state
 # Re-exported: the executables, harness and tests import the settings from the node.
 from omni_relay_controller.controller_settings import (  # noqa: F401
@@ -104,16 +105,15 @@ class ControllerNode(LifecycleNode):
         self.refused_transitions = 0  # ~/change_state requests the state does not have
         self.odometry_received = 0  # timer trigger: raw samples taken
         self.superseded_odometry = 0  # of those, replaced by a newer one before a tick
-        self._state_count = 0  # commands since the last controller_state
         # Per-tick cost (tick duration, odometry age at commands, missed and late periods),
         # summarised per /diagnostics window; the period is set at activate.
         self.tick_statistics = TickStatistics()
         # The clock read on every tick: rcl's clock directly (rclpy's Clock.now() also
         # builds a Time object, about 5 us per call here).
         self._clock_handle = self.get_clock().handle
-        # Pre-serialized CDR of the per-period messages (omni_msgs_config.ros.cdr), laid
-        # out at configure: each command writes only the stamp and the numbers.
-        self._torques_cdr = self._commands_cdr = self._state_cdr = None
+        # The per-command messages, pre-serialized CDR laid out at configure: each command
+        # writes only the stamp and the numbers (command_publisher).
+        self._command_out = None
         self.last_command = None
         self.tracker = None
         self.theorem_satisfied, self.theorem_failures = None, ()
@@ -229,13 +229,12 @@ class ControllerNode(LifecycleNode):
             if settings.publish_wheel_commands else None
         self.state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, contract.CONTROLLER_STATE_TOPIC, qos.MONITOR_QOS)
-        self._torques_cdr = cdr.JointStateEncoder(self.wheel_names, contract.BASE_FRAME)
-        self._commands_cdr = cdr.Float64ArrayEncoder(len(self.wheel_names)) \
-            if settings.publish_wheel_commands else None
-        self._state_cdr = cdr.Float64ArrayEncoder(
-            cdr.CONTROLLER_STATE_SIZE, ' '.join(contract.CONTROLLER_STATE_FIELDS))
-        self._state_every = controller_state_every(settings.controller_state_every,
-                                                   self.trigger, settings.control_rate)
+        # controller_state's count of commands carries over a reconfigure.
+        self._command_out = CommandPublisher(
+            self.torque_pub, self.commands_pub, self.state_pub, self.wheel_names,
+            controller_state_every(settings.controller_state_every, self.trigger,
+                                   settings.control_rate),
+            self._command_out.state_count if self._command_out is not None else 0)
         # References arrive as raw CDR and are decoded in a worker thread (their cost grows
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
@@ -417,8 +416,13 @@ class ControllerNode(LifecycleNode):
             if self.trigger == TRIGGER_TIMER:
                 self.tick_statistics.set_period(self.control_timer.timer_period_ns)
         self.theorem_satisfied, self.theorem_failures = bool(report.holds), report.messages
-        log = self.get_logger().info if report.holds else self.get_logger().warning
-        log(f'parameters changed: {", ".join(names)}; {report.verdict()}')
+        text = f'parameters changed: {", ".join(names)}; {report.verdict()}'
+        # Two call sites: rclpy refuses a second severity at one (ValueError: the change
+        # would then be reported as not applied).
+        if report.holds:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     # --- callbacks ------------------------------------------------------------------
 
@@ -535,23 +539,15 @@ class ControllerNode(LifecycleNode):
         if not command.engaged:
             detail = f' ({command.detail})' if command.detail else ''
             self._log_once(f'zero.{command.reason}', f'zero torques: {command.reason}{detail}')
-        self._send_torques(command)
-        self._state_count += 1
-        if self._state_count >= self._state_every:
-            self._state_count = 0
-            self.state_pub.publish(self._state_cdr.encode(cdr.controller_state_values(command)))
+        self.last_command = command
+        self._command_out.publish(command)
         for listener in self.command_listeners:
             listener(command)
 
-    def _send_torques(self, command):
-        self.last_command = command
-        self.torque_pub.publish(self._torques_cdr.encode(command.stamp_ns, command.torques))
-        if self.commands_pub is not None:
-            self.commands_pub.publish(self._commands_cdr.encode(command.torques))
-
     def _publish_zero(self, command, reason: str):
         """Publish the last zero of a stop, acknowledged (bounded) before publishers close."""
-        self._send_torques(command)
+        self.last_command = command
+        self._command_out.send_torques(command)
         for listener in self.command_listeners:
             listener(command)
         # Reliable delivery before the publisher goes: wait (bounded) for the acks.

@@ -49,13 +49,15 @@ ALLOWED = {
     'omni_sim_plant': {'omni_msgs_config', 'omni_relay_controller', 'omni_sim_plant'},
 }
 #: The modules that talk to ROS (a name covers the modules under it): the shared shell
-#: package, the nodes and the one-process composers, the recorder and the timed player,
+#: package, the nodes (and the controller's command publishing, on the cdr layouts), the
+#: one-process composers, the recorder and the timed player,
 #: and the executables (their entry points start through ``omni_msgs_config.ros.startup``;
 #: ``replay`` chooses between the timed player and the pure deterministic replay).
 #: Everything else must run without rclpy.
 ROS_SHELL = {
     'omni_msgs_config.ros',
     'omni_relay_controller.controller_node',
+    'omni_relay_controller.command_publisher',
     'omni_relay_controller.executables',
     'omni_relay_controller.bags.record',
     'omni_relay_controller.bags.dds_playback',
