@@ -41,7 +41,6 @@ import sys
 from time import perf_counter_ns
 
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -53,9 +52,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError
 from omni_msgs_config.ros import cdr, conversions, qos
+from omni_msgs_config.ros.lifecycle_guard import guard_change_state
 from omni_msgs_config.ros.node_main import run_node, StartupRefused
 from omni_msgs_config.ros.parameters import NodeParameters
-from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.samples import INTERNAL_ERROR
 from omni_relay_controller.check_gains import law_condition, law_verdict
 from omni_relay_controller.command_publisher import CommandPublisher
@@ -124,7 +123,10 @@ class ControllerNode(LifecycleNode):
         self._logged = set()
         self.params.validators.append(self._check_theorem)
         self.params.listeners.append(self._on_parameters)
-        self._guard_change_state()
+        # A transition id the state does not have: refused (success False), not an
+        # RCLError out of the service callback that would end the spin with torque applied.
+        guard_change_state(self, lambda: self._label, self._refuse_transition,
+                           lambda error: self._on_internal_error('change_state', error))
         # Diagnostics in every state: a supervisor sees an inactive controller too.
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                               qos.MONITOR_QOS)
@@ -150,34 +152,12 @@ class ControllerNode(LifecycleNode):
 
     # --- lifecycle ------------------------------------------------------------------
 
-    def _guard_change_state(self):
-        """Answer an invalid ~/change_state request with success=False instead of dying.
-
-        rclpy's own handler refuses an unknown *label*, but a transition *id* that the
-        current state does not have (``{transition: {id: 1}}`` while active) raises
-        RCLError out of the service callback, which ends the spin with torque applied.
-        The handler is kept and wrapped, found through the node's public ``services``.
-        """
-        for service in self.services:
-            if service.srv_type is ChangeState:
-                service.callback = functools.partial(self._change_state, service.callback)
-
-    def _change_state(self, handler, request, response):
-        before = self._label
-        try:
-            return handler(request, response)
-        except RCLError as error:
-            # Not registered from this state: nothing changed, the node serves on.
-            self.refused_transitions += 1
-            transition = request.transition
-            self._log_once(f'change_state.{before}.{transition.id}.{transition.label}',
-                           f'refused lifecycle transition id {transition.id} label '
-                           f'{transition.label!r} in state {before}: '
-                           f'{str(error).splitlines()[0]}')
-        except Exception as error:  # noqa: B902 -- the motors must not keep a torque
-            self._on_internal_error('change_state', error)
-        response.success = False
-        return response
+    def _refuse_transition(self, before: str, transition, reason: str):
+        """Count and log (once per kind) a ~/change_state request the state does not have."""
+        self.refused_transitions += 1
+        self._log_once(f'change_state.{before}.{transition.id}.{transition.label}',
+                       f'refused lifecycle transition id {transition.id} label '
+                       f'{transition.label!r} in state {before}: {reason}')
 
     def _publish_ready(self):
         """Publish controller_ready when it changes: active and holding a reference."""
