@@ -134,8 +134,11 @@ class InProcessNodes:
     def spin_slice(self, timeout_sec: float = SPIN_SLICE_S):
         """Run every event of the next ``timeout_sec`` s in one call (``node_main.spin_slice``).
 
-        ``sim``'s real-time loop, as every executable's: one executor call per event cost
-        the EventsExecutor CPU the 500 Hz loop of three nodes in one process has not got.
+        ``sim``'s real-time loop, as every executable's (one call per event costs the
+        EventsExecutor more CPU per callback). Its missed periods at 500 Hz come from
+        elsewhere: the reference's path and chunk and the plant's visualization each hold
+        the one thread for several periods (bench_realtime's ``sim`` case).
+
         In lockstep, one event per call (``spin_once``): the loop then has no idle moment
         and the EventsExecutor's timed call did not return to look at the stop flag (the
         SIGINT test of test_sim_cli hung), and the held plant is released as soon as the
