@@ -40,6 +40,7 @@ the one progress bar (:class:`ProgressBar`).
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import math
 import os
@@ -59,11 +60,31 @@ CONNECT_TIMEOUT_S = 60.0
 #: 68 MB resident and its nanny process about as much (measured, Python 3.11, Linux); a
 #: batch's own arrays come on top, so the bound rounds up.
 PROCESS_BYTES = 200e6
-#: How a local cluster starts its worker processes: forked from this one, which has numpy
-#: and this package imported already (a spawned worker imports them again, about 1 s
-#: each here) and hands the workers the SIGINT it holds while they start (a spawned
-#: worker hears a Ctrl-C itself and dies with a traceback).
+#: How a local cluster starts its worker processes, by default: forked from this one, which
+#: has numpy and this package imported already (a spawned worker imports them again, about
+#: 1 s each here) and hands the workers the SIGINT it holds while they start (a spawned
+#: worker hears a Ctrl-C itself and dies with a traceback). Fork only when it is safe:
+#: :func:`worker_start_method` decides per run.
 WORKER_START_METHOD = 'fork' if sys.platform.startswith('linux') else 'spawn'
+#: Where fork is not safe: a process that has loaded the ROS 2 middleware (rclpy, or any
+#: rmw / DDS library: a test process after ROS tests, a tool that made a node) holds
+#: Fast DDS's native threads (event, receive, shared-memory watchdog threads) and their
+#: locks and shared-memory segments; a forked child has none of the threads but the locks
+#: as they were, and its workers died of signal 11 ("Nanny failed to start worker
+#: process", the full test suite). Such a process starts its workers from a fork server
+#: instead: a clean process started (fork + exec) for the purpose, with numpy, Dask and
+#: the case's module imported once (:data:`FORKSERVER_PRELOAD`), which then forks each
+#: worker. Other native threads are not a reason: numpy's OpenBLAS pool (one thread per
+#: further CPU, in every process here) re-creates itself after a fork (pthread_atfork).
+FORK_UNSAFE_MODULES = ('rclpy', 'rosbag2_py')
+#: Names of mapped libraries (/proc/self/maps) that mark the middleware as loaded.
+FORK_UNSAFE_LIBRARIES = ('librmw', 'librcl.', 'libfastrtps', 'libfastdds', 'libddsc',
+                         'librti_connext', 'libnddscore', 'libzenohc')
+#: Modules a fork server imports before it forks a worker (besides Dask's own and the
+#: module of the case's function, when it is this package's).
+FORKSERVER_PRELOAD = ('numpy', 'omni_msgs_config.params')
+#: Top-level packages of this project: a case function from one of them is preloaded.
+PACKAGES = ('omni_msgs_config', 'omni_relay_controller', 'omni_sim_plant')
 #: Dask settings of a local cluster: the start method, and workers that wake up their event
 #: loop less often. A case is numpy-bound Python holding the GIL; every wake-up of the
 #: worker's loop thread takes it away, and on a busy machine each hand-over waits for the
@@ -82,6 +103,34 @@ PROGRESS_DELAY_S = 3.0
 
 
 # --------------------------------------------------------------------------- checks
+
+def middleware_loaded(modules=None, maps_path: str = '/proc/self/maps') -> bool:
+    """Return whether this process has loaded the ROS 2 middleware (fork is then unsafe).
+
+    True when a module of :data:`FORK_UNSAFE_MODULES` is imported (``modules``: default
+    ``sys.modules``) or a library of :data:`FORK_UNSAFE_LIBRARIES` is mapped (``maps_path``;
+    a file that cannot be read counts as nothing mapped).
+    """
+    modules = sys.modules if modules is None else modules
+    if any(name in modules for name in FORK_UNSAFE_MODULES):
+        return True
+    try:
+        with open(maps_path, encoding='ascii', errors='replace') as stream:
+            for line in stream:
+                library = line.rpartition('/')[2]
+                if library.startswith(FORK_UNSAFE_LIBRARIES):
+                    return True
+    except OSError:
+        pass
+    return False
+
+
+def worker_start_method() -> str:
+    """Return how a local cluster starts its workers now: fork when safe (comment above)."""
+    if WORKER_START_METHOD == 'fork' and middleware_loaded():
+        return 'forkserver'
+    return WORKER_START_METHOD
+
 
 def available_memory_bytes() -> float | None:
     """Return the memory the system can still give (MemAvailable), bytes; None if unknown."""
@@ -289,6 +338,27 @@ def _sigint_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
+def _preload_forkserver(function) -> None:
+    """Have the fork server import numpy, Dask and ``function``'s module before it forks.
+
+    Dask sets its own list (itself, numpy, pandas, ...) on its first forkserver context;
+    this one keeps it and adds :data:`FORKSERVER_PRELOAD` and the case function's module
+    when it is this package's (a test's or ``__main__`` may not import there). It counts
+    when the fork server starts: once per process.
+    """
+    import multiprocessing
+    from distributed.versions import optional_packages, required_packages
+    preload = ['distributed', *required_packages, *optional_packages, *FORKSERVER_PRELOAD]
+    module = getattr(function, '__module__', None) or ''
+    if module.partition('.')[0] in PACKAGES:
+        preload.append(module)
+    dask, distributed = _dask()
+    with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+        distributed.utils.get_mp_context()  # Dask's list first, or it replaces ours later
+    multiprocessing.get_context('forkserver').set_forkserver_preload(
+        [name for name in dict.fromkeys(preload) if importlib.util.find_spec(name)])
+
+
 def _run_on_dask(function, cases, shared, weights, bar, on_done, workers, scheduler,
                  timeout, connect_timeout, name):
     dask, distributed = _dask()
@@ -306,7 +376,14 @@ def _run_on_dask(function, cases, shared, weights, bar, on_done, workers, schedu
             # Everything on the loopback interface: with no dashboard the scheduler's HTTP
             # server (health routes) binds to 127.0.0.1 too, on 8787 or, when another
             # cluster holds that port, on a free one (a warning not worth showing).
-            with warnings.catch_warnings(), _sigint_held(), dask.config.set(LOCAL_CLUSTER_CONFIG):
+            method = worker_start_method()
+            if method == 'forkserver':
+                _preload_forkserver(function)
+            config = dict(LOCAL_CLUSTER_CONFIG)
+            config['distributed.worker.multiprocessing-method'] = method
+            # The fork server, when one starts, starts in the SIGINT-held window too (from
+            # the cluster's thread): it and the workers it forks inherit the held signal.
+            with warnings.catch_warnings(), _sigint_held(), dask.config.set(config):
                 warnings.filterwarnings('ignore', message='Port .* is already in use')
                 # Warnings of the cluster's own life (a worker killed after Ctrl-C, a
                 # cancelled task) are no news to the user: errors still show.

@@ -17,12 +17,20 @@
 * a tiny sweep of Monte Carlo chunks gives the same bits in process and on 2 local worker
   processes, in case order;
 * the worker-count bound, the placement arguments and the scheduler connection;
+* fork only where it is safe: a process that has loaded the ROS middleware (rclpy, an
+  rmw / DDS library) starts its workers from a fork server, gives the same bits and
+  keeps the one-line Ctrl-C (exit 130);
 * the progress bar counts every case's weight once;
 * structural: the Monte Carlo, ``compare`` and ``robustness`` each run their cases
   through :func:`batch_runner.run_cases` (a spy replaces it and must be called).
 """
 
 import importlib.util
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -71,6 +79,94 @@ def test_a_failing_case_on_a_worker_raises_here():
     with pytest.raises(ValueError, match='^case 2 failed$'):
         run_cases(_fail_on_two, [(1,), (2,), (3,)], shared=(0,), workers=2,
                   timeout=TIMEOUT_S)
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_middleware_is_seen_by_module_or_by_mapped_library(tmp_path):
+    maps = tmp_path / 'maps'
+    openblas = '7f00-7f10 r-xp 0 08:01 12 /venv/numpy.libs/libopenblas64_p-r0.so\n'
+    maps.write_text(openblas)
+    assert not batch_runner.middleware_loaded({'numpy': None}, str(maps))
+    assert batch_runner.middleware_loaded({'rclpy': None}, str(maps))
+    for library in ('/opt/ros/jazzy/lib/libfastrtps.so.2.14', '/venv/lib/librmw_implementation.so',
+                    '/opt/ros/jazzy/lib/libddsc.so.0'):
+        maps.write_text(openblas + f'7f20-7f30 r-xp 0 08:01 13 {library}\n')
+        assert batch_runner.middleware_loaded({}, str(maps)), library
+    assert not batch_runner.middleware_loaded({}, str(tmp_path / 'absent'))
+
+
+def _start_method_in_a_new_process(first: str) -> str:
+    code = (f'{first}from omni_sim_plant import batch_runner; '
+            'print(batch_runner.worker_start_method())')
+    return subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                          text=True, check=True, timeout=TIMEOUT_S).stdout.strip()
+
+
+@pytest.mark.skipif(not sys.platform.startswith('linux'), reason='fork is used on Linux only')
+def test_fork_only_in_a_process_without_the_ros_middleware():
+    assert _start_method_in_a_new_process('import numpy; ') == 'fork'
+    assert _start_method_in_a_new_process('import rclpy; ') == 'forkserver'
+
+
+@needs_dask
+def test_after_a_ros_node_two_local_workers_give_the_same_bits(context):
+    # The full suite: an xdist worker that had run ROS tests forked its Dask workers and
+    # they died of signal 11 ("Nanny failed to start worker process").
+    # A plant node publishing odometry to a probe, as the ROS tests do (a bare node that
+    # published once did not make a forked worker crash; this did, with fork).
+    import time
+
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from omni_msgs_config import contract
+    from omni_msgs_config.ros import qos
+    from omni_sim_plant.plant_node import PlantNode
+    plant = PlantNode(context=context)
+    probe = rclpy.create_node('batch_runner_fork_probe', context=context)
+    got = []
+    probe.create_subscription(Odometry, contract.ODOM_TOPIC, got.append, qos.CONTROL_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(plant)
+    executor.add_node(probe)
+    deadline = time.monotonic() + 10.0  # a bound on a hang, not a timing assertion
+    while len(got) < 5 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    assert len(got) >= 5
+    executor.shutdown()
+    plant.destroy_node()
+    probe.destroy_node()
+    if sys.platform.startswith('linux'):
+        assert batch_runner.worker_start_method() == 'forkserver'
+    test_in_process_and_two_local_workers_give_the_same_bits_in_case_order()
+
+
+@needs_dask
+def test_ctrl_c_is_one_line_and_exit_130_with_workers_from_a_fork_server():
+    # As test_robustness's Ctrl-C test, in a process that has imported rclpy first: its
+    # workers come from a fork server (test above), which must hold SIGINT as fork does.
+    start = ('import rclpy, runpy, signal, sys; signal.signal(signal.SIGINT, '
+             'signal.default_int_handler); sys.argv[0] = "robustness"; '
+             'runpy.run_module("omni_sim_plant.robustness", run_name="__main__")')
+    proc = subprocess.Popen(
+        [sys.executable, '-c', start, '--rates', '1000', '--duration', '1000',
+         '--uncertainty', '1', '--initial', '1', '--jobs', '2'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        cwd=ROOT)
+    try:
+        first = proc.stderr.readline()
+        assert first.startswith('robustness: 2 maps (2 laws x 1 rates)'), first
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130
+    assert err == 'robustness: interrupted\n' and out == ''
 
 
 def _echo(offset, value, progress=None):
