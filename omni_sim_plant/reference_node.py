@@ -42,11 +42,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract
+from omni_msgs_config import contract, decoding
 from omni_msgs_config.node_settings import diagnostics_period_spec, executor_spec
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import cdr_reference, conversions, qos
 from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.trajectory import TrajectoryReference
@@ -115,6 +115,7 @@ class ReferenceNode(Node):
         self.count = settings.points
         self.reference = make_reference(self.params.config.reference)
         self.published = 0
+        self._chunk_encoder = self._path_encoder = None
         # The reference's t = 0: simulated time 0, or (real time) the grid point at the
         # node's start, so that a circle starts at its t = 0 pose rather than at the
         # epoch's seconds.
@@ -148,7 +149,14 @@ class ReferenceNode(Node):
         trajectory = TrajectoryReference.from_reference(self.reference, start, self.step_ns,
                                                         self.count, contract.ODOM_FRAME,
                                                         self.origin_ns)
-        self.pub.publish(conversions.reference_to_trajectory(trajectory))
+        # Pre-serialized (cdr_reference): building and serializing the 201-point message
+        # held the one executor thread of ``sim`` for ~15 ms (issue 17.4).
+        encoder = self._chunk_encoder
+        if encoder is None or not encoder.fits(trajectory):
+            encoder = self._chunk_encoder = cdr_reference.TrajectoryEncoder(
+                len(trajectory.time_from_start_ns), trajectory.frame_id, decoding.BASE_JOINT,
+                bool(trajectory.accelerations))
+        self.pub.publish(encoder.encode(trajectory))
         self.published += 1
 
     def publish_diagnostics(self):
@@ -164,19 +172,25 @@ class ReferenceNode(Node):
                 f'{self.get_fully_qualified_name()}: reference', conversions.OK,
                 f'publishing {spec_.type}', values)]))
 
-    def reference_path(self, now_ns: int | None = None) -> Path:
-        """Return the reference from now over ``path_window`` as nav_msgs/Path (odom)."""
+    def _path_poses(self, now_ns: int | None = None) -> tuple:
+        """Return (stamp, pose stamps, (x, y, yaw) poses) of reference_path at now (ns)."""
         settings = self.params.settings
         now = self.get_clock().now().nanoseconds if now_ns is None else now_ns
         step_ns = int(round(settings.path_step * 1e9))
         start = max(self.origin_ns, now)
+        stamps = [start + k * step_ns
+                  for k in range(int(settings.path_window / settings.path_step) + 1)]
+        sample, origin = self.reference.sample, self.origin_ns
+        return start, stamps, [sample((stamp - origin) * 1e-9).position for stamp in stamps]
+
+    def reference_path(self, now_ns: int | None = None) -> Path:
+        """Return the reference from now over ``path_window`` as nav_msgs/Path (odom)."""
+        start, stamps, positions = self._path_poses(now_ns)
         msg = Path()
         msg.header.frame_id = contract.ODOM_FRAME
         msg.header.stamp = conversions.ns_to_stamp(start)
         poses = []
-        for k in range(int(settings.path_window / settings.path_step) + 1):
-            stamp = start + k * step_ns
-            x, y, yaw = self.reference.sample((stamp - self.origin_ns) * 1e-9).position
+        for stamp, (x, y, yaw) in zip(stamps, positions):
             pose = PoseStamped()
             pose.header.frame_id = contract.ODOM_FRAME
             pose.header.stamp = conversions.ns_to_stamp(stamp)
@@ -187,9 +201,20 @@ class ReferenceNode(Node):
         msg.poses = poses
         return msg
 
+    def reference_path_cdr(self, now_ns: int | None = None) -> bytes:
+        """Return :meth:`reference_path` serialized, written in place (cdr_reference)."""
+        start, stamps, positions = self._path_poses(now_ns)
+        if self._path_encoder is None or self._path_encoder.count != len(stamps):
+            self._path_encoder = cdr_reference.PathEncoder(len(stamps), contract.ODOM_FRAME)
+        return self._path_encoder.encode(start, stamps, positions)
+
     def publish_path(self):
-        """Publish reference_path (the visualization timer, wall clock)."""
-        self.path_pub.publish(self.reference_path())
+        """Publish reference_path (the visualization timer, wall clock).
+
+        As pre-serialized bytes: building 201 PoseStamped objects and serializing them held
+        the one executor thread of ``sim`` for ~11 ms (issue 17.4).
+        """
+        self.path_pub.publish(self.reference_path_cdr())
 
 
 def main(args=None) -> int:
