@@ -53,7 +53,6 @@ saying what to install.
 
 from __future__ import annotations
 
-from collections import deque
 import dataclasses
 from dataclasses import dataclass
 import sys
@@ -76,7 +75,7 @@ from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_perio
                                             realtime_priority_spec)
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import cdr, conversions, qos
+from omni_msgs_config.ros import cdr, cdr_reference, conversions, qos
 from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.wheels import WheelMapping
@@ -418,7 +417,8 @@ class PlantNode(Node):
         self.last_torques = None
         self._path = markers.PathSampler(int(round(settings.path_sample_period * 1e9)),
                                          settings.path_length)
-        self._path_msgs = deque(maxlen=settings.path_length)
+        self._path_cdr = cdr_reference.RollingPathEncoder(contract.ODOM_FRAME,
+                                                          settings.path_length)
         self._newest_converted_ns = -1
         self.path_pub = self.markers_pub = None
         if settings.visualization_rate <= 0.0:
@@ -432,21 +432,30 @@ class PlantNode(Node):
                           clock=self._steady)
 
     def driven_path(self) -> Path:
-        """Return the driven path as nav_msgs/Path in odom (converts only the new poses)."""
+        """Return the driven path as nav_msgs/Path in odom (what driven_path_cdr writes)."""
+        poses = self._path.poses
+        msg = Path()
+        msg.header.frame_id = contract.ODOM_FRAME
+        msg.header.stamp = conversions.ns_to_stamp(max(poses[-1][0], 0) if poses else 0)
+        msg.poses = [_pose_stamped(*pose) for pose in poses]
+        return msg
+
+    def driven_path_cdr(self) -> bytes:
+        """Return :meth:`driven_path` serialized; serializes only the poses new since.
+
+        Serializing the whole Path (up to ``path_length`` poses) each publish held the one
+        executor thread of ``sim`` for ~3 ms at 500 poses, ~11 ms at 2000 (issue 17.4).
+        """
         fresh = []
         for pose in reversed(self._path.poses):
             if pose[0] <= self._newest_converted_ns:
                 break
             fresh.append(pose)
-        for stamp_ns, x, y, yaw in reversed(fresh):
-            self._path_msgs.append(_pose_stamped(stamp_ns, x, y, yaw))
+        for pose in reversed(fresh):
+            self._path_cdr.add(*pose)
         if fresh:
             self._newest_converted_ns = fresh[0][0]
-        msg = Path()
-        msg.header.frame_id = contract.ODOM_FRAME
-        msg.header.stamp = conversions.ns_to_stamp(max(self._newest_converted_ns, 0))
-        msg.poses = list(self._path_msgs)
-        return msg
+        return self._path_cdr.encode(max(self._newest_converted_ns, 0))
 
     def robot_markers(self) -> MarkerArray:
         """Body, wheels and commanded wheel forces at the current state (odom frame)."""
@@ -459,7 +468,7 @@ class PlantNode(Node):
 
     def publish_visualization(self):
         """Publish driven_path and robot_markers (the visualization timer)."""
-        self.path_pub.publish(self.driven_path())
+        self.path_pub.publish(self.driven_path_cdr())
         self.markers_pub.publish(self.robot_markers())
 
     # --- services, diagnostics ------------------------------------------------------

@@ -165,3 +165,52 @@ def test_the_reference_node_publishes_the_bytes_of_its_messages(context):
                           serialize_message(conversions.reference_to_trajectory(traj)))
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize('seed', range(30))
+def test_rolling_path_encoder_matches_serialize_message(seed):
+    # Frame ids of every length mod 8 put the first pose 8-aligned or 4 bytes off; more
+    # poses than max_poses drop the oldest.
+    rng = random.Random(seed)
+    frame_id, max_poses = random_name(rng, 20), rng.randint(1, 6)
+    encoder = cdr_reference.RollingPathEncoder(frame_id, max_poses)
+    kept = []
+    for _ in range(4):
+        stamp_ns = random_stamp_ns(rng)
+        ours = encoder.encode(stamp_ns)
+        msg = _path(stamp_ns, [p[0] for p in kept], [p[1:] for p in kept], frame_id)
+        assert_same_bytes(ours, encoder, serialize_message(msg))
+        back = deserialize_message(ours, Path)
+        assert stamp_ns_of(back.header.stamp) == stamp_ns and back.header.frame_id == frame_id
+        assert len(back.poses) == len(encoder) == len(kept)
+        for pose, (t_ns, x, y, yaw) in zip(back.poses, kept):
+            assert stamp_ns_of(pose.header.stamp) == t_ns
+            q = pose.pose.orientation
+            assert bits([pose.pose.position.x, pose.pose.position.y, q.z, q.w]) == \
+                bits([x, y, *conversions.yaw_to_quaternion(yaw)[2:]])
+        for _ in range(rng.randint(0, 4)):
+            pose = (random_stamp_ns(rng), *_triples(rng, 1)[0])
+            encoder.add(*pose)
+            kept = (kept + [pose])[-max_poses:]
+
+
+def test_the_plant_publishes_the_bytes_of_its_driven_path(context):
+    # Poses fed between publishes, more than path_length in all: the bytes equal
+    # serialize_message of driven_path (the Path of the sampler's poses) every time.
+    from rclpy.parameter import Parameter
+
+    from omni_sim_plant.plant_node import PlantNode
+    node = PlantNode(context=context, parameter_overrides=[
+        Parameter('path_length', value=5), Parameter('visualization_rate', value=1.0)])
+    try:
+        rng = random.Random(3)
+        stamp_ns = 0
+        for fed in (0, 2, 1, 4, 7):
+            for _ in range(fed):
+                stamp_ns += rng.randint(1, 10**9)
+                node._path.add(stamp_ns, *_triples(rng, 1)[0])
+            ours = node.driven_path_cdr()
+            assert_same_bytes(ours, node._path_cdr, serialize_message(node.driven_path()))
+        assert len(deserialize_message(ours, Path).poses) == 5
+    finally:
+        node.destroy_node()

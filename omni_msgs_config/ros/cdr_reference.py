@@ -13,23 +13,27 @@
 # limitations under the License.
 
 
-"""Pre-serialized CDR of the reference node's messages: the trajectory chunk and the path.
+"""Pre-serialized CDR of the long messages of the sim: trajectory chunk, paths.
 
-A chunk (trajectory_msgs/MultiDOFJointTrajectory) and the visualization path
-(nav_msgs/Path) keep their shape within a run (the same frame id, joint name and number
-of points every publish), so, as the per-period messages of :mod:`cdr`, their bytes are
-laid out once and each publish writes only the stamps and numbers in place. Building a
+The reference node's chunk (trajectory_msgs/MultiDOFJointTrajectory) and its
+visualization path (nav_msgs/Path) keep their shape within a run (the same frame id,
+joint name and number of points every publish), so, as the per-period messages of
+:mod:`cdr`, their bytes are laid out once and each publish writes only the stamps and
+numbers in place. Building a
 201-point message of Python objects and serializing it took ~15 ms of the one executor
 thread of ``sim`` (several 2 ms control periods at 500 Hz, issue 17.4); writing the
-bytes takes well under a millisecond.
+bytes takes well under a millisecond. The plant's driven path (up to 2000 poses, ~11 ms
+to serialize whole) is serialized a pose at a time as the poses come
+(:class:`RollingPathEncoder`).
 
 Plain Python (``struct``) on :class:`cdr.CdrWriter`'s layout rules. Tested bit for bit
 against rclpy's ``serialize_message`` of ``conversions.reference_to_trajectory`` and of
-the node's ``reference_path`` (test/test_cdr_reference.py).
+Path messages built of Python objects (test/test_cdr_reference.py).
 """
 
 from __future__ import annotations
 
+from collections import deque
 import math
 import struct
 from typing import Sequence
@@ -137,3 +141,66 @@ class PathEncoder:
             stamp(buffer, at_stamp, *divmod(int(t_ns), _NS_PER_S))
             pose(buffer, at_pose, x, y, 0.0, 0.0, 0.0, sin(0.5 * yaw), cos(0.5 * yaw))
         return bytes(buffer)
+
+
+class RollingPathEncoder:
+    """nav_msgs/Path of the newest ``max_poses`` poses added, as CDR (the driven path).
+
+    Each pose (stamped, in ``frame_id``, at (x, y, 0) turned by yaw about z) is
+    serialized once, when it is added; a publish joins the kept poses' bytes behind the
+    header. Every PoseStamped ends 8-aligned (its pose doubles), so all but the first
+    start 8-aligned and keep their bytes as they move up; the first is written again
+    when the header leaves it 4 bytes off (a frame id of 4k + 1..4 characters, not 'odom').
+    """
+
+    def __init__(self, frame_id: str, max_poses: int):
+        w = CdrWriter()
+        self._stamp_at = w.header(frame_id)
+        self._count_at = w.pack('I', 0)
+        self._header, self._header_padding = w.buffer, tuple(w.padding)
+        self._phase = (len(w.buffer) - 4) % 8  # of the first pose's start
+        name = frame_id.encode()
+        self._frame = struct.pack('<I', len(name) + 1) + name + b'\x00'  # after the stamp
+        # Pose doubles 8-aligned: the padding after the frame id, by the start's phase.
+        self._pad = {phase: -(phase + 8 + len(self._frame)) % 8 for phase in (0, 4)}
+        self._blocks = deque(maxlen=int(max_poses))
+        self._first = deque(maxlen=int(max_poses))  # the poses, for the first one's bytes
+
+    def __len__(self) -> int:
+        """Return the number of poses kept."""
+        return len(self._blocks)
+
+    def _block(self, phase, stamp_ns, x, y, yaw) -> bytes:
+        return b''.join((_STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)), self._frame,
+                         bytes(self._pad[phase]),
+                         _POSE.pack(x, y, 0.0, 0.0, 0.0, math.sin(0.5 * yaw),
+                                    math.cos(0.5 * yaw))))
+
+    def add(self, stamp_ns: int, x: float, y: float, yaw: float):
+        """Keep a pose (x, y, yaw) stamped ``stamp_ns`` (ns); the oldest goes beyond max."""
+        self._blocks.append(self._block(0, stamp_ns, x, y, yaw))
+        if self._phase:
+            self._first.append((stamp_ns, x, y, yaw))
+
+    @property
+    def padding(self) -> tuple:
+        """Absolute offsets of the alignment bytes of the message :meth:`encode` returns."""
+        offsets = list(self._header_padding)
+        at = len(self._header)
+        for k, block in enumerate(self._blocks):
+            phase = self._phase if k == 0 else 0
+            start = at + 8 + len(self._frame)
+            offsets.extend(range(start, start + self._pad[phase]))
+            at = start + self._pad[phase] + _POSE.size
+        return tuple(offsets)
+
+    def encode(self, stamp_ns: int) -> bytes:
+        """Return the path of the kept poses stamped ``stamp_ns`` (ns)."""
+        header = self._header
+        _STAMP.pack_into(header, self._stamp_at, *divmod(int(stamp_ns), _NS_PER_S))
+        struct.pack_into('<I', header, self._count_at, len(self._blocks))
+        if not self._blocks or not self._phase:
+            return b''.join((header, *self._blocks))
+        blocks = iter(self._blocks)
+        next(blocks)
+        return b''.join((header, self._block(self._phase, *self._first[0]), *blocks))
