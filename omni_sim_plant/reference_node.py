@@ -38,12 +38,14 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from omni_msgs_config import contract, decoding
+from omni_msgs_config import contract, decoding, trajectory
 from omni_msgs_config.node_settings import diagnostics_period_spec, executor_spec
+from omni_msgs_config.numerics import wrap_angle
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import cdr_reference, conversions, qos
@@ -142,21 +144,67 @@ class ReferenceNode(Node):
         self.reference = make_reference(config.reference)
         self.publish_chunk()
 
+    def chunk_start(self, now_ns: int | None = None) -> int:
+        """Return the grid time at or before now (ns), one step back: the chunk's start."""
+        now = self.get_clock().now().nanoseconds if now_ns is None else now_ns
+        return max(self.origin_ns, (now // self.step_ns - 1) * self.step_ns)
+
+    def chunk(self, now_ns: int | None = None) -> TrajectoryReference:
+        """Return the chunk in force at now as a TrajectoryReference (what chunk_cdr writes)."""
+        return TrajectoryReference.from_reference(self.reference, self.chunk_start(now_ns),
+                                                  self.step_ns, self.count,
+                                                  contract.ODOM_FRAME, self.origin_ns)
+
+    def chunk_cdr(self, now_ns: int | None = None) -> bytes:
+        """Return :meth:`chunk` serialized as conversions.reference_to_trajectory has it.
+
+        Pre-serialized (cdr_reference) and, for a plausible reference, without building
+        the TrajectoryReference: its per-value checks, the message's objects and rclpy's
+        serialization held the one executor thread of ``sim`` for ~20 ms (issue 17.4).
+        The same samples and the same yaw unwrapping (trajectory._unwrap_yaw's
+        expression), so the same bytes; a reference the trajectory would find defective
+        takes the TrajectoryReference path, as before.
+        """
+        start = self.chunk_start(now_ns)
+        times = [i * self.step_ns for i in range(self.count)]
+        sample, origin = self.reference.sample, self.origin_ns
+        samples = [sample((start + t - origin) * 1e-9) for t in times]
+        shape = (self.count, contract.ODOM_FRAME, decoding.BASE_JOINT, True)
+        encoder = self._chunk_encoder
+        if encoder is None or encoder.shape != shape:
+            encoder = self._chunk_encoder = cdr_reference.TrajectoryEncoder(*shape)
+        try:
+            values = np.array([(*s.position, *s.velocity, *s.acceleration) for s in samples],
+                              dtype=float)
+        except (TypeError, ValueError):  # not triples: the trajectory says what is wrong
+            values = None
+        if values is None or values.shape != (self.count, 9) \
+                or not np.isfinite(values).all() \
+                or np.abs(values[:, 0:2]).max() > trajectory.MAX_POSITION_M \
+                or np.abs(values[:, 3:6]).max() > trajectory.MAX_SPEED \
+                or np.abs(values[:, 6:9]).max() > trajectory.MAX_ACCELERATION \
+                or times[-1] > trajectory.MAX_SEGMENT_S * 1e9:
+            return self._chunk_cdr_of(self.chunk(now_ns))
+        rows = values.tolist()
+        positions = [tuple(rows[0][0:3])]
+        previous = positions[0][2]
+        for row in rows[1:]:
+            previous = previous + wrap_angle(row[2] - previous)
+            positions.append((row[0], row[1], previous))
+        return encoder.encode_points(start, times, positions, [row[3:6] for row in rows],
+                                     [row[6:9] for row in rows])
+
+    def _chunk_cdr_of(self, chunk: TrajectoryReference) -> bytes:
+        encoder = self._chunk_encoder
+        if encoder is None or not encoder.fits(chunk):
+            encoder = self._chunk_encoder = cdr_reference.TrajectoryEncoder(
+                len(chunk.time_from_start_ns), chunk.frame_id, decoding.BASE_JOINT,
+                bool(chunk.accelerations))
+        return encoder.encode(chunk)
+
     def publish_chunk(self):
         """Publish points from the grid time at or before now (one step back) on."""
-        now = self.get_clock().now().nanoseconds
-        start = max(self.origin_ns, (now // self.step_ns - 1) * self.step_ns)
-        trajectory = TrajectoryReference.from_reference(self.reference, start, self.step_ns,
-                                                        self.count, contract.ODOM_FRAME,
-                                                        self.origin_ns)
-        # Pre-serialized (cdr_reference): building and serializing the 201-point message
-        # held the one executor thread of ``sim`` for ~15 ms (issue 17.4).
-        encoder = self._chunk_encoder
-        if encoder is None or not encoder.fits(trajectory):
-            encoder = self._chunk_encoder = cdr_reference.TrajectoryEncoder(
-                len(trajectory.time_from_start_ns), trajectory.frame_id, decoding.BASE_JOINT,
-                bool(trajectory.accelerations))
-        self.pub.publish(encoder.encode(trajectory))
+        self.pub.publish(self.chunk_cdr())
         self.published += 1
 
     def publish_diagnostics(self):

@@ -214,3 +214,52 @@ def test_the_plant_publishes_the_bytes_of_its_driven_path(context):
         assert len(deserialize_message(ours, Path).poses) == 5
     finally:
         node.destroy_node()
+
+
+class _Defective:
+    """A reference whose samples the trajectory finds defective (NaN, or too fast)."""
+
+    def __init__(self, core, bad):
+        self.core, self.bad = core, bad
+
+    def sample(self, t):
+        s = self.core.sample(t)
+        return s._replace(velocity=(self.bad, *s.velocity[1:])) if t > 0.5 else s
+
+
+class _Wrapped:
+    """A reference whose yaw jumps at +-pi (math.remainder): the trajectory unwraps it."""
+
+    def __init__(self, core):
+        self.core = core
+
+    def sample(self, t):
+        s = self.core.sample(t)
+        return s._replace(position=(*s.position[:2], math.remainder(4.0 * t, 2 * math.pi)))
+
+
+@pytest.mark.parametrize('kind', ['circle', 'figure_eight', 'constant'])
+def test_the_reference_node_chunk_bytes_are_those_of_its_trajectory(context, kind):
+    # chunk_cdr's fast path (no TrajectoryReference) against serialize_message of the
+    # message conversions.reference_to_trajectory builds of the node's TrajectoryReference,
+    # with a yaw that jumps at +-pi (unwrapped the trajectory's way); a defective reference
+    # too (NaN, a speed beyond the plausibility limit: no unwrapping) takes the
+    # trajectory's path, the same bytes.
+    from rclpy.parameter import Parameter
+
+    from omni_sim_plant.reference_node import ReferenceNode
+    node = ReferenceNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('reference.type', value=kind)])
+    try:
+        core = node.reference
+        for reference in (core, _Wrapped(core), _Defective(_Wrapped(core), math.nan),
+                          _Defective(_Wrapped(core), 1e3), core):
+            node.reference = reference
+            for now_ns in (0, 1_234_567_891, 77_777_777_777, 1_000_000_000_003):
+                ours = node.chunk_cdr(now_ns)
+                expected = serialize_message(conversions.reference_to_trajectory(
+                    node.chunk(now_ns)))
+                assert_same_bytes(ours, node._chunk_encoder, expected)
+                assert len(ours) == len(expected)
+    finally:
+        node.destroy_node()

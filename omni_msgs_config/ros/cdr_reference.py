@@ -90,15 +90,28 @@ class TrajectoryEncoder:
         if not self.fits(reference):
             raise ValueError(f'a trajectory of {len(reference.time_from_start_ns)} points in '
                              f'{reference.frame_id!r} for an encoder of shape {self.shape}')
+        return self.encode_points(reference.start_ns if stamp_ns is None else stamp_ns,
+                                  reference.time_from_start_ns, reference.positions,
+                                  reference.velocities, reference.accelerations)
+
+    def encode_points(self, stamp_ns: int, times_ns, positions, velocities,
+                      accelerations=()) -> bytes:
+        """Return the message of these points (one each, as the encoder's shape has them).
+
+        ``positions``, ``velocities`` and ``accelerations``: (x, y, yaw) triples, one per
+        point, or no accelerations for an encoder without them.
+        """
+        if not len(times_ns) == len(positions) == len(velocities) == len(self._points) \
+                or bool(accelerations) != self.shape[3] \
+                or (accelerations and len(accelerations) != len(self._points)):
+            raise ValueError(f'{len(times_ns)} points for an encoder of shape {self.shape}')
         buffer = self.buffer
-        start = reference.start_ns if stamp_ns is None else stamp_ns
-        _STAMP.pack_into(buffer, self._stamp_at, *divmod(int(start), _NS_PER_S))
-        accelerations = reference.accelerations or (None,) * len(self._points)
+        _STAMP.pack_into(buffer, self._stamp_at, *divmod(int(stamp_ns), _NS_PER_S))
+        accelerations = accelerations or (None,) * len(self._points)
         sin, cos, pose, twist, stamp = math.sin, math.cos, _POSE.pack_into, \
             _TWIST.pack_into, _STAMP.pack_into
         for (at_tf, at_vel, at_acc, at_t), t_ns, pos, vel, acc in zip(
-                self._points, reference.time_from_start_ns, reference.positions,
-                reference.velocities, accelerations):
+                self._points, times_ns, positions, velocities, accelerations):
             # The expressions of conversions.reference_to_trajectory (yaw_to_quaternion,
             # _twist), so that both give the same doubles.
             yaw = pos[2]
