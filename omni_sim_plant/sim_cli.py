@@ -49,19 +49,15 @@ then one line on stderr and exit 1 (``node_main.spin_then_stop``). An empty or p
 from __future__ import annotations
 
 import dataclasses
-import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 import yaml
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.ros.node_main import (apply_node_realtime, freeze_start_up,
-                                            parameter_help, params_files_problem,
-                                            spin_then_stop, StartupRefused)
+from omni_msgs_config.ros.node_main import (apply_node_realtime, parameter_help,
+                                            params_files_problem, run_until_signal)
 from omni_msgs_config.ros.parameters import CONFIG_FILE
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_sim_plant.in_process import InProcessNodes, NODES
@@ -235,38 +231,15 @@ def main(args=None) -> int:
     except (SimArgumentError, ConfigError) as error:
         print(f'{PROG}: error: {error}', file=sys.stderr)
         return 2
-    rclpy.init(args=rest, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    handled = (signal.SIGINT, signal.SIGTERM)
-    for s in handled:
-        signal.signal(s, lambda signum, _frame: stop.append(signum))
-    sim = None
-    try:
-        try:
-            sim = Sim(routed)
-        except (ConfigError, StartupRefused) as error:
-            print(f'{PROG}: error: {error}', file=sys.stderr)
-            return 2
+
+    def start(sim):
         # One process, one executor thread: the controller's real-time settings are the
         # process's (as node_main.run_node applies them for each executable).
         apply_node_realtime(sim.controller)
-        # The executables' loop (node_main.run_node): start-up's objects frozen, every
-        # event of up to 50 ms in one executor call. Whatever ends the spin (a signal, or
-        # an exception a callback lets escape), the controller's stop path runs: its zero
-        # torque command goes out.
-        freeze_start_up()
-        return spin_then_stop(PROG, sim.spin_slice, lambda: bool(stop),
-                              lambda: sim.stop() if rclpy.ok() else None)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if sim is not None:
-            sim.close()
-        if rclpy.ok():
-            rclpy.shutdown(uninstall_handlers=False)
-        # As node_main.run_node: a repeated signal during the exit must not kill us.
-        for s in handled:
-            signal.signal(s, signal.SIG_IGN)
+        return sim.spin_slice, lambda: sim.stop() if rclpy.ok() else None
+
+    # The executables' loop (node_main.run_node).
+    return run_until_signal(PROG, rest, lambda: Sim(routed), start, lambda sim: sim.close())
 
 
 if __name__ == '__main__':

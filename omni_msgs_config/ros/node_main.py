@@ -234,6 +234,30 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         print(f'{name}: error: unknown argument(s) {" ".join(unknown)}: parameters go after '
               f'--ros-args as -p NAME:=VALUE (see {name} --help)', file=sys.stderr)
         return 2
+
+    def start(node):
+        if node.has_parameter('realtime_priority'):
+            apply_node_realtime(node)
+        kind = node.get_parameter('executor').value if node.has_parameter('executor') \
+            else 'single'
+        executor = EXECUTORS[kind]()
+        executor.add_node(node)
+        return lambda: spin_slice(executor), lambda: _stop(node, executor)
+
+    return run_until_signal(name, args, node_factory, start, lambda node: node.destroy_node())
+
+
+def run_until_signal(name: str, args, make, start, close) -> int:
+    """Init rclpy, ``make()`` the nodes and spin them until SIGINT/SIGTERM; the process's loop.
+
+    The loop of every executable (``run_node``) and of the one-process ``sim``. rclpy's
+    own signal handlers are off (they would shut the context down before a last message
+    could go out); a flag set by ours ends the loop. ``make()`` builds the object (a
+    ``ConfigError`` or ``StartupRefused`` is one stderr line and exit 2); ``start(obj)``
+    readies it and returns ``(spin_once, stop)`` for ``spin_then_stop``; ``close(obj)``
+    runs on the way out. Meant to end the process: once down, SIGINT and SIGTERM stay
+    ignored until exit.
+    """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
 
@@ -243,27 +267,24 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
     handled = (signal.SIGINT, signal.SIGTERM)
     for s in handled:
         signal.signal(s, request_stop)
-    node = None
+    made = None
     try:
         try:
-            node = node_factory()
+            made = make()
         except (ConfigError, StartupRefused) as error:
             print(f'{name}: error: {error}', file=sys.stderr)
             return 2
-        if node.has_parameter('realtime_priority'):
-            apply_node_realtime(node)
-        kind = node.get_parameter('executor').value if node.has_parameter('executor') \
-            else 'single'
-        executor = EXECUTORS[kind]()
-        executor.add_node(node)
+        spin_once, stop_made = start(made)
+        # Start-up's objects frozen, every event of up to 50 ms in one executor call.
+        # Whatever ends the spin (a signal, or an exception a callback lets escape), the
+        # stop path runs: the controller's zero torque command goes out.
         freeze_start_up()
-        return spin_then_stop(name, lambda: spin_slice(executor), lambda: bool(stop),
-                              lambda: _stop(node, executor))
+        return spin_then_stop(name, spin_once, lambda: bool(stop), stop_made)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
-        if node is not None:
-            node.destroy_node()
+        if made is not None:
+            close(made)
         if rclpy.ok():
             # Keep the handlers: rclpy would put back those it found at init.
             rclpy.shutdown(uninstall_handlers=False)
