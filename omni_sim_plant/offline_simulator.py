@@ -117,8 +117,12 @@ class SimulationResult:
         return float(np.mean(np.any(np.abs(self.torques) >= self.torque_limit, axis=1)))
 
 
-def _run_length(config: Config, duration, control_rate):
-    """Period (s), number of periods and RK4 sub-steps per period of a run."""
+def run_periods(config: Config, duration, control_rate) -> tuple:
+    """Control rate (Hz) and number of periods of a run (``config``'s unless overridden).
+
+    ValueError (one line) for a duration or rate that is not finite and > 0, or a run of
+    fewer than 2 periods. Shared with ``timed_run``.
+    """
     sim = config.simulation
     duration = sim.duration if duration is None else float(duration)
     rate = sim.control_rate if control_rate is None else float(control_rate)
@@ -126,12 +130,18 @@ def _run_length(config: Config, duration, control_rate):
         raise ValueError(f'duration must be a finite number > 0 s, got {duration}')
     if not (math.isfinite(rate) and rate > 0.0):
         raise ValueError(f'control rate must be a finite number > 0 Hz, got {rate}')
-    period = 1.0 / rate
     steps = int(round(duration * rate))
     if steps < 2:
         raise ValueError(f'a run needs at least 2 control periods, got duration {duration} s '
                          f'at {rate} Hz')
-    return rate, period, steps, substeps_for(period, sim.integration_substep)
+    return rate, steps
+
+
+def _run_length(config: Config, duration, control_rate):
+    """Period (s), number of periods and RK4 sub-steps per period of a run."""
+    rate, steps = run_periods(config, duration, control_rate)
+    period = 1.0 / rate
+    return rate, period, steps, substeps_for(period, config.simulation.integration_substep)
 
 
 def simulate(config: Config, law: ControlLaw | None = None, *, duration: float | None = None,

@@ -67,7 +67,8 @@ from omni_relay_controller.tracking import TrackingController, TRIGGER_TIMER
 
 from .defects import ActuatorLag, DefectSettings, friction_function, Sensor
 from .dynamics import integrate_zoh, PlantModel, substeps_for, zoh_stepper
-from .offline_simulator import initial_state, MAX_RECORDED_PERIODS, SimulationResult
+from .offline_simulator import (initial_state, MAX_RECORDED_PERIODS, run_periods,
+                                SimulationResult)
 from .timing_defects import schedule, TimingDefects, TimingSchedule
 
 #: Far beyond any run: the closed-form reference has no horizon.
@@ -152,17 +153,7 @@ class TimedResult:
 
 
 def _ticks(config: Config, duration, control_rate) -> tuple:
-    sim = config.simulation
-    duration = sim.duration if duration is None else float(duration)
-    rate = sim.control_rate if control_rate is None else float(control_rate)
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f'duration must be a finite number > 0 s, got {duration}')
-    if not (math.isfinite(rate) and rate > 0.0):
-        raise ValueError(f'control rate must be a finite number > 0 Hz, got {rate}')
-    steps = int(round(duration * rate))
-    if steps < 2:
-        raise ValueError(f'a run needs at least 2 control periods, got duration {duration} s '
-                         f'at {rate} Hz')
+    rate, steps = run_periods(config, duration, control_rate)
     if steps > MAX_RECORDED_PERIODS:
         raise ValueError(f'a timed run records every sample: at most {MAX_RECORDED_PERIODS} '
                          f'periods, got {steps}')
