@@ -67,16 +67,8 @@ def run_one(law: str, condition: str, rate: float, duration: float, window: floa
     recorder = common.start_process([common.venv_script('record'), '-o', str(bag),
                                      '--duration', str(duration), '--overwrite'])
     time.sleep(2.0)  # the recorder subscribes before the robot moves
-    procs = [common.start_node(common.REFERENCE),
-             common.start_node(common.CONTROLLER, controller),
-             common.start_node(common.PLANT, plant)]
-    try:
-        recorder.wait(timeout=duration + 60.0)
-    finally:
-        codes = common.stop_nodes(procs)
-        common.stop_process(recorder)
-    logs = [common.node_log(p) for p in procs]
-    common.remove_logs(procs)
+    codes, logs = common.run_nodes_while_recording(recorder, controller, plant,
+                                                   timeout=duration + 60.0)
     analysis = subprocess.run([common.venv_script('analyze_bag'), str(bag), '--json', '-',
                                '--window', str(window)], capture_output=True, text=True,
                               timeout=300)

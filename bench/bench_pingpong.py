@@ -70,25 +70,7 @@ def echo_main(executor_kind='single') -> int:
     from rclpy.node import Node
 
     rclpy.init()
-    return _spin_until_interrupted(_make_echo_node(Node, None), executor_kind)
-
-
-def _spin_until_interrupted(node, executor_kind: str) -> int:
-    """Child process: spin ``node`` until SIGINT/SIGTERM, then shut down; exit status 0."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    executor = common.make_executor(executor_kind)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return common.spin_until_interrupted(_make_echo_node(Node, None), executor_kind)
 
 
 def timer_main(rate: float, realtime_priority: int = 0) -> int:
@@ -97,21 +79,11 @@ def timer_main(rate: float, realtime_priority: int = 0) -> int:
     ``realtime_priority`` > 0: SCHED_FIFO for the spinning thread, as the nodes apply it
     (omni_msgs_config.ros.realtime); a refusal is printed on stderr and the timer runs on.
     """
-    if 'ROS_DOMAIN_ID' not in os.environ:
-        common.claim_ros_domain()
-    import rclpy
-    from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
     from omni_msgs_config import contract
-    from omni_msgs_config.ros import qos
-    from omni_msgs_config.ros.realtime import apply_realtime
 
-    for line in apply_realtime(realtime_priority):
-        print(f'bench_timer: warning: {line}', file=sys.stderr, flush=True)
-    rclpy.init()
-    node = Node('bench_timer')
-    pub = node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC, qos.CONTROL_QOS)
+    node, pub = common.torque_publisher_node('bench_timer', realtime_priority)
     msg = JointState()
     msg.name = list(contract.DEFAULT_WHEEL_NAMES)
     msg.effort = [0.0, 0.0, 0.0]
@@ -121,7 +93,7 @@ def timer_main(rate: float, realtime_priority: int = 0) -> int:
         pub.publish(msg)
 
     node.create_timer(1.0 / rate, tick)
-    return _spin_until_interrupted(node, 'single')
+    return common.spin_until_interrupted(node, 'single')
 
 
 def run_pingpong(round_trips=2000, warmup=200, mode='processes', timeout=30.0,

@@ -71,23 +71,13 @@ TARGET_MISSED_RATIO = 1.5
 
 def floor_main(rate: float, realtime_priority: int) -> int:
     """Child process: the idiomatic floor node (Odometry in, one JointState per tick)."""
-    if 'ROS_DOMAIN_ID' not in os.environ:
-        common.claim_ros_domain()
-    import rclpy
     from nav_msgs.msg import Odometry
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
     from omni_msgs_config import contract
     from omni_msgs_config.ros import qos
-    from omni_msgs_config.ros.realtime import apply_realtime
 
-    for line in apply_realtime(realtime_priority):
-        print(f'bench_floor: warning: {line}', file=sys.stderr, flush=True)
-    rclpy.init()
-    node = Node('bench_floor')
-    pub = node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC, qos.CONTROL_QOS)
+    node, pub = common.torque_publisher_node('bench_floor', realtime_priority)
     newest = []
 
     def on_odometry(msg):
@@ -103,17 +93,7 @@ def floor_main(rate: float, realtime_priority: int) -> int:
 
     node.create_subscription(Odometry, contract.ODOM_TOPIC, on_odometry, qos.CONTROL_QOS)
     node.create_timer(1.0 / rate, tick)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return common.spin_until_interrupted(node, 'single')
 
 
 def run_floor(cfg, duration, warmup) -> dict:

@@ -95,16 +95,8 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
                                      '-o', str(bag), '--duration', str(duration), '--overwrite',
                                      '--controller-wait', '20'], env=env)
     time.sleep(0.5)
-    procs = [common.start_node(common.REFERENCE),
-             common.start_node(common.CONTROLLER, controller_parameters(law, rate)),
-             common.start_node(common.PLANT, plant)]
-    try:
-        recorder.wait(timeout=duration + 60.0)
-    finally:
-        codes = common.stop_nodes(procs)
-        common.stop_process(recorder)
-    logs = [common.node_log(p) for p in procs]
-    common.remove_logs(procs)
+    codes, logs = common.run_nodes_while_recording(
+        recorder, controller_parameters(law, rate), plant, timeout=duration + 60.0)
     analysis = subprocess.run(
         [sys.executable, '-m', 'omni_relay_controller.bags.analyze', str(bag), '--json', '-',
          '--window', str(window), '--timing-config', str(timing_path)],

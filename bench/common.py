@@ -125,6 +125,49 @@ def make_executor(kind='single', context=None):
     return SingleThreadedExecutor(context=context)
 
 
+def torque_publisher_node(name: str, realtime_priority: int = 0):
+    """Child process: init rclpy; return a node ``name`` and its wheel-torque publisher.
+
+    Claims a ROS domain unless ROS_DOMAIN_ID is set. ``realtime_priority`` > 0: SCHED_FIFO
+    for this thread, as the nodes apply it (omni_msgs_config.ros.realtime); a refusal is
+    printed on stderr and the child runs on. The benches' floor nodes start here.
+    """
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        claim_ros_domain()
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from omni_msgs_config import contract
+    from omni_msgs_config.ros import qos
+    from omni_msgs_config.ros.realtime import apply_realtime
+
+    for line in apply_realtime(realtime_priority):
+        print(f'{name}: warning: {line}', file=sys.stderr, flush=True)
+    rclpy.init()
+    node = Node(name)
+    return node, node.create_publisher(JointState, contract.WHEEL_TORQUES_TOPIC,
+                                       qos.CONTROL_QOS)
+
+
+def spin_until_interrupted(node, executor_kind: str = 'single') -> int:
+    """Child process: spin ``node`` until SIGINT/SIGTERM, then shut down; exit status 0."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    executor = make_executor(executor_kind)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 # --------------------------------------------------------------------------- the nodes
 
 def ros_value(value) -> str:
@@ -192,6 +235,25 @@ def remove_logs(procs):
 CONTROLLER = 'omni_relay_controller.controller_node'
 PLANT = 'omni_sim_plant.plant_node'
 REFERENCE = 'omni_sim_plant.reference_node'
+
+
+def run_nodes_while_recording(recorder, controller_parameters, plant_parameters, timeout):
+    """Start reference, controller and plant; wait for ``recorder`` to end (``timeout`` s).
+
+    Then stop the nodes and the recorder (also on an error); return the nodes' exit codes
+    and logs (reference, controller, plant), their log files removed.
+    """
+    procs = [start_node(REFERENCE),
+             start_node(CONTROLLER, controller_parameters),
+             start_node(PLANT, plant_parameters)]
+    try:
+        recorder.wait(timeout=timeout)
+    finally:
+        codes = stop_nodes(procs)
+        stop_process(recorder)
+    logs = [node_log(p) for p in procs]
+    remove_logs(procs)
+    return codes, logs
 
 
 class Monitor:
