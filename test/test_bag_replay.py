@@ -200,20 +200,16 @@ def _stamp_of(topic, data):
     return stamp_to_ns(msg.clock if topic == '/clock' else msg.header.stamp)
 
 
-def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path, here_bag):
-    """An odometry gap while /clock runs on, and the controller's final zero torques.
+def _with_odometry_gap(source, out, custom_data=None):
+    """Copy of bag ``source`` at ``out`` without the odometry of 100..119 ms and its answers.
 
-    Expected from controller_node.py: in odometry mode its timer publishes zero torques
-    once when the held sample is older than odom_timeout (10 ms) on the sim clock,
-    stamped with that sample (tracking.command: reason odometry_timeout), and
-    publish_zero at shutdown sends zeros stamped with the newest sample. Here the samples
-    of 100..119 ms (and their answers) are cut out: at /clock 110 ms the 99 ms sample is
-    11 ms old, so one zero command stamped 99 ms follows that /clock.
+    The controller's answer to that gap is written in: one zero command stamped with the
+    99 ms sample after the /clock of 110 ms (the sample is then 11 ms > odom_timeout old),
+    and the shutdown zero stamped with the last sample. ``custom_data`` entries are added
+    to the source's. Returns the opened copy.
     """
     gap = range(100_000_000, 120_000_000)
-    source = open_bag(here_bag)
-    out = tmp_path / 'gap'
-    writer = BagWriter(out, custom_data=source.custom_data)
+    writer = BagWriter(out, custom_data={**source.custom_data, **(custom_data or {})})
     for topic in source.topics.values():
         writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
     last = None
@@ -226,7 +222,20 @@ def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path, here_bag):
         last = stamp
     writer.write('/wheel_torques', last + 1, _zero_joint_state(1_999_000_000))
     writer.close()
-    bag = open_bag(out)
+    return open_bag(out)
+
+
+def test_stale_odometry_zero_and_shutdown_zero_are_replayed(tmp_path, here_bag):
+    """An odometry gap while /clock runs on, and the controller's final zero torques.
+
+    Expected from controller_node.py: in odometry mode its timer publishes zero torques
+    once when the held sample is older than odom_timeout (10 ms) on the sim clock,
+    stamped with that sample (tracking.command: reason odometry_timeout), and
+    publish_zero at shutdown sends zeros stamped with the newest sample. Here the samples
+    of 100..119 ms (and their answers) are cut out: at /clock 110 ms the 99 ms sample is
+    11 ms old, so one zero command stamped 99 ms follows that /clock.
+    """
+    bag = _with_odometry_gap(open_bag(here_bag), tmp_path / 'gap')
     check = deterministic_replay(bag, config_of(bag))
     assert check.stale_commands == 1 and check.shutdown_zero == 1, check.summary()
     # 2000 samples minus the 20 cut out, plus the stale zero.
@@ -440,28 +449,13 @@ def test_the_replay_uses_the_grace_the_bag_records(tmp_path, here_bag):
     zero is unmatched. Without the settings the same bag replays as before.
     """
     from omni_relay_controller.bags.provenance import CUSTOM_PREFIX
-    gap = range(100_000_000, 120_000_000)
     source = open_bag(here_bag)
     settings = ('{"control_rate": 1000.0, "max_clock_skew": 0.05, "odom_grace_periods": 25, '
                 '"odom_timeout": 0.5, "trigger": "odometry"}')
     bags = {}
     for name, extra in (('old', {}), ('graced', {CUSTOM_PREFIX + 'controller_settings':
                                                  settings})):
-        out = tmp_path / name
-        writer = BagWriter(out, custom_data={**source.custom_data, **extra})
-        for topic in source.topics.values():
-            writer.add_topic(topic.name, topic.msgtype, topic.offered_qos)
-        last = None
-        for topic, stamp, data in source.messages():
-            if topic in ('/odom', '/wheel_torques') and _stamp_of(topic, data) in gap:
-                continue
-            writer.write(topic, stamp, data)
-            if topic == '/clock' and _stamp_of(topic, data) == 110_000_000:
-                writer.write('/wheel_torques', stamp + 1, _zero_joint_state(99_000_000))
-            last = stamp
-        writer.write('/wheel_torques', last + 1, _zero_joint_state(1_999_000_000))
-        writer.close()
-        bags[name] = open_bag(out)
+        bags[name] = _with_odometry_gap(source, tmp_path / name, extra)
     old = deterministic_replay(bags['old'], config_of(bags['old']))
     assert old.stale_commands == 1 and old.ok, old.summary()
     graced = deterministic_replay(bags['graced'], config_of(bags['graced']))
