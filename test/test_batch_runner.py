@@ -26,12 +26,11 @@
 """
 
 import importlib.util
-import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 
+from interrupt_helpers import interrupt_robustness
 import numpy as np
 import pytest
 
@@ -148,24 +147,8 @@ def test_after_a_ros_node_two_local_workers_give_the_same_bits(context):
 def test_ctrl_c_is_one_line_and_exit_130_with_workers_from_a_fork_server():
     # As test_robustness's Ctrl-C test, in a process that has imported rclpy first: its
     # workers come from a fork server (test above), which must hold SIGINT as fork does.
-    start = ('import rclpy, runpy, signal, sys; signal.signal(signal.SIGINT, '
-             'signal.default_int_handler); sys.argv[0] = "robustness"; '
-             'runpy.run_module("omni_sim_plant.robustness", run_name="__main__")')
-    proc = subprocess.Popen(
-        [sys.executable, '-c', start, '--rates', '1000', '--duration', '1000',
-         '--uncertainty', '1', '--initial', '1', '--jobs', '2'],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        cwd=ROOT)
-    try:
-        first = proc.stderr.readline()
-        assert first.startswith('robustness: 2 maps (2 laws x 1 rates)'), first
-        os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 130
+    returncode, out, err = interrupt_robustness('2', preamble='rclpy, ')
+    assert returncode == 130
     assert err == 'robustness: interrupted\n' and out == ''
 
 

@@ -21,12 +21,8 @@ dI0 = 0.1 kg*m^2, mu1 = 3.5 s, mu2 = 2 s, v = 1.05; circle (26): xi2max = r omeg
 """
 
 import math
-import os
-from pathlib import Path
-import signal
-import subprocess
-import sys
 
+from interrupt_helpers import interrupt_robustness
 import numpy as np
 import pytest
 
@@ -104,36 +100,9 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
 
 @pytest.mark.parametrize('jobs', ['1', '2'])
 def test_ctrl_c_is_one_line_and_exit_130(jobs):
-    # Issue 15, item 14: a KeyboardInterrupt traceback. SIGINT goes to the process group
-    # (what Ctrl-C in a terminal does, the pool's workers included) once the run has said
-    # it started: the wait is on its output, never on a time. 1000 s of simulated time
-    # per run keeps it running far longer than the signal takes to arrive.
-    # A shell starts a foreground program with SIGINT at its default. An ignored SIGINT is
-    # inherited through exec (and Python then installs no KeyboardInterrupt), so the child
-    # puts Python's handler back first, whatever this test process's disposition is.
-    start = ('import runpy, signal, sys; signal.signal(signal.SIGINT, '
-             'signal.default_int_handler); sys.argv[0] = "robustness"; '
-             'runpy.run_module("omni_sim_plant.robustness", run_name="__main__")')
-    proc = subprocess.Popen(
-        [sys.executable, '-c', start, '--rates', '1000', '--duration', '1000',
-         '--uncertainty', '1', '--initial', '1', '--jobs', jobs],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        cwd=Path(__file__).resolve().parent.parent)
-    try:
-        first = proc.stderr.readline()
-        assert first.startswith('robustness: 2 maps (2 laws x 1 rates)'), first
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            out, err = proc.communicate(timeout=120)
-        except subprocess.TimeoutExpired:
-            status = Path(f'/proc/{proc.pid}/status').read_text()
-            pytest.fail('no exit 120 s after SIGINT; ' + ' '.join(
-                line for line in status.splitlines() if line.startswith(('Sig', 'Shd'))))
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 130
+    # Issue 15, item 14: a KeyboardInterrupt traceback.
+    returncode, out, err = interrupt_robustness(jobs)
+    assert returncode == 130
     assert err == 'robustness: interrupted\n' and out == ''
 
 
