@@ -240,15 +240,28 @@ def run_mujoco(config_mapping: dict, law: str, rate: float, options: dict, progr
                        (lambda k, done=done: progress(done + k)))
         wall += run.wall_time_s
         values = run_values(run, rate, window, options['duration'])
-        row = {'law': law, 'engine': 'mujoco', 'rate_hz': rate, 'reference': reference,
-               'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
-               'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
-        for name in METRICS:
-            value = values[name]
-            row[name] = None if value is None or not math.isfinite(value) else float(value)
+        row = cell_row(law, 'mujoco', rate, reference, condition, (fm, fi), (dm0, di0),
+                       values)
         row['rms_slip_speed'] = run.traction['rms_slip_speed']
         cells.append(row)
     return cells, wall
+
+
+def cell_row(law: str, engine: str, rate: float, reference: str, condition: str, factors,
+             bounds, values) -> dict:
+    """One cell's row: its coordinates and the ``METRICS`` of ``values`` (None: not finite).
+
+    ``factors`` (fm, fi) scale the uncertainty ``bounds`` (dm0 kg, dI0 kg m^2) to the
+    cell's delta_mass and delta_inertia.
+    """
+    (fm, fi), (dm0, di0) = factors, bounds
+    row = {'law': law, 'engine': engine, 'rate_hz': rate, 'reference': reference,
+           'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
+           'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
+    for name in METRICS:
+        value = values[name]
+        row[name] = None if value is None or not math.isfinite(value) else float(value)
+    return row
 
 
 def run_values(run, rate: float, window: float, duration: float) -> dict:
@@ -285,12 +298,8 @@ def run_timed(config: Config, law: str, rate: float, options: dict, conditions):
                                duration=options['duration'], control_rate=rate)
         wall += timed.result.wall_time_s
         values = run_values(timed.result, rate, options['window'], options['duration'])
-        row = {'law': law, 'engine': 'model2', 'rate_hz': rate, 'reference': reference,
-               'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
-               'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
-        for name in METRICS:
-            value = values[name]
-            row[name] = None if value is None or not math.isfinite(value) else float(value)
+        row = cell_row(law, 'model2', rate, reference, condition, (fm, fi), (dm0, di0),
+                       values)
         row['zero_commands'] = int(sum(timed.zero_reasons.values()))
         cells.append(row)
     return cells, wall
@@ -335,13 +344,8 @@ def run_batch(config_mapping: dict, law: str, rate: float, options: dict, progre
         'max_heading_error': batch.max_heading_error, **batch.details}
     cells = []
     for i, (r, condition, (fm, fi)) in enumerate(runs):
-        row = {'law': law, 'engine': 'model2', 'rate_hz': rate, 'reference': references[r],
-               'condition': condition, 'dm_factor': fm, 'dI_factor': fi,
-               'delta_mass': fm * dm0, 'delta_inertia': fi * di0}
-        for name in METRICS:
-            value = float(values[name][i])
-            row[name] = value if math.isfinite(value) else None
-        cells.append(row)
+        cells.append(cell_row(law, 'model2', rate, references[r], condition, (fm, fi),
+                              (dm0, di0), {name: float(values[name][i]) for name in METRICS}))
     return cells + timed_cells, batch.wall_time_s + timed_wall
 
 
