@@ -52,14 +52,12 @@ import dataclasses
 import sys
 
 import rclpy
-from rclpy.utilities import remove_ros_args
 import yaml
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.ros.node_main import (apply_node_realtime, parameter_help,
-                                            params_files_problem, run_until_signal)
+from omni_msgs_config.ros.node_main import (apply_node_realtime, own_arguments,
+                                            parameter_help, run_until_signal)
 from omni_msgs_config.ros.parameters import CONFIG_FILE
-from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_sim_plant.in_process import InProcessNodes, NODES
 from omni_sim_plant.mujoco_engine import import_mujoco, MujocoMissing
 from omni_sim_plant.plant_node import PlantNode
@@ -203,16 +201,10 @@ def main(args=None) -> int:
     args = list(sys.argv if args is None else args)
     try:
         rest, rules = split_parameter_args(args)
-        own_args = remove_ros_args(rest)[1:]
     except SimArgumentError as error:
         print(f'{PROG}: error: {error}', file=sys.stderr)
         return 2
-    except RCLError as error:
-        text = str(error).split(', at /')[0]
-        print(f'{PROG}: error: {text} (a config of the offline tools goes in '
-              f'-p config_file:=FILE)', file=sys.stderr)
-        return 2
-    problem = params_files_problem(rest)
+    own_args, problem = own_arguments(rest)
     if problem:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
         return 2

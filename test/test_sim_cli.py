@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 
 from omni_msgs_config import contract
 from omni_msgs_config.ros import qos
+from omni_msgs_config.ros.node_main import params_files_problem
 from omni_sim_plant import sim_cli as sim
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -238,7 +239,8 @@ def test_a_params_file_that_is_not_one_is_a_one_line_error(tmp_path, content):
 
 
 def test_the_sim_params_file_is_not_refused():
-    assert sim.params_files_problem(
+    # sim's main refuses a parameter file with node_main's check (own_arguments).
+    assert params_files_problem(
         ['sim', '--ros-args', '--params-file', str(ROOT / 'config' / 'sim.params.yaml')]) is None
 
 

@@ -153,6 +153,21 @@ def params_files_problem(args) -> str | None:
     return None
 
 
+def own_arguments(args) -> tuple:
+    """Split a ``main``'s ``args``: (its own arguments after the program name, a problem).
+
+    The problem (None: none) is the line a ``main`` refuses the ROS arguments with, exit
+    status 2: what rcl cannot parse (e.g. ``--params-file`` with a file that is not a ROS
+    parameter file), or a parameter file it would apply silently (``params_files_problem``).
+    """
+    try:
+        own_args = remove_ros_args(args)[1:]
+    except RCLError as error:
+        text = str(error).split(', at /')[0]
+        return [], f'{text} (a config of the offline tools goes in -p config_file:=FILE)'
+    return own_args, params_files_problem(args)
+
+
 def freeze_start_up():
     """Freeze what start-up built: the garbage collector's full passes skip it from now on.
 
@@ -214,15 +229,7 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
     node is down, SIGINT and SIGTERM stay ignored until exit.
     """
     args = list(sys.argv if args is None else args)
-    try:
-        own_args = remove_ros_args(args)[1:]
-    except RCLError as error:
-        # e.g. --params-file with a file that is not a ROS parameter file.
-        text = str(error).split(', at /')[0]
-        print(f'{name}: error: {text} (a config of the offline tools goes in '
-              f'-p config_file:=FILE)', file=sys.stderr)
-        return 2
-    problem = params_files_problem(args)
+    own_args, problem = own_arguments(args)
     if problem:
         print(f'{name}: error: {problem}', file=sys.stderr)
         return 2
