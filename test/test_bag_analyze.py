@@ -276,6 +276,33 @@ def test_values_no_recording_holds_are_refused_with_one_line(tmp_path, short_bag
     assert 'Traceback' not in result.stderr and result.stdout == ''
 
 
+@pytest.mark.parametrize('zero', [True, False], ids=['after_zero', 'after_torque'])
+def test_a_torque_stamp_goes_back_only_after_a_zero_command(tmp_path, short_bag, zero):
+    # The controller stamps a zero command that answers no sample with its clock, and the
+    # next command with its sample's earlier stamp: message 50 stamped 10 ms later than
+    # recorded makes message 51's stamp go back. After zeros that is a recording; after a
+    # torque it is damage.
+    def edit(topic, i, stamp, data):
+        if topic != '/wheel_torques' or i != 50:
+            return data
+        msg = deserialize(data, 'sensor_msgs/msg/JointState')
+        later = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec + 10**7
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(later, 10**9)
+        if zero:
+            msg.effort = np.zeros(len(msg.effort))
+        elif not any(msg.effort):
+            msg.effort = np.array([1.0, 0.0, 0.0])
+        return serialize(msg, 'sensor_msgs/msg/JointState')
+    out = copy_bag(short_bag, tmp_path / 'edited', edit=edit, crcs=False)
+    result = run_cli('analyze', out)
+    assert 'Traceback' not in result.stderr
+    if zero:
+        assert 'before the previous one' not in result.stderr, result.stderr
+        assert result.returncode == 0, result.stderr
+    else:
+        assert result.returncode == 1 and 'before the previous one' in result.stderr
+
+
 def test_a_sqlite3_blob_with_a_broken_string_length_is_one_line(tmp_path, short_bag):
     import sqlite3
     import struct

@@ -38,7 +38,10 @@ PROBES = {
     'probe_exit_text': 'import sys\nprint("partial", end="")\nsys.exit("probe: bad thing")\n',
     'probe_signal': 'import os, signal, sys\nprint("before", flush=True)\n'
                     'print("err", file=sys.stderr)\nos.kill(os.getpid(), signal.SIGTERM)\n',
-    'probe_ctrl_c': 'import os, signal\nos.kill(os.getpid(), signal.SIGINT)\n',
+    # Python's own SIGINT handler first: a process started from a shell's background job
+    # inherits SIGINT ignored, and Python then installs none (the kill would do nothing).
+    'probe_ctrl_c': 'import os, signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)'
+                    '\nos.kill(os.getpid(), signal.SIGINT)\n',
     'probe_at_exit': 'import atexit, sys, threading, time\n'
                      'atexit.register(print, "atexit", sys.argv[1:], __name__)\n'
                      'def late():\n    time.sleep(0.2)\n    print("thread", flush=True)\n'

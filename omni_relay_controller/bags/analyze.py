@@ -99,7 +99,9 @@ class Plausibility:
     Non-finite numbers, wheel torques beyond ``torque_limit`` (the controller saturates
     at it), a header stamp before the previous one of the same topic (publishers stamp
     in order; re-sends repeat a stamp). In a bag without CRCs such values are the visible
-    part of damage.
+    part of damage. One exception: a wheel-torque stamp may go back after a zero command,
+    which the controller stamps with its own clock when it answers no odometry sample (the
+    first command answering a sample carries that sample's earlier stamp).
     """
 
     def __init__(self, bag: Bag, torque_limit: float):
@@ -111,10 +113,10 @@ class Plausibility:
         raise BagError(f'{self.bag.path}: {topic} logged at {log_ns} ns: {what}, which no '
                        'recording holds; the bag is damaged (no analysis)')
 
-    def stamp(self, topic: str, log_ns: int, stamp_ns: int) -> None:
-        """Check that ``stamp_ns`` does not go back on ``topic``."""
+    def stamp(self, topic: str, log_ns: int, stamp_ns: int, may_go_back: bool = False) -> None:
+        """Check that ``stamp_ns`` does not go back on ``topic`` (unless ``may_go_back``)."""
         previous = self.last_stamp.get(topic)
-        if previous is not None and stamp_ns < previous:
+        if previous is not None and stamp_ns < previous and not may_go_back:
             self.refuse(topic, log_ns, f'stamp {stamp_ns} ns before the previous one '
                         f'({previous} ns)')
         self.last_stamp[topic] = stamp_ns
@@ -172,6 +174,7 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
     samples, torques = [], {}
     rejected_reference = rejected_odometry = 0
     plausible = Plausibility(bag, config.wheels.torque_limit)
+    previous_was_zero = False
     topics = [t for t in (odom, ref, tau_topic, clock) if t is not None]
     for topic, log_ns, data in bag.messages(topics):
         msg = deserialize(data, bag.topics[topic].msgtype,
@@ -199,7 +202,10 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
             samples.append((sample, core.reference.sample(sample.stamp_ns)))
         else:
             stamp_ns = decoding.stamp_to_ns(msg.header.stamp)
-            plausible.stamp(topic, log_ns, stamp_ns)
+            # A zero command that answers no sample carries the controller's clock; the
+            # first command after it answers the first sample, stamped a little earlier.
+            plausible.stamp(topic, log_ns, stamp_ns, may_go_back=previous_was_zero)
+            previous_was_zero = not any(msg.effort)
             plausible.finite(topic, log_ns, 'torque', [float(v) for v in msg.effort])
             try:
                 torques[stamp_ns] = decoding.joint_state_to_torques(msg, wheel_names)
