@@ -164,9 +164,13 @@ def play(bag: Bag, *, topics=None, remaps=None, rate: float = 1.0, loop: bool = 
     try:
         node = rclpy.create_node('omni_bag_player')
         player = Player(node, bag, topics, remaps, qos_depth, clock_hz)
+        # Every topic it plays, /clock included: a /clock listener that matched after the
+        # first tick would miss the start of the bag's time.
+        waited = [*player.publishers.values(),
+                  *([player.clock_publisher] if player.clock_publisher is not None else [])]
         end = time.monotonic() + wait_subscribers_s
         while time.monotonic() < end and not stop['signal'] and not all(
-                p.get_subscription_count() for p in player.publishers.values()):
+                p.get_subscription_count() for p in waited):
             time.sleep(0.02)
         start_ns = bag.start_ns + int(start_offset_s * 1e9)
         while not stop['signal']:

@@ -61,7 +61,7 @@ def build_parser() -> Parser:
                         metavar='HZ', help='publish bag time on /clock (default 100 Hz)')
     parser.add_argument('--qos-depth', type=int, default=1000)
     parser.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
-                        help='wait up to S seconds for a subscriber on every topic')
+                        help='wait up to S seconds for a subscriber on every topic (/clock too)')
     parser.add_argument('--stats-json', help='write timing errors (p50, p99) to this file')
     parser.add_argument('--salvage', action='store_true',
                         help='a damaged bag (a chunk failing its CRC, a closed bag that '
