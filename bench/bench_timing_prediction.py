@@ -26,8 +26,13 @@ loop's error within a factor of 2 for every law". For each law (``--laws``) this
    age at each command, command intervals, missed periods, zeros by cause; the offline
    timing config);
 3. runs ``timed_run.simulate_timed`` with that timing and the controller's recorded
-   stale-odometry settings (the same config, duration, rate, window), and
-   ``offline_simulator.simulate`` with ideal timing;
+   stale-odometry settings (the same config, rate, window), and again with ideal
+   timing, both from the recorded start (``bags.recorded_start``: the state and the
+   reference's time of the sample the first engaged command answers, and the time from
+   it to the end of the bag). A real loop engages seconds after its reference node
+   started, from where the plant coasted to: started at the configured initial error at
+   t = 0 instead, a law whose error is still in its transient after ``--duration`` s
+   (super-twisting) is predicted from another transient;
 4. prints law | real rms mm / mrad | offline with timing | offline ideal timing | ratio
    real / offline-with-timing (position, heading), and writes everything to ``--json``.
 
@@ -53,10 +58,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import common  # noqa: E402
 
+from omni_msgs_config.numerics import wrap_angle  # noqa: E402
 from omni_msgs_config.params import Config, LawSettings  # noqa: E402
+from omni_msgs_config.references import make_reference  # noqa: E402
 from omni_msgs_config.timing import load_timing  # noqa: E402
 from omni_relay_controller.bags import deterministic_replay  # noqa: E402
 from omni_relay_controller.bags.reader import open_bag  # noqa: E402
+from omni_relay_controller.bags.recorded_start import read_start  # noqa: E402
 from omni_sim_plant.offline_simulator import simulate  # noqa: E402
 from omni_sim_plant.timed_run import simulate_timed  # noqa: E402
 
@@ -110,7 +118,9 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
     # (timed_run.controller_options).
     controller = deterministic_replay.recorded_freshness(run) \
         if 'controller_settings' in run else None
+    start = read_start(open_bag(bag))
     return {'metrics': metrics, 'timing_config': str(timing_path), 'controller': controller,
+            'start': start.as_dict(),
             'controller_settings_recorded': 'controller_settings' in run,
             'exit_codes': codes, 'load_average_before': list(load_before),
             'load_average_after': list(os.getloadavg()), 'bag': str(bag)}
@@ -121,15 +131,29 @@ def _rms(metrics) -> tuple:
 
 
 def offline(law: str, rate: float, duration: float, window: float, timing_path,
-            controller) -> dict:
-    """Run offline with the measured timing, and with ideal timing."""
+            controller, start: dict | None = None) -> dict:
+    """Run offline with the measured timing, and with ideal timing, from ``start``.
+
+    ``start``: the real run's (``RecordedStart.as_dict``); None or without the
+    reference's origin: the offline simulator's start (initial error at t = 0, for
+    ``duration`` s).
+    """
     config = run_config(law, rate)
     timing = load_timing(timing_path)
+    begin = {}
+    if start is not None and start.get('reference_time_s') is not None:
+        begin = {'state0': tuple(start['state']),
+                 'reference_time_s': start['reference_time_s']}
+        duration = start['duration_s']
     started = time.perf_counter()
     timed = simulate_timed(config, timing, duration=duration, control_rate=rate,
-                           controller=controller)
+                           controller=controller, **begin)
     timed_wall = time.perf_counter() - started
-    ideal = simulate(config, duration=duration, control_rate=rate)
+    ideal = simulate_timed(config, duration=duration, control_rate=rate,
+                           controller=controller, **begin) if begin else \
+        simulate(config, duration=duration, control_rate=rate)
+    # For comparison: the offline simulator's own start (initial error at t = 0).
+    from_zero = simulate(config, duration=duration, control_rate=rate).metrics(window)
     m_timed, m_ideal = timed.metrics(window), ideal.metrics(window)
     return {'timed': {'rms_position_error': m_timed.rms_position_error,
                       'rms_heading_error': m_timed.rms_heading_error,
@@ -137,6 +161,9 @@ def offline(law: str, rate: float, duration: float, window: float, timing_path,
                       'wall_s': timed_wall},
             'ideal': {'rms_position_error': m_ideal.rms_position_error,
                       'rms_heading_error': m_ideal.rms_heading_error},
+            'ideal_from_t0': {'rms_position_error': from_zero.rms_position_error,
+                              'rms_heading_error': from_zero.rms_heading_error},
+            'start': 'recorded' if begin else 'initial error at t = 0 (no recorded origin)',
             'timing': timing.to_mapping()}
 
 
@@ -179,6 +206,26 @@ def timing_line(row) -> str:
             f"cause {t['zeros_by_cause']}")
 
 
+def start_line(row) -> str:
+    """One line: where the real run's transient started (the offline runs start there)."""
+    start = row['real']['start']
+    t_e = start['reference_time_s']
+    if t_e is None:
+        return f"{row['law']}: reference origin not recorded; offline from t = 0"
+    config = run_config(row['law'], row['rate_hz'])
+    pose = make_reference(config.reference).sample(t_e).position
+    error = [s - r for s, r in zip(start['state'][:3], pose)]
+    error[2] = wrap_angle(error[2])
+    ideal0 = (row.get('offline') or {}).get('ideal_from_t0')
+    tail = '' if not ideal0 else (
+        f"; offline ideal from t = 0 with the configured initial error: "
+        f"{ideal0['rms_position_error'] * 1e3:.2f} mm / "
+        f"{ideal0['rms_heading_error'] * 1e3:.2f} mrad")
+    return (f"{row['law']}: engaged at reference time {t_e:.3f} s, error (m, m, rad) "
+            f"{error[0]:.3f}, {error[1]:.3f}, {error[2]:.3f}; {start['duration_s']:.2f} s "
+            f"to the end{tail}")
+
+
 def main(argv=None) -> int:
     """Run every law; print the prediction table."""
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -207,13 +254,15 @@ def main(argv=None) -> int:
                 row['real'] = real
                 try:
                     row['offline'] = offline(law, args.rate, args.duration, args.window,
-                                             real['timing_config'], real['controller'])
+                                             real['timing_config'], real['controller'],
+                                             real['start'])
                 except ValueError as error:  # a measured timing the model refuses
                     row['error'] = f'offline run: {error}'
             rows.append(row)
             print(table([row]).splitlines()[-1], flush=True)
             if 'real' in row:
                 print('  ' + timing_line(row), flush=True)
+                print('  ' + start_line(row), flush=True)
     print(table(rows))
     print(f'(total {time.monotonic() - started:.0f} s)')
     if args.json:

@@ -37,7 +37,11 @@ supported (ValueError).
 The reference the controller holds is the config's closed-form reference (3), sampled at
 each sample's capture time in s (:class:`ClosedFormTrajectory`); the controller node
 holds the reference node's Hermite interpolation of the same reference, equal at its
-grid points and within O(h^4) between them.
+grid points and within O(h^4) between them. A recorded run's start (``state0`` and
+``reference_time_s``, :mod:`omni_relay_controller.bags.recorded_start`) replaces the
+offline simulator's (the configured initial error at the reference's t = 0): a real
+loop engages seconds after its reference node started, from the state the plant coasted
+to, and a law still in its transient at the end of the run is judged on that transient.
 
 Recorded, one row per captured sample (delivered or not), as ``SimulationResult``: the
 true state and errors (4) at c_j, the command in force just after c_j (torques, applied
@@ -113,6 +117,29 @@ class ClosedFormTrajectory:
         return self.reference.sample(local * 1e-9 if t is None else t)
 
 
+class ShiftedReference:
+    """A reference (3) whose t = 0 is ``reference_time_s`` of ``reference``.
+
+    ``sample(t)`` is ``reference.sample(t + reference_time_s)``: the run's clock starts
+    when the controller engaged, the reference had run for ``reference_time_s`` by then
+    (the real loop's reference node starts first; ``bags.recorded_start``).
+    """
+
+    def __init__(self, reference: Reference, reference_time_s: float):
+        if not math.isfinite(reference_time_s):
+            raise ValueError(f'reference_time_s must be finite, got {reference_time_s}')
+        self.reference = reference
+        self.reference_time_s = float(reference_time_s)
+
+    def sample(self, t: float):
+        """Return the reference sample at the run's time ``t`` (s)."""
+        return self.reference.sample(t + self.reference_time_s)
+
+    def bounds(self):
+        """Return the derivative bounds of the reference: a time shift keeps them."""
+        return self.reference.bounds()
+
+
 def controller_options(overrides: dict | None = None,
                        control_rate_hz: float | None = None) -> dict:
     """Keyword arguments of ``TrackingController`` as the controller node builds it.
@@ -164,13 +191,16 @@ def simulate_timed(config: Config, timing: TimingDefects | None = None, *,
                    law: ControlLaw | None = None, duration: float | None = None,
                    control_rate: float | None = None, controller: dict | None = None,
                    timing_schedule: TimingSchedule | None = None,
-                   state0=None) -> TimedResult:
+                   state0=None, reference_time_s: float = 0.0) -> TimedResult:
     """Run the closed loop of ``config`` with the real timing of ``timing`` (module doc).
 
     ``timing`` defaults to none (the ideal loop's timing); ``timing_schedule`` replaces
     the seeded schedule (a test's hand-made one, of the run's ticks). ``controller``:
     TrackingController keyword overrides (:func:`controller_options`). ``law`` defaults
-    to the config's ``law.name`` (``laws.make_law``).
+    to the config's ``law.name`` (``laws.make_law``). ``reference_time_s``: the
+    reference's time at the run's t = 0 (:class:`ShiftedReference`), so that with
+    ``state0`` the run starts where a recorded one engaged
+    (``bags.recorded_start``); 0 is the offline simulator's start.
     """
     if config.plant.engine != 'model2':
         raise ValueError(f'a timed run steps model (2) only, not plant.engine = '
@@ -190,6 +220,8 @@ def simulate_timed(config: Config, timing: TimingDefects | None = None, *,
     wheels = WheelMapping.from_config(config)
     law = law or make_law(config)
     reference = make_reference(config.reference)
+    if reference_time_s != 0.0:
+        reference = ShiftedReference(reference, reference_time_s)
     state = state0 if state0 is not None else initial_state(
         reference, sim.initial_error, sim.initial_velocity_error)
     state = tuple(float(s) for s in state)

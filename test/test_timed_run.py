@@ -205,3 +205,30 @@ def test_simulate_runs_a_timing_config(tmp_path, capsys):
     assert stopped.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'below one control period' in err[0]
+
+
+@pytest.mark.parametrize('law', ('computed_torque_pd', 'boundary_layer'))
+def test_a_run_from_a_recorded_engagement_continues_the_run_it_was_taken_from(law):
+    # A real loop engages at reference time t_e from the state the plant coasted to
+    # (bags.recorded_start). Started from period k of an ideal run (its state, reference
+    # time k T), a law without state gives the rest of that run: the same reference
+    # and errors to rounding (the times are k T + j T instead of (k + j) T).
+    config = _config(law)
+    whole = simulate(config, duration=1.0, control_rate=RATE)
+    k = 200
+    rest = simulate_timed(config, duration=0.6, control_rate=RATE,
+                          state0=tuple(whole.state[k]), reference_time_s=k * T).result
+    assert rest.t.size == 300
+    assert rest.t[0] == 0.0
+    assert rest.reference == pytest.approx(whole.reference[k:], abs=1e-12)
+    assert rest.errors == pytest.approx(whole.errors[k:], abs=1e-9)
+    assert rest.state[-1] == pytest.approx(whole.state[-1], abs=1e-9)
+    # From t = 0 instead (the offline simulator's start) it is another run altogether.
+    assert not np.allclose(simulate_timed(config, duration=0.6, control_rate=RATE,
+                                          state0=tuple(whole.state[k])).result.errors,
+                           whole.errors[k:], atol=1e-3)
+
+
+def test_a_non_finite_reference_time_is_refused():
+    with pytest.raises(ValueError, match='reference_time_s must be finite'):
+        simulate_timed(_config(), duration=0.1, control_rate=RATE, reference_time_s=math.nan)

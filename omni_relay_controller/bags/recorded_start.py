@@ -1,0 +1,152 @@
+# Copyright 2026 omni_relay_controller maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Where a recorded run's transient starts: the controller's first engaged command.
+
+In real time the three nodes start when their processes are ready: the reference's
+t = 0 is the reference node's start (its ``origin_s`` in /diagnostics), the plant starts
+at its initial state (the reference pose at t = 0 plus ``simulation.initial_error``) and
+coasts under zero torque, and the controller engages only when it holds a reference and
+odometry, one to several seconds later on a busy machine. So the real loop's transient
+starts from the state of the sample its first engaged command answers, at reference time
+t_e = that sample's stamp - the reference's origin, not from the configured initial error
+at t = 0 as ``simulate`` starts. A law whose error is still in its transient at the end
+of the run (super-twisting's tail on the sliding surface, x' = -(v/mu) x (13), about
+3 s per e-fold) then ends a run of the same length at a different error.
+
+:func:`engaged_start` (pure) finds that start in a run's odometry and commands;
+:func:`read_start` reads them from a bag. The offline run that reproduces the recording
+starts there (``timed_run.simulate_timed(state0=start.state,
+reference_time_s=start.reference_time_s, duration=start.duration_s)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from decimal import Decimal, InvalidOperation
+
+from omni_msgs_config import decoding
+from omni_relay_controller.bags.bag import Bag, resolve_topic
+from omni_relay_controller.bags.errors import BagError
+from omni_relay_controller.bags.typestore import deserialize
+
+#: The reference node's /diagnostics key of its reference's t = 0 (s on its clock).
+ORIGIN_KEY = 'origin_s'
+
+
+@dataclass(frozen=True)
+class RecordedStart:
+    """The first engaged command of a run (integer ns stamps; see the module doc).
+
+    ``engage_stamp_ns``: the stamp of the odometry sample it answers; ``state``: that
+    sample (xi, eta, psi, xi', eta', psi'; measured, so with the plant's noise if any);
+    ``origin_ns``: the reference's t = 0 (None: not recorded); ``end_stamp_ns``: the
+    last odometry stamp of the run.
+    """
+
+    engage_stamp_ns: int
+    state: tuple
+    origin_ns: int | None
+    end_stamp_ns: int
+
+    @property
+    def reference_time_s(self) -> float | None:
+        """The reference's time at the engaged sample (s), None without its origin."""
+        if self.origin_ns is None:
+            return None
+        return (self.engage_stamp_ns - self.origin_ns) / 1e9
+
+    @property
+    def duration_s(self) -> float:
+        """From the engaged sample to the last odometry sample (s)."""
+        return (self.end_stamp_ns - self.engage_stamp_ns) / 1e9
+
+    def as_dict(self) -> dict:
+        """Plain values for a JSON report."""
+        return {'engage_stamp_ns': self.engage_stamp_ns, 'state': list(self.state),
+                'origin_ns': self.origin_ns, 'reference_time_s': self.reference_time_s,
+                'duration_s': self.duration_s}
+
+
+def origin_ns_of(text: str) -> int:
+    """Return the decimal seconds ``text`` (the reference node's ``origin_s``) in whole ns.
+
+    Exact (decimal arithmetic): '1797527638.320' is 1797527638320000000 ns, which a
+    float of the epoch seconds (256 ns apart there) need not give.
+    """
+    try:
+        value = Decimal(text.strip()) * 1_000_000_000
+    except InvalidOperation:
+        raise ValueError(f'{ORIGIN_KEY} {text!r} is not a number of seconds') from None
+    if not value.is_finite():
+        raise ValueError(f'{ORIGIN_KEY} {text!r} is not a number of seconds')
+    return int(value.to_integral_value())
+
+
+def engaged_start(odometry, commands, origin_ns: int | None = None) -> RecordedStart:
+    """Return the start of the run: the first engaged command's sample (module doc).
+
+    ``odometry``: (stamp ns, state) of each sample in order; ``commands``: (stamp ns,
+    zero) of each torque command in order (a command is stamped with the sample it
+    answers; a zero command is not engaged). ValueError without an engaged command or
+    when no sample carries its stamp.
+    """
+    states = {}
+    end = None
+    for stamp, state in odometry:
+        states.setdefault(int(stamp), tuple(float(v) for v in state))
+        end = int(stamp) if end is None else max(end, int(stamp))
+    engaged = next((int(stamp) for stamp, zero in commands if not zero), None)
+    if engaged is None:
+        raise ValueError('no engaged (non-zero) command: the controller never engaged')
+    if engaged not in states:
+        raise ValueError(f'no odometry sample stamped {engaged} ns, the stamp of the first '
+                         'engaged command')
+    return RecordedStart(engaged, states[engaged],
+                         None if origin_ns is None else int(origin_ns), end)
+
+
+def read_start(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
+               diagnostics_topic='/diagnostics') -> RecordedStart:
+    """Read :func:`engaged_start` of a bag; the origin from the reference node's report.
+
+    BagError when the bag has no odometry or torques, or no engaged command.
+    """
+    odom = resolve_topic(bag, odom_topic)
+    tau = resolve_topic(bag, torques_topic)
+    diag = resolve_topic(bag, diagnostics_topic) if diagnostics_topic else None
+    if odom is None or tau is None or not bag.topics[tau].count:
+        raise BagError(f'{bag.path}: the start needs {odom_topic} and {torques_topic} '
+                       f'messages (topics: {", ".join(bag.topics) or "none"})')
+    odometry, commands, origin = [], [], None
+    topics = [t for t in (odom, tau, diag) if t is not None]
+    for topic, log_ns, data in bag.messages(topics):
+        where = f'{bag.path}: {topic} logged at {log_ns} ns'
+        if topic == odom:
+            sample = decoding.cdr_odometry_to_sample(data)
+            odometry.append((sample.stamp_ns, sample.state))
+        elif topic == tau:
+            msg = deserialize(data, bag.topics[tau].msgtype, where)
+            commands.append((decoding.stamp_to_ns(msg.header.stamp),
+                             not any(float(v) != 0.0 for v in msg.effort)))
+        elif origin is None:
+            msg = deserialize(data, bag.topics[diag].msgtype, where)
+            for values in decoding.diagnostic_values(msg).values():
+                if ORIGIN_KEY in values:
+                    origin = origin_ns_of(values[ORIGIN_KEY])
+                    break
+    try:
+        return engaged_start(odometry, commands, origin)
+    except ValueError as error:
+        raise BagError(f'{bag.path}: {error}') from None
