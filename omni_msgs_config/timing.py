@@ -21,7 +21,12 @@ offline run reads it (``simulate --timing-config``, ``compare``'s timing conditi
 ``analyze_bag --timing-config`` writes the timing a recorded run measured.
 
 Each lateness or delay is a distribution given by five quantiles (min, p50, p90, p99,
-max) in s (:data:`QUANTILE_LEVELS`); (0, 0, 0, 0, 0) is none.
+max) in s (:data:`QUANTILE_LEVELS`); (0, 0, 0, 0, 0) is none. The length of a burst of
+missed ticks or of a drop-out is geometric of the given mean, or, when its five
+quantiles (in periods or samples) are given, drawn from them: a real loop's bursts have
+a long tail (one 36- or 46-period stall among hundreds of 1-2 period ones on the 2-core
+machine) that a geometric length of mean 2 never draws, and a gap past the controller's
+grace resets a stateful law.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import numpy as np
 import yaml
 
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
@@ -47,6 +53,15 @@ def _quantiles(description: str):
                 's', minimum=0.0, length=5)
 
 
+#: Longest burst a length distribution may hold (periods or samples).
+MAX_BURST = 1e6
+
+
+def _lengths(description: str, unit: str):
+    return spec(_NONE, description + ': quantiles min, p50, p90, p99, max (non-decreasing, '
+                'min >= 1); all 0: geometric of the mean', unit, minimum=0.0, length=5)
+
+
 @dataclass(frozen=True)
 class TimingDefects(ParameterSection):
     """Real timing of the loop (the model: ``omni_sim_plant.timing_defects``); all off."""
@@ -58,6 +73,7 @@ class TimingDefects(ParameterSection):
                                'at a tick', '', minimum=0.0, maximum=0.5)
     missed_burst: float = spec(1.0, 'Mean length of a burst of missed ticks (geometric)',
                                'periods', minimum=1.0, maximum=1000.0)
+    missed_burst_lengths: tuple = _lengths('Length of a burst of missed ticks', 'periods')
     odometry_phase: float = spec(0.0, 'Offset of the plant\'s sampling grid behind the '
                                  'controller\'s (below one period)', 's', minimum=0.0,
                                  maximum=1.0)
@@ -69,6 +85,7 @@ class TimingDefects(ParameterSection):
                                     'starts at a sample', '', minimum=0.0, maximum=0.5)
     dropout_burst: float = spec(1.0, 'Mean length of an odometry drop-out (geometric)',
                                 'samples', minimum=1.0, maximum=1000.0)
+    dropout_burst_lengths: tuple = _lengths('Length of an odometry drop-out', 'samples')
     seed: int = spec(0, 'Seed of the timing draws (independent of simulation.seed)',
                      minimum=0)
 
@@ -80,6 +97,16 @@ class TimingDefects(ParameterSection):
                                   f'{list(values)}')
             if values[-1] > MAX_TIMING_S:
                 raise ConfigError(f'timing.{name}: must be <= {MAX_TIMING_S:g} s, got '
+                                  f'{values[-1]:g}')
+        for name in ('missed_burst_lengths', 'dropout_burst_lengths'):
+            values = getattr(self, name)
+            if not any(values):
+                continue
+            if any(b < a for a, b in zip(values, values[1:])) or values[0] < 1.0:
+                raise ConfigError(f'timing.{name}: quantiles must not decrease and start at '
+                                  f'1 or more (all 0: geometric), got {list(values)}')
+            if values[-1] > MAX_BURST:
+                raise ConfigError(f'timing.{name}: must be <= {MAX_BURST:g}, got '
                                   f'{values[-1]:g}')
 
     @property
@@ -100,6 +127,33 @@ class TimingDefects(ParameterSection):
                 raise ConfigError(f'timing.{name}: must be below one control period '
                                   f'({period:g} s at {rate_hz:g} Hz), got {value:g} s '
                                   '(a longer lateness is a missed period)')
+
+
+# --- burst lengths ----------------------------------------------------------------------
+
+def burst_lengths(quantiles, uniforms) -> np.ndarray:
+    """Whole burst lengths (>= 1) of U[0, 1) draws through five length quantiles.
+
+    The piecewise-linear inverse CDF through (QUANTILE_LEVELS, ``quantiles``), rounded to
+    the nearest whole number, at least 1 (the rule of ``timing_defects.bursts``).
+    """
+    values = np.interp(np.asarray(uniforms, dtype=float), QUANTILE_LEVELS,
+                       np.asarray(quantiles, dtype=float))
+    return np.maximum(1, np.rint(values)).astype(np.int64)
+
+
+def mean_burst_length(quantiles, mean: float) -> float:
+    """Return the model's mean burst length: ``mean`` (geometric) when no quantile is set.
+
+    Else the mean of :func:`burst_lengths` (midpoint rule on 10^5 uniforms; a step
+    function, so within 1e-4 of the integral): a quantile model's mean is not the
+    measured mean (rounding, the linear pieces), and the start probability that gives
+    the measured missed fraction f is f / (mean (1 - f)).
+    """
+    if not any(quantiles):
+        return float(mean)
+    count = 100_000
+    return float(burst_lengths(quantiles, (np.arange(count) + 0.5) / count).mean())
 
 
 # --- files ------------------------------------------------------------------------------

@@ -24,7 +24,9 @@ and then :func:`schedule` is the ideal loop's timing exactly.
 period is a missed tick plus a lateness below T). l_k is drawn from ``tick_jitter``.
 A tick is *missed* (no command; the plant keeps the previous one, zero-order hold) when
 it falls in a burst: at each tick not already in one, a burst starts with probability
-``missed_ticks`` and lasts a geometric number of periods of mean ``missed_burst`` (>= 1).
+``missed_ticks`` and lasts a geometric number of periods of mean ``missed_burst`` (>= 1),
+or, when ``missed_burst_lengths`` holds five quantiles, a length drawn from them (rounded
+to whole periods, at least 1; a real loop's long tail, :func:`bursts`).
 A burst of n missed ticks leaves the last command held over n + 1 periods.
 
 **Odometry samples.** Sample j is due on the plant's own grid j T + phi (``odometry_phase``
@@ -34,7 +36,8 @@ lateness); c_j is its stamp. It reaches the controller at d_j = c_j + a_j, a_j d
 ``odometry_delay`` (transport and executor latency), in order: d_j >= d_{j-1}, since one
 publisher's samples arrive in sequence and one executor takes them in turn. A sample is
 *dropped* (never delivered; the plant still moves) in drop-out bursts: probability
-``odometry_dropouts`` per sample not in one, geometric length of mean ``dropout_burst``.
+``odometry_dropouts`` per sample not in one, geometric length of mean ``dropout_burst``
+(or drawn from ``dropout_burst_lengths``, as for the ticks).
 During a drop-out the held sample's age grows linearly, one period per period.
 
 The parameters are :class:`omni_msgs_config.timing.TimingDefects` (section ``timing``).
@@ -61,8 +64,9 @@ import math
 
 import numpy as np
 
-from omni_msgs_config.timing import (load_timing, QUANTILE_LEVELS, QUANTILE_NAMES,
-                                     timing_from_mapping, timing_yaml, TimingDefects)
+from omni_msgs_config.timing import (burst_lengths, load_timing, QUANTILE_LEVELS,
+                                     QUANTILE_NAMES, timing_from_mapping, timing_yaml,
+                                     TimingDefects)
 
 #: Random stream of each quantity (the second word of the rng's seed).
 STREAMS = {'tick_jitter': 1, 'missed_ticks': 2, 'odometry_jitter': 3, 'odometry_delay': 4,
@@ -75,17 +79,23 @@ def draw_quantiles(quantiles, uniforms) -> np.ndarray:
                      np.asarray(quantiles, dtype=float))
 
 
-def bursts(count: int, probability: float, mean_length: float, rng) -> np.ndarray:
+def bursts(count: int, probability: float, mean_length: float, rng,
+           length_quantiles=None) -> np.ndarray:
     """Return (count,) bools, True inside a burst; per free slot one starts with ``probability``.
 
-    The draws are made whole (``count`` uniforms, then ``count`` lengths) so that they do
-    not depend on where the bursts fall.
+    A burst's length is geometric of mean ``mean_length``, or, when ``length_quantiles``
+    (five, min >= 1) has a non-zero value, drawn from them (:func:`draw_quantiles`) and
+    rounded to a whole number of slots, at least 1. The draws are made whole (``count``
+    uniforms, then ``count`` lengths) so that they do not depend on where the bursts fall.
     """
     hit = np.zeros(count, dtype=bool)
     if probability <= 0.0 or count == 0:
         return hit
     starts = rng.random(count) < probability
-    lengths = rng.geometric(1.0 / float(mean_length), count)
+    if length_quantiles is not None and any(length_quantiles):
+        lengths = burst_lengths(length_quantiles, rng.random(count))
+    else:
+        lengths = rng.geometric(1.0 / float(mean_length), count)
     k = 0
     while k < count:
         if starts[k]:
@@ -161,7 +171,8 @@ def schedule(timing: TimingDefects, rate_hz: float, ticks: int,
 
     due = np.arange(ticks, dtype=np.int64) * period_ns
     tick_ns = due + lateness_ns('tick_jitter', ticks)
-    missed = bursts(ticks, timing.missed_ticks, timing.missed_burst, rng('missed_ticks'))
+    missed = bursts(ticks, timing.missed_ticks, timing.missed_burst, rng('missed_ticks'),
+                    timing.missed_burst_lengths)
     phase_ns = int(round(timing.odometry_phase * 1e9))
     count = max(0, -(-(end_ns - phase_ns) // period_ns))  # grid points j T + phi < end
     offset_ns = phase_ns + lateness_ns('odometry_jitter', count)
@@ -171,7 +182,7 @@ def schedule(timing: TimingDefects, rate_hz: float, ticks: int,
         capture_ns, offset_ns = capture_ns[keep], offset_ns[keep]
         count = int(capture_ns.size)
     dropped = bursts(count, timing.odometry_dropouts, timing.dropout_burst,
-                     rng('odometry_dropouts'))
+                     rng('odometry_dropouts'), timing.dropout_burst_lengths)
     arrival = capture_ns + int(round(float(measurement_delay_s) * 1e9))
     if any(timing.odometry_delay):
         delay = draw_quantiles(timing.odometry_delay, rng('odometry_delay').random(count))

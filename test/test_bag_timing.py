@@ -280,3 +280,30 @@ def test_bunched_receipts_are_noted(tmp_path):
     stats = timing_statistics(read_timing(open_bag(write_bag(tmp_path / 'b', odometry,
                                                              commands))), 500.0)
     assert any('received in bunches' in note for note in stats['notes'])
+
+
+def test_the_timing_config_keeps_the_burst_length_tail_and_the_missed_fraction():
+    """Burst lengths as their quantiles; the start probability keeps the missed fraction.
+
+    By hand: 10 of 100 slots missed (f = 0.1) in bursts whose measured lengths have the
+    quantiles (1, 1, 3, 3, 3); the model's mean length through them is 1.6
+    (test_timing_defects), so p = f / (1.6 (1 - f)) = 0.1 / 1.44. Without quantiles
+    (geometric, of the measured mean 2) p = 0.1 / 1.8, the bursts per free slot.
+    """
+    lengths = (1.0, 1.0, 3.0, 3.0, 3.0)
+    burst = {'slots': 100, 'missed': 10, 'bursts': 5, 'longest_burst': 3,
+             'start_probability': 5 / 90, 'mean_burst': 2.0, 'length_quantiles': lengths}
+    five = dict.fromkeys(('min', 'p50', 'p90', 'p99', 'max'), 0.0)
+    stats = {'control_rate_hz': 500.0, 'tick_lateness_s': five, 'controller': None,
+             'odometry_phase_s': 0.0, 'odometry_jitter_s': five, 'odometry_delay_s': five,
+             '_bursts': {'ticks': burst, 'samples': burst}}
+    config = timing_config(stats)
+    assert config.missed_burst_lengths == lengths
+    assert config.dropout_burst_lengths == lengths
+    assert config.missed_ticks == pytest.approx(0.1 / 1.44, rel=1e-4)
+    assert config.odometry_dropouts == pytest.approx(0.1 / 1.44, rel=1e-4)
+    assert (config.missed_burst, config.dropout_burst) == (2.0, 2.0)
+    geometric = {**burst, 'length_quantiles': (0.0,) * 5}
+    config = timing_config({**stats, '_bursts': {'ticks': geometric, 'samples': geometric}})
+    assert config.missed_ticks == pytest.approx(5 / 90)
+    assert config.odometry_dropouts == pytest.approx(5 / 90)

@@ -162,3 +162,53 @@ def test_yaml_round_trip(tmp_path):
 
 def test_ideal_schedule_helper():
     assert ideal_schedule(1000.0, 3).tick_ns.tolist() == [0, 1_000_000, 2_000_000]
+
+
+def test_burst_lengths_from_quantiles_have_the_long_tail():
+    # A loaded machine's bursts: mostly 1-2 periods, one in a hundred 10-40. By hand,
+    # through the inverse CDF (1, 1, 2, 10, 40) rounded: a length above 25 needs
+    # x >= 25.5, u >= 0.99 + 0.01 * 15.5 / 30, so a share 0.01 * 14.5 / 30 of the bursts.
+    q = (1.0, 1.0, 2.0, 10.0, 40.0)
+    rng = np.random.default_rng(8)
+    count = 400000
+    hit = bursts(count, 0.05, 2.0, rng, q)
+    edges = np.diff(np.concatenate([[0], hit.astype(int), [0]]))
+    lengths = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    starts = np.random.default_rng(8).random(count) < 0.05
+    assert lengths.max() <= 2 * 40  # two bursts may merge, never more than that here
+    share = 0.01 * 14.5 / 30
+    long = (lengths > 25).sum()
+    expected = share * len(lengths)
+    assert abs(long - expected) < 5 * np.sqrt(expected)
+    # The start draws are the same uniforms as without quantiles (the whole-array rule):
+    # every burst starts at a drawn start.
+    assert starts[np.flatnonzero(edges == 1)].all()
+    # A geometric length of the same mean draws none of them.
+    geometric = bursts(count, 0.05, 2.0, np.random.default_rng(8))
+    edges = np.diff(np.concatenate([[0], geometric.astype(int), [0]]))
+    assert ((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)) > 25).sum() == 0
+    # All ones: every burst one slot long (lengths rounded, at least 1).
+    ones = bursts(1000, 0.5, 1.0, np.random.default_rng(9), (1.0,) * 5)
+    assert np.array_equal(ones, np.random.default_rng(9).random(1000) < 0.5)
+
+
+def test_the_mean_of_a_quantile_length_model_by_hand():
+    from omni_msgs_config.timing import mean_burst_length
+    # (1, 1, 3, 3, 3): 1 below u = 0.5; then x = 1 + 5 (u - 0.5) rounds to 1 up to
+    # u = 0.6, to 2 up to 0.8, to 3 after: 0.6 * 1 + 0.2 * 2 + 0.2 * 3 = 1.6.
+    assert mean_burst_length((1.0, 1.0, 3.0, 3.0, 3.0), 99.0) == pytest.approx(1.6, abs=1e-4)
+    assert mean_burst_length((0.0,) * 5, 2.5) == 2.5  # geometric: the mean itself
+
+
+def test_burst_length_quantiles_are_checked():
+    with pytest.raises(ConfigError, match='missed_burst_lengths: quantiles must not decrease'):
+        TimingDefects(missed_burst_lengths=(1.0, 3.0, 2.0, 4.0, 5.0))
+    with pytest.raises(ConfigError, match='dropout_burst_lengths: .*start at 1'):
+        TimingDefects(dropout_burst_lengths=(0.0, 1.0, 2.0, 4.0, 5.0))
+    # In a schedule: a drop-out of exactly 30 samples when every length is 30.
+    plan = schedule(TimingDefects(odometry_dropouts=0.5, dropout_burst_lengths=(30.0,) * 5,
+                                  seed=1), RATE, 200)
+    edges = np.diff(np.concatenate([[0], plan.dropped.astype(int), [0]]))
+    ends = np.flatnonzero(edges == -1)
+    runs = (ends - np.flatnonzero(edges == 1))[ends < plan.dropped.size]  # not cut by the end
+    assert runs.size and (runs % 30 == 0).all()  # merged bursts are whole multiples

@@ -46,9 +46,12 @@ command is zero, and the controller's zero-torque counters from ``/diagnostics``
 
 :func:`timing_config` turns them into the ``timing`` section of an offline run
 (``omni_msgs_config.timing.TimingDefects``): each lateness or delay as its five measured
-quantiles (min, p50, p90, p99, max), the burst start probability as bursts per free slot,
-the mean burst length as missed slots per burst. The offline run draws from those
-quantiles, so it reproduces them (``omni_sim_plant.timing_defects``).
+quantiles (min, p50, p90, p99, max), the mean burst length as missed slots per burst,
+the burst lengths as their five quantiles too (a loaded machine's long tail: a stall past
+the controller's grace resets a stateful law, which a geometric length of the mean never
+draws), and the burst start probability that keeps the measured missed fraction with the
+model's mean length (the bursts per free slot for a geometric length). The offline run
+draws from those quantiles, so it reproduces them (``omni_sim_plant.timing_defects``).
 
 Receipt times are the recorder's, a process beside the controller and the plant: they
 carry the recorder's own transport delay (tenths of a ms on one machine), the same for
@@ -64,7 +67,8 @@ import math
 import numpy as np
 
 from omni_msgs_config import decoding
-from omni_msgs_config.timing import QUANTILE_LEVELS, QUANTILE_NAMES, TimingDefects
+from omni_msgs_config.timing import (mean_burst_length, QUANTILE_LEVELS, QUANTILE_NAMES,
+                                     TimingDefects)
 from omni_relay_controller.bags.bag import Bag, resolve_topic
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.typestore import deserialize
@@ -303,7 +307,16 @@ def _burst_stats(missing: np.ndarray) -> dict:
     return {'slots': int(missing.size), 'missed': int(missing.sum()), 'bursts': int(runs.size),
             'longest_burst': int(runs.max()) if runs.size else 0,
             'start_probability': runs.size / free if free else 0.0,
-            'mean_burst': float(runs.mean()) if runs.size else 1.0}
+            'mean_burst': float(runs.mean()) if runs.size else 1.0,
+            'length_quantiles': quantiles(runs) if runs.size else (0.0,) * 5}
+
+
+def _start_probability(fraction: float, mean_length: float) -> float:
+    """Bursts of mean length m per free slot that miss a fraction f: f / (m (1 - f)).
+
+    f = p m / (1 + p m) for a start probability p per free slot; capped at 0.5.
+    """
+    return min(0.5, fraction / (mean_length * (1.0 - fraction))) if fraction < 1.0 else 0.5
 
 
 def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = None,
@@ -413,7 +426,13 @@ def timing_config(statistics: dict, seed: int = 0) -> TimingDefects:
         values = tuple(max(0.0, float(block[name])) for name in QUANTILE_NAMES)
         return values if cap is None else tuple(min(v, cap) for v in values)
     ticks, samples = statistics['_bursts']['ticks'], statistics['_bursts']['samples']
-    start_probability, mean_burst = ticks['start_probability'], max(1.0, ticks['mean_burst'])
+    mean_burst = max(1.0, ticks['mean_burst'])
+    # The lengths' measured quantiles (the long tail of a loaded machine: a gap past the
+    # controller's grace resets a stateful law), and the missed fraction f kept: the
+    # start probability from f and the model's mean length (with a geometric length of
+    # the measured mean that is the bursts per free slot again).
+    lengths = ticks['length_quantiles']
+    fraction = ticks['missed'] / ticks['slots'] if ticks['slots'] else 0.0
     controller = statistics.get('controller') or {}
     ran = controller.get('ticks')
     missed = sum(v for k, v in controller.items() if k.startswith('missed_periods.')
@@ -423,11 +442,11 @@ def timing_config(statistics: dict, seed: int = 0) -> TimingDefects:
         # periods missed in bursts of mean m starts a burst at a free slot with
         # probability p, f = p m / (1 + p m).
         fraction = missed / (missed + ran)
-        start_probability = fraction / (mean_burst * (1.0 - fraction)) if fraction < 1 else 0.5
     fields = {
         'tick_jitter': five(statistics['tick_lateness_s'], below),
-        'missed_ticks': min(0.5, start_probability),
+        'missed_ticks': _start_probability(fraction, mean_burst_length(lengths, mean_burst)),
         'missed_burst': mean_burst,
+        'missed_burst_lengths': lengths,
         'seed': int(seed),
     }
     if samples is not None:
@@ -435,8 +454,12 @@ def timing_config(statistics: dict, seed: int = 0) -> TimingDefects:
             'odometry_phase': min(max(0.0, statistics['odometry_phase_s']), below),
             'odometry_jitter': five(statistics['odometry_jitter_s'], below),
             'odometry_delay': five(statistics['odometry_delay_s']),
-            'odometry_dropouts': min(0.5, samples['start_probability']),
+            'odometry_dropouts': _start_probability(
+                samples['missed'] / samples['slots'] if samples['slots'] else 0.0,
+                mean_burst_length(samples['length_quantiles'],
+                                  max(1.0, samples['mean_burst']))),
             'dropout_burst': max(1.0, samples['mean_burst']),
+            'dropout_burst_lengths': samples['length_quantiles'],
         })
     return TimingDefects(**fields)
 
