@@ -21,7 +21,7 @@ over loops (median of repeats, microseconds per call): the clock read, decoding 
 odometry, the law step (the tracking core: judge the sample, law, wheel torques,
 saturation), encoding the torques and controller_state (idiomatic rclpy messages and the
 pre-serialized CDR the node uses), publishing each (to one matched subscriber), the
-whole tick of the real node (``ControllerNode._on_timer``, everything but the executor),
+whole tick of the real node (``ControlCycle.on_timer``, everything but the executor),
 and the executor's own overhead per timer callback (an empty callback, rclpy's
 EventsExecutor and SingleThreadedExecutor).
 
@@ -329,15 +329,15 @@ def parts(args) -> dict:
                 next(stamps), 1000, True)))
 
         def whole_tick():  # a fresh sample each tick: the engaged path
-            node._newest_odometry = (serialize_odom(node.now_ns()), node.now_ns())
-            node._on_timer()
+            node.cycle.keep_newest_odometry(serialize_odom(node.now_ns()))
+            node.cycle.on_timer()
         raw = bytearray(odom)
 
         def serialize_odom(stamp_ns):
             sec, nanosec = divmod(stamp_ns, 1_000_000_000)
             raw[4:12] = sec.to_bytes(4, 'little', signed=True) + nanosec.to_bytes(4, 'little')
             return bytes(raw)
-        cases.append(('whole tick: ControllerNode._on_timer (no executor)', whole_tick))
+        cases.append(('whole tick: ControlCycle.on_timer (no executor)', whole_tick))
 
         # The plant's step (plant_node): its odometry out, the wheel torques in.
         odom_pub = listener.create_publisher(Odometry, 'bench_tick_cost_odom', qos.CONTROL_QOS)

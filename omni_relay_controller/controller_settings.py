@@ -131,3 +131,48 @@ def freshness_options(settings: ControllerSettings) -> dict:
     """Return the stale-odometry keyword arguments of ``TrackingController`` for ``settings``."""
     return {'odom_timeout_s': settings.odom_timeout, 'odom_grace_s': odom_grace_s(settings),
             'max_clock_skew_s': settings.max_clock_skew}
+
+
+def resolved_trigger(settings: ControllerSettings, use_sim_time: bool) -> str:
+    """Return what runs the law: ``settings.trigger``, ``auto`` resolved.
+
+    ``auto`` is ``odometry`` under use_sim_time (lockstep with a simulated plant), else
+    ``timer`` (``tracking.TRIGGER_ODOMETRY``, ``TRIGGER_TIMER``).
+    """
+    if settings.trigger != 'auto':
+        return settings.trigger
+    return 'odometry' if use_sim_time else 'timer'
+
+
+def control_timer_period_s(settings: ControllerSettings, trigger: str) -> float:
+    """Period (s) of the control timer: 1/control_rate, or the odometry watchdog's.
+
+    Trigger ``timer``: one control period. Trigger ``odometry``: the timer only watches
+    for stale odometry, twice per grace (capped at odom_timeout), so the late stop comes
+    within 1.5 graces. At least 0.1 ms (control_rate <= 10 kHz) and 0.5 ms
+    (odom_timeout >= 1 ms): never a 0 ns timer that spins a core.
+    """
+    if trigger == 'timer':
+        return 1.0 / settings.control_rate
+    return min(odom_grace_s(settings), settings.odom_timeout) / 2.0
+
+
+def grace_capped_warning(settings: ControllerSettings) -> tuple:
+    """Return (key, text) of the warning that the grace reaches odom_timeout (no late regime).
+
+    The key names the two settings, so a change to either says it again.
+    """
+    return (f'grace_capped.{settings.odom_grace_periods}.{settings.odom_timeout}',
+            f'odom_grace_periods {settings.odom_grace_periods} at '
+            f'{settings.control_rate:g} Hz ({odom_grace_s(settings):g} s) is not '
+            f'shorter than odom_timeout {settings.odom_timeout:g} s: the grace '
+            f'is odom_timeout (zero torques past it, no odometry_late stop)')
+
+
+def changes_config(names) -> bool:
+    """Whether a parameter change names a config section's parameter (``gains.v``).
+
+    Gains or geometry changed: the node builds a new tracking core; a change of its own
+    (sectionless) parameters only retunes the one it has.
+    """
+    return any('.' in name for name in names)

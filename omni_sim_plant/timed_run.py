@@ -18,7 +18,7 @@
 (late and missed control ticks, late, jittered and dropped odometry samples). What the
 controller does is not modelled here: the samples and ticks drive
 :class:`omni_relay_controller.tracking.TrackingController` in timer trigger through the
-calls the controller node makes (controller_node.py ``_on_timer``): at tick k, run at
+calls the controller node makes (control_cycle.py ``ControlCycle.on_timer``): at tick k, run at
 t_k, the newest sample delivered since the previous run tick goes to
 ``on_sample(sample, received_ns=d_j)`` (older ones are superseded, as the node keeps only
 the newest), then ``on_tick(t_k)`` gives the command. So the stale-odometry policy, the

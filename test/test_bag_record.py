@@ -357,7 +357,7 @@ def test_round_trip_of_a_lockstep_run_of_the_real_nodes(tmp_path):
     check = deterministic_replay(bag, config_of(bag))
     assert check.ok and check.compared == len(run.commands), check.summary()
     # Every re-send is in the bag (KEEP_ALL); the controller's KEEP_LAST 10 queue may have
-    # dropped some, and it answered each sample it took once (controller_node._on_odometry).
+    # dropped some, and it answered each sample it took once (ControlCycle.on_odometry).
     duplicates = run.counters['controller_duplicates']
     assert check.duplicate_odometry == retries and duplicates <= retries
     assert len(run.commands) == steps + duplicates

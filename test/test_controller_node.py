@@ -280,7 +280,7 @@ def test_timer_trigger_publishes_the_periodic_report_right_after_a_tick(loop):
     # nobody advances: no tick, so no report, however often the diagnostics timer fires.
     lp = loop(trigger='timer', use_sim_time=True, control_rate=100.0,
               diagnostics_period=0.02)
-    lp.spin_until(lambda: lp.controller._diagnostics_due)
+    lp.spin_until(lambda: lp.controller.status.due)
     for _ in range(10):
         lp.executor.spin_once(timeout_sec=0.01)
     assert lp.diagnostics == [] and lp.torques == []
@@ -901,13 +901,13 @@ def test_references_around_cleanup_never_reach_a_freed_decoder(lifecycle_loop):
             send_reference(lp, circle_trajectory())
         life.set('cleanup')  # with references in flight
         # What rclpy may still deliver after the release: a message it had taken.
-        lp.controller._on_reference(raw)
+        lp.controller.cycle.on_reference(raw)
         for _ in range(5):
             send_reference(lp, circle_trajectory())
         _settle(lp)
     assert lp.controller.internal_errors == 0 and life.state() == 'unconfigured'
     assert life.set('shutdown')
-    lp.controller._on_reference(raw)
+    lp.controller.cycle.on_reference(raw)
     assert lp.controller.internal_errors == 0
 
 

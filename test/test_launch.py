@@ -257,7 +257,7 @@ def test_controller_defaults_and_remaps(context):
     try:
         controller = by_name['controller']
         assert controller.get_namespace() == '/r2'
-        assert {s.topic_name for s in controller._subscriptions_made} == \
+        assert {s.topic_name for s in controller.topics.subscriptions} == \
             {'/robot/odometry', '/r2/plan'}
         assert controller.torque_pub.topic_name == '/robot/wheel_effort'
         assert controller.commands_pub.topic_name == '/effort_controller/commands'
@@ -355,7 +355,7 @@ def test_launched_lockstep_waits_until_the_controller_holds_the_reference(contex
         deadline = time.monotonic() + 30.0
         # Discovery between plant and controller, then a bounded number of rounds.
         while not (plant.odom_pub.get_subscription_count() > 0
-                   and controller.ready_pub.get_subscription_count() > 0):
+                   and controller.status.ready_pub.get_subscription_count() > 0):
             assert time.monotonic() < deadline
             executor.spin_once(timeout_sec=0.02)
         for _ in range(50):

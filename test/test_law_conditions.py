@@ -285,40 +285,6 @@ def test_check_gains_bad_rate_is_one_line_exit_2(capsys):
     assert err.count('\n') == 1 and 'control rate' in err
 
 
-def test_controller_node_asks_the_law_at_its_control_rate(fake):
-    from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
-    settings = ControllerSettings.from_mapping({'control_rate': 250.0, 'strict_theorem': True})
-    reason = ControllerNode._check_theorem(None, Config(), settings)
-    # The refusal names the law and its own condition, with the report's reasons.
-    assert reason == 'strict_theorem: relay: fake bound fails: the fake fails'
-    assert fake.rates == [250.0]
-    lenient = ControllerSettings.from_mapping({'control_rate': 250.0})
-    assert ControllerNode._check_theorem(None, Config(), lenient) is None
-
-
-@pytest.mark.parametrize('name, rate, starts', [
-    # Section 4's sigma read in N fails (8)-(10) (test_relay_failures_...): Theorem 1.
-    ('relay', 1000.0, 'strict_theorem: relay: Theorem 1 fails: v = 1'),
-    # k2 = 15 N*m/s is below k2_min = 15.7288 N*m/s on z3 (test_super_twisting_k2_bound_...).
-    ('super_twisting', 1000.0,
-     'strict_theorem: super_twisting: Moreno-Osorio k2 bound fails: z3: k2 = 15 N*m/s'),
-    # At 400 Hz eps_r = 0.25 rad is below the 0.2988 rad the layer needs (by hand above).
-    ('boundary_layer', 400.0,
-     'strict_theorem: boundary_layer: boundary-layer band fails: eps_r = 0.25 rad'),
-])
-def test_strict_theorem_names_the_laws_own_condition(name, rate, starts):
-    from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
-    config = {'relay': section4('newton'),
-              'super_twisting': Config().replace(law={'name': 'super_twisting',
-                                                      'super_twisting_k2': [1000.0, 15.0]}),
-              'boundary_layer': Config().replace(law={'name': 'boundary_layer'})}[name]
-    settings = ControllerSettings.from_mapping({'control_rate': rate, 'strict_theorem': True})
-    reason = ControllerNode._check_theorem(None, config, settings)
-    assert reason.startswith(starts) and '\n' not in reason
-    lenient = ControllerSettings.from_mapping({'control_rate': rate})
-    assert ControllerNode._check_theorem(None, config, lenient) is None
-
-
 def test_every_law_names_its_condition_in_one_line():
     # Holds: '<law>: <title> holds'; the titles as docs/paper/laws.md lists them.
     titles = {'relay': 'Theorem 1', 'boundary_layer': 'boundary-layer band',

@@ -58,6 +58,8 @@ ROS_SHELL = {
     'omni_msgs_config.ros',
     'omni_relay_controller.controller_node',
     'omni_relay_controller.command_publisher',
+    'omni_relay_controller.controller_topics',
+    'omni_relay_controller.status_publisher',
     'omni_relay_controller.executables',
     'omni_relay_controller.bags.record',
     'omni_relay_controller.bags.dds_playback',

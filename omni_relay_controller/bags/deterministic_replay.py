@@ -16,7 +16,7 @@
 
 The recorded odometry, reference and /clock drive a fresh
 :class:`omni_relay_controller.tracking.TrackingController` through the calls the
-controller node makes (controller_node.py), in bag order, and each command it returns
+controller node makes (control_cycle.py), in bag order, and each command it returns
 is compared with the recorded wheel torques of the same stamp, bit for bit or within
 :data:`CROSS_MACHINE_ULP_BOUND` units of ulp(torque_limit)
 (``omni_relay_controller.reproducibility.ulp_distance``; :func:`comparison_mode`

@@ -1,0 +1,50 @@
+# Copyright 2026 omni_relay_controller maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""OncePerCause: the first warning of each cause is logged, the rest only counted."""
+
+from omni_relay_controller.once_per_cause import OncePerCause
+
+
+class Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, text):
+        self.lines.append(text)
+
+
+def test_each_cause_is_said_once_with_where_the_rest_are():
+    logger = Logger()
+    once = OncePerCause(logger)
+    for _ in range(3):
+        once.warn('odom.future_stamp', 'rejected odometry: future_stamp')
+    once.warn('zero.no_reference', 'zero torques: no_reference')
+    once.warn('odom.future_stamp', 'a different text, the same cause')
+    assert logger.lines == [
+        'rejected odometry: future_stamp (logged once per cause; counted in /diagnostics)',
+        'zero torques: no_reference (logged once per cause; counted in /diagnostics)']
+    assert 'odom.future_stamp' in once and 'horizon' not in once
+    assert set(once) == {'odom.future_stamp', 'zero.no_reference'}
+
+
+def test_a_discarded_cause_is_said_again():
+    logger = Logger()
+    once = OncePerCause(logger)
+    once.warn('horizon', 'h')
+    once.discard('horizon')
+    once.discard('never said')  # no error
+    once.warn('horizon', 'h')
+    once.warn('horizon', 'h')
+    assert len(logger.lines) == 2 and 'horizon' in once
