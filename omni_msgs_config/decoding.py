@@ -33,11 +33,13 @@ import math
 import struct
 from typing import NamedTuple, Sequence
 
+import numpy as np
 from rosbags.typesys import get_typestore, Stores
 
 from omni_msgs_config.contract import CONTROLLER_STATE_FIELDS
 from omni_msgs_config.samples import OdometrySample, TOO_MANY_POINTS, ZERO_QUATERNION
 from omni_msgs_config.trajectory import rejected_trajectory, TrajectoryReference, WRONG_JOINT
+from omni_msgs_config.trajectory_cdr import read_uniform
 
 #: Joint name of the planar base in a reference trajectory.
 BASE_JOINT = 'base'
@@ -234,6 +236,41 @@ def trajectory_to_reference(msg, max_points: int | None = None) -> TrajectoryRef
                                accelerations if all_have_acc else (), msg.header.frame_id)
 
 
+def uniform_to_reference(uniform, max_points: int | None = None) -> TrajectoryReference:
+    """:func:`trajectory_to_reference` of a message read by ``trajectory_cdr.read_uniform``.
+
+    The same checks, messages and values (yaw by :func:`quaternion_to_yaw` point by
+    point), from the arrays instead of a message's objects.
+    """
+    n = len(uniform.time_from_start_ns)
+    if max_points is not None and n > max_points:
+        return rejected_trajectory(TOO_MANY_POINTS, f'{n} points, more than '
+                                   f'max_reference_points = {max_points}', uniform.frame_id)
+    names = list(uniform.joint_names)
+    if names != [BASE_JOINT]:
+        shown = [name[:40] for name in names[:3]] + (['...'] if len(names) > 3 else [])
+        return rejected_trajectory(WRONG_JOINT, f'joint_names {shown} ({len(names)} names), '
+                                   f'expected [{BASE_JOINT!r}]', uniform.frame_id)
+    tf = uniform.transforms
+    x, y, z, w = tf[:, 3], tf[:, 4], tf[:, 5], tf[:, 6]
+    # quaternion_to_yaw's expression elementwise (IEEE arithmetic: the same doubles; an
+    # overflow gives inf silently, as Python's floats do), its atan2 from math point by
+    # point (numpy's may differ in the last bit).
+    with np.errstate(all='ignore'):
+        norm2 = x * x + y * y + z * z + w * w
+        has_yaw = (np.isfinite(norm2) & (norm2 > 0.0)).tolist()
+        numerator = (2.0 * (w * z + x * y)).tolist()
+        denominator = (w * w + x * x - y * y - z * z).tolist()
+    atan2, nan = math.atan2, math.nan
+    yaw = [atan2(a, b) if ok else nan for a, b, ok in zip(numerator, denominator, has_yaw)]
+    positions = np.column_stack([tf[:, 0], tf[:, 1], np.array(yaw, dtype=float)])
+    accelerations = None if uniform.accelerations is None else \
+        uniform.accelerations[:, [0, 1, 5]]
+    return TrajectoryReference.from_arrays(uniform.stamp_ns, uniform.time_from_start_ns,
+                                           positions, uniform.velocities[:, [0, 1, 5]],
+                                           accelerations, uniform.frame_id)
+
+
 #: Bytes of one point in CDR with one transform, velocity and acceleration: 184. A
 #: message longer than ``max_points * MAX_POINT_BYTES`` (plus a header allowance) cannot
 #: hold ``max_points`` such points and is refused before decoding.
@@ -251,13 +288,17 @@ def _jazzy_typestore():
 def cdr_to_reference(data: bytes, max_points: int) -> TrajectoryReference:
     """Decode a serialized MultiDOFJointTrajectory (CDR) to a TrajectoryReference; never raise.
 
-    The size is checked before anything is decoded; the decoder is rosbags' pure-Python
-    one, so a worker thread decoding a large message leaves the interpreter to the
-    control thread at every switch interval (rclpy's C decoder would hold it throughout).
+    The size is checked before anything is decoded. A message whose points all have one
+    layout (every one the package sends) is read in bulk (``trajectory_cdr.read_uniform``,
+    then :func:`uniform_to_reference`); any other goes to rosbags' pure-Python decoder,
+    which judges it. Same result either way (test/test_trajectory_cdr.py).
     """
     if len(data) > max_points * MAX_POINT_BYTES + _HEADER_BYTES:
         return rejected_trajectory(TOO_MANY_POINTS, f'{len(data)} bytes: more than '
                                    f'max_reference_points = {max_points} points can take')
+    uniform = read_uniform(data)
+    if uniform is not None:
+        return uniform_to_reference(uniform, max_points)
     try:
         msg = _jazzy_typestore().deserialize_cdr(bytes(data), _TRAJECTORY_TYPE)
     except Exception as error:  # noqa: B902 -- any undecodable message is one rejection

@@ -44,6 +44,8 @@ import bisect
 import math
 from typing import Sequence
 
+import numpy as np
+
 from omni_msgs_config.numerics import wrap_angle
 from omni_msgs_config.references import Reference, ReferenceSample
 
@@ -214,6 +216,50 @@ class TrajectoryReference:
         return tuple((e00 * a + h * e10 * b + e01 * c + h * e11 * d) / (h * h)
                      for a, b, c, d in zip(self.positions[k], self.velocities[k],
                                            self.positions[k + 1], self.velocities[k + 1]))
+
+    @classmethod
+    def from_arrays(cls, start_ns: int, time_from_start_ns, positions, velocities,
+                    accelerations=None, frame_id: str = 'odom') -> 'TrajectoryReference':
+        """Build the constructor's trajectory of arrays ((n,) int64, (n, 3)), checked in bulk.
+
+        For a trajectory that passes every check of the constructor (tested vectorised here)
+        the same values, built by C-level conversions instead of a Python call per value:
+        a 10,000-point reference in a few milliseconds instead of ~0.15 s of interpreter
+        time, which a decode worker shares with the control thread (issue 17.3). Any
+        other (a check fails, a shape is wrong) goes through the constructor, which names
+        the defect. ``accelerations`` None: none (the cubic's are used).
+        """
+        times = np.asarray(time_from_start_ns)
+        pos, vel = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
+        acc = None if accelerations is None else np.asarray(accelerations, dtype=float)
+        n = times.shape[0] if times.ndim == 1 else -1
+        if not (n > 0 and times.dtype.kind == 'i' and pos.shape == (n, 3)
+                and vel.shape == (n, 3) and (acc is None or acc.shape == (n, 3))
+                and np.isfinite(pos).all() and np.isfinite(vel).all()
+                and (acc is None or np.isfinite(acc).all())
+                and np.abs(pos[:, :2]).max() <= MAX_POSITION_M
+                and np.abs(vel).max() <= MAX_SPEED
+                and (acc is None or np.abs(acc).max() <= MAX_ACCELERATION)
+                and int(times[0]) >= 0 and not int(times[-1]) > MAX_SEGMENT_S * 1e9
+                and (n == 1 or bool((np.diff(times) > 0).all()))):
+            return cls(start_ns, times.tolist() if times.ndim == 1 else times,
+                       pos.tolist(), vel.tolist(), () if acc is None else acc.tolist(),
+                       frame_id)
+        trajectory = cls.__new__(cls)
+        trajectory.start_ns = int(start_ns)
+        trajectory.time_from_start_ns = tuple(times.tolist())
+        rows = pos.tolist()
+        unwrapped = [tuple(rows[0])]
+        previous = rows[0][2]
+        for x, y, yaw in rows[1:]:  # _unwrap_yaw's expression, point after point
+            previous = previous + wrap_angle(yaw - previous)
+            unwrapped.append((x, y, previous))
+        trajectory.positions = tuple(unwrapped)
+        trajectory.velocities = tuple(map(tuple, vel.tolist()))
+        trajectory.accelerations = () if acc is None else tuple(map(tuple, acc.tolist()))
+        trajectory.frame_id = frame_id
+        trajectory.cause, trajectory.defect = None, None
+        return trajectory
 
     @classmethod
     def from_reference(cls, reference: Reference, start_ns: int, step_ns: int,

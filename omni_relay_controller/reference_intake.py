@@ -14,15 +14,17 @@
 
 """Reference messages decoded off the control path: newest wins, one worker thread.
 
-Decoding a trajectory costs about 15-35 us per point (rosbags' or rclpy's CDR decoder,
-then validation), so a 10,000-point reference takes a third of a second: far longer than
-a control period. The node hands the raw CDR bytes to :class:`ReferenceIntake`, which
-decodes them in a worker thread; the node takes the results on its own thread
-(``take``, cheap enough to call before every command) and gives them to the tracking
-core. Only the
-newest message waits: one that arrives while another is being decoded replaces any
-older one still waiting (counted in ``superseded``). The decoder itself is pure Python,
-so the control thread gets the interpreter back at every switch interval.
+Decoding a trajectory of uniform points (every one the package sends) is a bulk read
+(``omni_msgs_config.trajectory_cdr``: ~20 ms for 10,000 points); any other costs about
+15-35 us per point (rosbags' CDR decoder, then validation), so a 10,000-point reference
+takes a third of a second: far longer than a control period. The node hands the raw
+CDR bytes to :class:`ReferenceIntake`, which decodes them in a worker thread; the node
+takes the results on its own thread (``take``, cheap enough to call before every
+command) and gives them to the tracking core. Only the newest message waits: one that
+arrives while another is being decoded replaces any older one still waiting (counted in
+``superseded``). The decoders are numpy calls of a few ms at most or pure Python, so the
+control thread gets the interpreter back within a few ms (the generic decoder's garbage
+collector passes excepted: the reason for the bulk read).
 
 No rclpy here: ``decode`` is a plain callable; ``wake`` (optional) is called when a
 result is ready.
