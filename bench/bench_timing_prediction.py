@@ -140,19 +140,20 @@ def offline(law: str, rate: float, duration: float, window: float, timing_path,
     """
     config = run_config(law, rate)
     timing = load_timing(timing_path)
-    begin = {}
+    begin, length = {}, duration
     if start is not None and start.get('reference_time_s') is not None:
         begin = {'state0': tuple(start['state']),
                  'reference_time_s': start['reference_time_s']}
-        duration = start['duration_s']
+        length = start['duration_s']
     started = time.perf_counter()
-    timed = simulate_timed(config, timing, duration=duration, control_rate=rate,
+    timed = simulate_timed(config, timing, duration=length, control_rate=rate,
                            controller=controller, **begin)
     timed_wall = time.perf_counter() - started
-    ideal = simulate_timed(config, duration=duration, control_rate=rate,
+    ideal = simulate_timed(config, duration=length, control_rate=rate,
                            controller=controller, **begin) if begin else \
-        simulate(config, duration=duration, control_rate=rate)
-    # For comparison: the offline simulator's own start (initial error at t = 0).
+        simulate(config, duration=length, control_rate=rate)
+    # For comparison: the offline simulator's own start (initial error at t = 0, for
+    # --duration s), what the prediction was before it started where the real loop engaged.
     from_zero = simulate(config, duration=duration, control_rate=rate).metrics(window)
     m_timed, m_ideal = timed.metrics(window), ideal.metrics(window)
     return {'timed': {'rms_position_error': m_timed.rms_position_error,
@@ -218,10 +219,14 @@ def start_line(row) -> str:
     error[2] = wrap_angle(error[2])
     ideal0 = (row.get('offline') or {}).get('ideal_from_t0')
     tail = '' if not ideal0 else (
-        f"; offline ideal from t = 0 with the configured initial error: "
+        f"; offline ideal from t = 0 with the configured initial error (--duration s): "
         f"{ideal0['rms_position_error'] * 1e3:.2f} mm / "
         f"{ideal0['rms_heading_error'] * 1e3:.2f} mrad")
-    return (f"{row['law']}: engaged at reference time {t_e:.3f} s, error (m, m, rad) "
+    before = start.get('engaged_before') or 0
+    late = '' if not before else (
+        f" (the bag's first engaged command with its sample, after {before} engaged "
+        'commands it lacks: a stateful law was not fresh there)')
+    return (f"{row['law']}: engaged at reference time {t_e:.3f} s{late}, error (m, m, rad) "
             f"{error[0]:.3f}, {error[1]:.3f}, {error[2]:.3f}; {start['duration_s']:.2f} s "
             f"to the end{tail}")
 

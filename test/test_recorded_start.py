@@ -79,8 +79,22 @@ def test_a_run_that_never_engaged_or_lost_the_sample_is_refused():
     odometry = _odometry(5, ORIGIN)
     with pytest.raises(ValueError, match='never engaged'):
         engaged_start(odometry, [(ORIGIN, True), (ORIGIN + T, True)], ORIGIN)
-    with pytest.raises(ValueError, match='no odometry sample stamped'):
+    with pytest.raises(ValueError, match='none of the 1 engaged commands answers'):
         engaged_start(odometry, [(ORIGIN + T // 2, False)], ORIGIN)
+
+
+def test_a_recorder_that_missed_the_first_samples_starts_at_the_first_it_holds():
+    # The recorder's odometry subscription matched late: samples 0..9 are not in the bag,
+    # the engaged commands answering 7, 8, 9 are. The start is sample 10's command, after
+    # 3 engaged commands (and 4 more the controller reports before the bag's first).
+    odometry = _odometry(30, ORIGIN)[10:]
+    commands = [(ORIGIN + j * T, False) for j in range(7, 30)]
+    start = engaged_start(odometry, commands, ORIGIN)
+    assert start.engage_stamp_ns == ORIGIN + 10 * T
+    assert start.engaged_before == 3
+    assert start.reference_time_s == pytest.approx(0.02, abs=1e-15)
+    assert engaged_start(odometry, commands, ORIGIN, 4).engaged_before == 7
+    assert engaged_start(_odometry(30, ORIGIN), commands, ORIGIN).engaged_before == 0
 
 
 def _diagnostics(stamp_ns, name, values):
@@ -94,7 +108,7 @@ def _diagnostics(stamp_ns, name, values):
                      'diagnostic_msgs/msg/DiagnosticArray')
 
 
-def _write_bag(path, odometry, commands, origin_text):
+def _write_bag(path, odometry, commands, origin_text, engaged_reported=0):
     source = open_bag(REGRESSION)
     templates = {}
     for topic, _, data in source.messages(['/odom', '/wheel_torques']):
@@ -118,7 +132,7 @@ def _write_bag(path, odometry, commands, origin_text):
     first = odometry[0][0]
     # The controller's report (no origin) comes first; the reference node's after it.
     messages.append((first + 1, '/diagnostics', _diagnostics(
-        first + 1, '/controller: tracking', {'engaged_commands': '0'})))
+        first + 1, '/controller: tracking', {'engaged_commands': str(engaged_reported)})))
     if origin_text is not None:
         messages.append((first + 2, '/diagnostics', _diagnostics(
             first + 2, '/reference: reference', {'reference_type': 'circle',
@@ -148,3 +162,15 @@ def test_read_start_from_a_bag(tmp_path):
                                 [(s, True) for s, _ in odometry], '1797527638.320'))
     with pytest.raises(BagError, match='never engaged'):
         read_start(never)
+
+
+def test_engaged_commands_the_bag_lacks_are_counted_from_the_controller_report(tmp_path):
+    # The controller's first report (logged 1 ns after the first sample, before any
+    # command of the bag) says 5 engaged commands: all 5 were sent before the bag's first.
+    first = ORIGIN + 3 * S
+    odometry = [(first + j * T, (0.3, -0.7, 0.0, 0.0, 0.0, 0.0)) for j in range(10)]
+    commands = [(first + j * T, False) for j in range(10)]
+    bag = open_bag(_write_bag(tmp_path / 'late', odometry, commands, '1797527638.320', 5))
+    start = read_start(bag)
+    assert (start.engage_stamp_ns, start.engaged_before) == (first, 5)
+    assert start.as_dict()['engaged_before'] == 5

@@ -26,7 +26,13 @@ of the run (super-twisting's tail on the sliding surface, x' = -(v/mu) x (13), a
 3 s per e-fold) then ends a run of the same length at a different error.
 
 :func:`engaged_start` (pure) finds that start in a run's odometry and commands;
-:func:`read_start` reads them from a bag. The offline run that reproduces the recording
+:func:`read_start` reads them from a bag. A recorder whose odometry subscription matched
+late (seconds, on a loaded machine) holds no sample for the first engaged commands; then
+the start is the first engaged command whose sample the bag holds, and ``engaged_before``
+counts the engaged commands before it (with the controller's ``engaged_commands`` of its
+first /diagnostics report, those the bag lacks altogether too): 0 is the controller's own
+first engagement, where a stateful law starts afresh; otherwise the offline run's law
+starts afresh where the real one did not. The offline run that reproduces the recording
 starts there (``timed_run.simulate_timed(state0=start.state,
 reference_time_s=start.reference_time_s, duration=start.duration_s)``).
 """
@@ -43,6 +49,8 @@ from omni_relay_controller.bags.typestore import deserialize
 
 #: The reference node's /diagnostics key of its reference's t = 0 (s on its clock).
 ORIGIN_KEY = 'origin_s'
+#: The controller's /diagnostics count of engaged commands (TrackingController.status).
+ENGAGED_KEY = 'engaged_commands'
 
 
 @dataclass(frozen=True)
@@ -52,13 +60,15 @@ class RecordedStart:
     ``engage_stamp_ns``: the stamp of the odometry sample it answers; ``state``: that
     sample (xi, eta, psi, xi', eta', psi'; measured, so with the plant's noise if any);
     ``origin_ns``: the reference's t = 0 (None: not recorded); ``end_stamp_ns``: the
-    last odometry stamp of the run.
+    last odometry stamp of the run; ``engaged_before``: engaged commands before it
+    (0: the controller's first engagement; module doc).
     """
 
     engage_stamp_ns: int
     state: tuple
     origin_ns: int | None
     end_stamp_ns: int
+    engaged_before: int = 0
 
     @property
     def reference_time_s(self) -> float | None:
@@ -76,7 +86,7 @@ class RecordedStart:
         """Plain values for a JSON report."""
         return {'engage_stamp_ns': self.engage_stamp_ns, 'state': list(self.state),
                 'origin_ns': self.origin_ns, 'reference_time_s': self.reference_time_s,
-                'duration_s': self.duration_s}
+                'duration_s': self.duration_s, 'engaged_before': self.engaged_before}
 
 
 def origin_ns_of(text: str) -> int:
@@ -94,27 +104,37 @@ def origin_ns_of(text: str) -> int:
     return int(value.to_integral_value())
 
 
-def engaged_start(odometry, commands, origin_ns: int | None = None) -> RecordedStart:
-    """Return the start of the run: the first engaged command's sample (module doc).
+def engaged_start(odometry, commands, origin_ns: int | None = None,
+                  unrecorded_engaged: int = 0) -> RecordedStart:
+    """Return the start of the run: the first engaged command with its sample (module doc).
 
     ``odometry``: (stamp ns, state) of each sample in order; ``commands``: (stamp ns,
     zero) of each torque command in order (a command is stamped with the sample it
-    answers; a zero command is not engaged). ValueError without an engaged command or
-    when no sample carries its stamp.
+    answers; a zero command is not engaged); ``unrecorded_engaged``: engaged commands
+    sent before the bag's first one (added to ``engaged_before``). ValueError without an
+    engaged command whose sample the bag holds.
     """
     states = {}
     end = None
     for stamp, state in odometry:
         states.setdefault(int(stamp), tuple(float(v) for v in state))
         end = int(stamp) if end is None else max(end, int(stamp))
-    engaged = next((int(stamp) for stamp, zero in commands if not zero), None)
+    before = int(unrecorded_engaged)
+    engaged = None
+    for stamp, zero in commands:
+        if zero:
+            continue
+        if int(stamp) in states:
+            engaged = int(stamp)
+            break
+        before += 1
     if engaged is None:
-        raise ValueError('no engaged (non-zero) command: the controller never engaged')
-    if engaged not in states:
-        raise ValueError(f'no odometry sample stamped {engaged} ns, the stamp of the first '
-                         'engaged command')
+        raise ValueError('no engaged (non-zero) command answering a recorded odometry '
+                         'sample: the controller never engaged' if before == unrecorded_engaged
+                         else f'none of the {before} engaged commands answers a recorded '
+                         'odometry sample')
     return RecordedStart(engaged, states[engaged],
-                         None if origin_ns is None else int(origin_ns), end)
+                         None if origin_ns is None else int(origin_ns), end, before)
 
 
 def read_start(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
@@ -130,6 +150,9 @@ def read_start(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
         raise BagError(f'{bag.path}: the start needs {odom_topic} and {torques_topic} '
                        f'messages (topics: {", ".join(bag.topics) or "none"})')
     odometry, commands, origin = [], [], None
+    # The controller's first report of engaged_commands against the bag's count by then.
+    unrecorded = 0
+    reported = False
     topics = [t for t in (odom, tau, diag) if t is not None]
     for topic, log_ns, data in bag.messages(topics):
         where = f'{bag.path}: {topic} logged at {log_ns} ns'
@@ -140,13 +163,17 @@ def read_start(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
             msg = deserialize(data, bag.topics[tau].msgtype, where)
             commands.append((decoding.stamp_to_ns(msg.header.stamp),
                              not any(float(v) != 0.0 for v in msg.effort)))
-        elif origin is None:
+        elif origin is None or not reported:
             msg = deserialize(data, bag.topics[diag].msgtype, where)
             for values in decoding.diagnostic_values(msg).values():
-                if ORIGIN_KEY in values:
+                if ORIGIN_KEY in values and origin is None:
                     origin = origin_ns_of(values[ORIGIN_KEY])
-                    break
+                elif ENGAGED_KEY in values and not reported \
+                        and values[ENGAGED_KEY].isdigit():
+                    reported = True
+                    recorded = sum(1 for _, zero in commands if not zero)
+                    unrecorded = max(0, int(values[ENGAGED_KEY]) - recorded)
     try:
-        return engaged_start(odometry, commands, origin)
+        return engaged_start(odometry, commands, origin, unrecorded)
     except ValueError as error:
         raise BagError(f'{bag.path}: {error}') from None
