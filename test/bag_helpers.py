@@ -46,18 +46,18 @@ BAG_TOOL_MODULES = {'record': 'record', 'replay': 'replay_cli', 'analyze': 'anal
 def run_cli(tool: str, *args, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
     """Run the bag tool ``tool`` (``python -m omni_relay_controller.bags...``) from the tree.
 
-    ``analyze`` and ``replay --deterministic`` (offline, no rclpy) are forked from a warm
-    interpreter (test/warm_cli.py, the same status and output); ``record`` and the DDS
-    playback start DDS and run as fresh processes.
+    Forked from a warm interpreter (test/warm_cli.py, the same status and output). For
+    ``record`` and the DDS playback too: the server only imported the tool's module (warm_cli
+    forks only while no rclpy Context is initialised), so the child initialises rclpy and
+    starts its own DDS participant as a fresh process does. The runs that a test signals
+    (:class:`RecorderProcess`) are fresh processes.
     """
     if tool == 'record':
         args = _no_controller_wait(args)
     module = BAG_TOOL_MODULES[tool]
-    offline = tool == 'analyze' or (tool == 'replay' and '--deterministic' in map(str, args))
-    runner = warm_cli.run if offline else subprocess.run
-    return runner([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
-                   *map(str, args)], cwd=ROOT, capture_output=True, text=True,
-                  timeout=timeout, env=_env(), **kwargs)
+    return warm_cli.run([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
+                         *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                        timeout=timeout, env=_env(), **kwargs)
 
 
 def _env():

@@ -19,14 +19,16 @@ real process the way a user runs it, with a bounded time-out: the exit status mu
 stderr must carry exactly one ``<tool>: error: ...`` line and no ``Traceback``. The
 offline tools (check_gains, simulate, demo, figures) print nothing else on stderr; the
 ROS nodes may log other lines (rcl warnings), which start with ``[``. The exit codes
-themselves are documented in docs/reference/cli.md. The offline tools' processes are forked
-from a warm interpreter (test/warm_cli.py: the same status, stdout and stderr, without
-re-importing numpy each time); the nodes, which start DDS, run as fresh processes.
+themselves are documented in docs/reference/cli.md. Every tool's processes are forked from a
+warm interpreter (test/warm_cli.py: the same status, stdout and stderr, without re-importing
+numpy and rclpy each time). The nodes too: their warm server only imported the node's module
+(warm_cli forks only while no rclpy Context is initialised and no thread beyond the import's
+runs), so each child initialises rclpy and starts its own DDS participant as a fresh process
+does; the 37 node cases took 21 s as fresh processes and 7 s forked (measured).
 """
 
 import os
 from pathlib import Path
-import subprocess
 import sys
 
 import pytest
@@ -221,9 +223,8 @@ def run_tool(tool, argv, files):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         filter(None, [str(ROOT), os.environ.get('PYTHONPATH')])), MPLBACKEND='Agg')
     args = [a.format(**files) for a in argv]
-    runner = subprocess.run if tool in NODES else warm_cli.run
-    return runner(TOOLS[tool] + args, capture_output=True, text=True,
-                  timeout=TIMEOUT_S, cwd=files['tmp'], env=env)
+    return warm_cli.run(TOOLS[tool] + args, capture_output=True, text=True,
+                        timeout=TIMEOUT_S, cwd=files['tmp'], env=env)
 
 
 def assert_one_line_error(tool, proc, fragment, status=2):

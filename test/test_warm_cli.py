@@ -137,12 +137,14 @@ def test_a_console_script_runs_as_the_script(probes):
 
 @pytest.mark.parametrize('probe', ['probe_sleep', 'probe_closed'])
 def test_a_time_out_kills_the_run_as_subprocess_does(probes, probe):
-    # probe_closed closes its stdout and stderr and keeps running: the wait times out.
+    # probe_closed closes its stdout and stderr and keeps running: the wait times out. Both
+    # probes sleep 30 s, so any time-out well below that is a time-out of the sleep (1 s,
+    # against the 3 s this test waited four times before).
     for runner in (subprocess.run, warm_cli.run):
         with pytest.raises(subprocess.TimeoutExpired) as caught:
-            runner([PY, '-m', probe], capture_output=True, timeout=3,
+            runner([PY, '-m', probe], capture_output=True, timeout=1,
                    cwd=probes['cwd'], env=probes['env'])
-        assert 0 < caught.value.timeout <= 3
+        assert 0 < caught.value.timeout <= 1
     # The warm run is gone: the server answers the next request.
     real, warm = both([PY, '-m', 'probe_exit_text'], probes)
     assert warm == real

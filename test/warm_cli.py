@@ -40,7 +40,9 @@ rclpy Context is initialised. Otherwise, and for anything else -- other interpre
 ``input=``, other keyword arguments, a cwd holding Python modules that could shadow an
 import -- :func:`run` is plain ``subprocess.run``. Tests that need a fresh interpreter
 (start-up time, Ctrl-C during import, signal dispositions, imports that depend on the
-environment, ROS nodes on DDS) keep calling ``subprocess`` themselves.
+environment, a node's run on DDS that a test signals or times) keep calling ``subprocess``
+themselves; a node that refuses its arguments is forked (test_cli_errors.py): the child
+initialises rclpy itself, as a fresh process does.
 """
 
 import ast
