@@ -113,6 +113,10 @@ class InProcessNodes:
                                        **common)
             self.controller = self.nodes['controller']
             self.reference = self.nodes['reference']
+            if not self.plant.lockstep:
+                # One thread: the reference's path and chunk wait for the slack of a
+                # period, as the plant's visualization does (slack_work).
+                self.reference.run_in_slack = self.plant.run_in_slack
             kind = executor or self.controller.get_parameter('executor').value
             self.executor = make_executor(kind, context)
         except BaseException:

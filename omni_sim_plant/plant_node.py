@@ -40,7 +40,11 @@ plant publishes the driven path (nav_msgs/Path ``driven_path``: a pose every
 ``path_sample_period`` of the odometry stamps, the newest ``path_length``) and a
 visualization_msgs/MarkerArray ``robot_markers`` (body, wheels, commanded wheel forces;
 geometry in ``omni_sim_plant.markers``), all in odom. The loop pays one comparison per
-period for the path; ``visualization_rate: 0`` turns both off.
+period for the path; ``visualization_rate: 0`` turns both off. In real time, while
+commands flow, the publication waits for the slack of a period, right after the next
+command's receipt (``slack_work``: ~0.5 ms at an arbitrary phase made the next control
+tick of ``sim``'s one thread late); ``run_in_slack`` offers the same to other nodes of
+the thread (``sim`` gives it to the reference's path and chunk).
 
 ``plant.engine: mujoco`` steps the MuJoCo robot (``omni_sim_plant.mujoco_engine``,
 docs/guide/mujoco.md) instead of model (2), behind the same core: the defects, the lockstep
@@ -86,6 +90,7 @@ from omni_sim_plant.mjcf import MjcfSpec
 from omni_sim_plant.mujoco_engine import MujocoMissing
 from omni_sim_plant.offline_simulator import initial_state, mujoco_plant_for
 from omni_sim_plant.plant_core import ERROR, LockstepPlant, OK, RealtimePlant, state_problem, WARN
+from omni_sim_plant.slack_work import SlackWork
 
 #: Config sections the plant uses: the true robot and the simulated run.
 PLANT_SECTIONS = ('robot', 'wheels', 'plant', 'simulation', 'reference')
@@ -112,9 +117,10 @@ class PlantSettings(ParameterSection):
                           'simulated time, publishes /clock)', choices=('realtime', 'lockstep'),
                           read_only=True)
     paused: bool = spec(False, 'Hold before the next period (settable at run time)')
-    wait_for_controller: bool = spec(False, 'Lockstep: start paused and run once the '
-                                     'controller reports on controller_ready that it is '
-                                     'active and holds a reference (sim.launch.py sets it)',
+    wait_for_controller: bool = spec(False, 'Start paused (lockstep: /clock at 0; realtime: '
+                                     'the initial state held) and run once the controller '
+                                     'reports on controller_ready that it is active and '
+                                     'holds a reference (sim.launch.py sets it)',
                                      read_only=True)
     wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
                               'the order of the wheel angles', read_only=True)
@@ -229,10 +235,10 @@ class PlantNode(Node):
         self.params.validators.append(lambda config, _settings: self._instability(config))
         self.params.validators.append(lambda config, _settings: self._engine_change(config))
         self.params.listeners.append(self._on_parameters)
-        # Gate of launched lockstep (the one-process sim holds `paused` the same way):
-        # simulated time starts when the controller holds the reference, not before.
-        self.waiting_for_controller = self.lockstep and settings.wait_for_controller \
-            and not settings.paused
+        # Gate of a launched loop (the one-process sim holds `paused` the same way): time
+        # (lockstep /clock, or the real-time integration) starts when the controller holds
+        # the reference, not before; a real-time plant publishes its initial state till then.
+        self.waiting_for_controller = settings.wait_for_controller and not settings.paused
         if self.waiting_for_controller:
             self.set_parameters([Parameter('paused', value=True)])
             self.create_subscription(Bool, contract.CONTROLLER_READY_TOPIC,
@@ -383,7 +389,9 @@ class PlantNode(Node):
             return
         self.last_torques = torques
         if not self.lockstep:
-            self.core.on_command(torques, self._wall_ns())
+            now = self._wall_ns()
+            self.core.on_command(torques, now)
+            self.slack.command(now)  # the period's slack: the visualization due, if any
             return
         step, publication = self.core.on_command(
             torques, msg.stamp_ns, self._wall_ns())
@@ -395,7 +403,9 @@ class PlantNode(Node):
 
     def _on_tick(self):
         watchdog = self.core.counters['watchdog_zero_periods']
-        state = self.core.tick(self._wall_ns(), self.settings.paused)
+        wall_ns = self._wall_ns()
+        self.slack.tick(wall_ns)
+        state = self.core.tick(wall_ns, self.settings.paused)
         if self.core.counters['watchdog_zero_periods'] > watchdog:
             self._log_once('watchdog', 'no valid command for command_timeout: zero torque')
         if state is None:  # diverged: nothing trustworthy to publish
@@ -410,7 +420,17 @@ class PlantNode(Node):
 
     # --- visualization (wall-clock timer, off the loop) -----------------------------
 
+    def run_in_slack(self, work):
+        """Run ``work`` (a callable) in the slack of a period: after the next command.
+
+        Real time with commands flowing: right after the next command's receipt, so a
+        visualization callback does not delay a control tick (``slack_work``); else now.
+        """
+        self.slack.submit(work, self._wall_ns())
+
     def _setup_visualization(self, config, settings):
+        # In real time the visualization waits for the slack after a command (slack_work).
+        self.slack = SlackWork(int(round(1e9 / self.rate)))
         wheels = WheelMapping.from_config(config)
         self._marker_geometry = (tuple(float(a) for a in wheels.wheel_angles),
                                  config.robot.wheel_distance, config.robot.wheel_radius)
@@ -428,7 +448,8 @@ class PlantNode(Node):
                                               qos.VISUALIZATION_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, contract.ROBOT_MARKERS_TOPIC,
                                                  qos.VISUALIZATION_QOS)
-        self.create_timer(1.0 / settings.visualization_rate, self.publish_visualization,
+        self.create_timer(1.0 / settings.visualization_rate,
+                          lambda: self.run_in_slack(self.publish_visualization),
                           clock=self._steady)
 
     def driven_path(self) -> Path:
