@@ -22,9 +22,12 @@
 ``ros2 launch omni_relay_controller sim.launch.py --show-args`` lists the arguments. An
 argument left empty is not passed: the nodes keep the value of ``config_file`` (or their
 own default). ``ros2 run omni_relay_controller sim`` runs the same three nodes in one
-process. In lockstep the plant waits (``wait_for_controller``) until the controller
-reports on ``controller_ready`` that it holds the reference, as ``sim`` does; when the
-controller exits, the launch shuts down (plant and reference with it).
+process. The plant and the reference wait (``wait_for_controller``) until the controller
+reports on ``controller_ready`` that it holds the reference: in lockstep simulated time
+starts then, as ``sim`` does; in real time the plant holds its initial state and the
+reference its t = 0 till then, so whatever the processes' start order the run starts at
+``simulation.initial_error`` at the reference's t = 0. When the controller exits, the
+launch shuts down (plant and reference with it).
 """
 
 from omni_msgs_config.ros.launch_support import launch_description, number
@@ -61,10 +64,12 @@ def node_configs(values: dict) -> list:
                          f'{values["time_mode"]!r}')
     common = {'config_file': values['config_file']}
     plant, controller, reference = dict(common), dict(common), dict(common)
+    # Time starts once the controller holds the reference (as in sim): lockstep /clock, or
+    # in real time the plant's integration and the reference's t = 0.
+    plant['wait_for_controller'] = True
+    reference['wait_for_controller'] = True
     if values['time_mode'] == 'lockstep':
         plant['time_mode'] = 'lockstep'
-        # Simulated time starts once the controller holds the reference (as in sim).
-        plant['wait_for_controller'] = True
         controller['use_sim_time'] = True
         reference['use_sim_time'] = True
     if values['control_rate']:

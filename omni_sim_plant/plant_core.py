@@ -385,6 +385,9 @@ class RealtimePlant(_Plant):
         self.command_timeout_ns = int(command_timeout_ns)
 
     def _causes(self, wall_ns: int, paused: bool, waiting_for_controller: bool) -> list:
+        if paused and waiting_for_controller:
+            return [(WARN, 'paused: waiting for the controller (active, holding the '
+                           'reference) on controller_ready; the initial state held')]
         if paused:
             return [(WARN, 'paused (parameter paused): the plant stands, no time integrated')]
         if self.command is None:

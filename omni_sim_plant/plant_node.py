@@ -117,9 +117,10 @@ class PlantSettings(ParameterSection):
                           'simulated time, publishes /clock)', choices=('realtime', 'lockstep'),
                           read_only=True)
     paused: bool = spec(False, 'Hold before the next period (settable at run time)')
-    wait_for_controller: bool = spec(False, 'Lockstep: start paused and run once the '
-                                     'controller reports on controller_ready that it is '
-                                     'active and holds a reference (sim.launch.py sets it)',
+    wait_for_controller: bool = spec(False, 'Start paused (lockstep: /clock at 0; realtime: '
+                                     'the initial state held) and run once the controller '
+                                     'reports on controller_ready that it is active and '
+                                     'holds a reference (sim.launch.py sets it)',
                                      read_only=True)
     wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
                               'the order of the wheel angles', read_only=True)
@@ -234,10 +235,10 @@ class PlantNode(Node):
         self.params.validators.append(lambda config, _settings: self._instability(config))
         self.params.validators.append(lambda config, _settings: self._engine_change(config))
         self.params.listeners.append(self._on_parameters)
-        # Gate of launched lockstep (the one-process sim holds `paused` the same way):
-        # simulated time starts when the controller holds the reference, not before.
-        self.waiting_for_controller = self.lockstep and settings.wait_for_controller \
-            and not settings.paused
+        # Gate of a launched loop (the one-process sim holds `paused` the same way): time
+        # (lockstep /clock, or the real-time integration) starts when the controller holds
+        # the reference, not before; a real-time plant publishes its initial state till then.
+        self.waiting_for_controller = settings.wait_for_controller and not settings.paused
         if self.waiting_for_controller:
             self.set_parameters([Parameter('paused', value=True)])
             self.create_subscription(Bool, contract.CONTROLLER_READY_TOPIC,

@@ -23,7 +23,14 @@ is in force (interpolation error ~1e-9 at 10 ms, so the relay signs match the of
 ``simulate``). Transient-local QoS lets a late controller receive the chunk in force.
 A chunk starting at time 0 carries stamp 0, which the contract reads as "start on
 receipt": under simulated time that is 0 too. In real time the reference's t = 0 is the
-grid point at the node's start.
+grid point at the node's start, and the grid is the origin plus whole steps.
+
+``wait_for_controller`` holds the reference's t = 0 until the controller's latched
+``controller_ready`` (in real time and in /clock time): until then every chunk is the
+reference from t = 0 stamped 0, so the controller starts it on receipt and engages at the
+configured initial error; the origin is where the node hears ``ready`` (policy:
+``omni_sim_plant.reference_start``). Without it a real-time controller that engages seconds
+after this node started meets the reference seconds in, from wherever the robot went.
 
 For RViz and Foxglove it also publishes ``reference_path`` (nav_msgs/Path in odom: the
 reference from now over ``path_window``, a pose every ``path_step``) at ``path_rate`` on
@@ -41,6 +48,7 @@ from nav_msgs.msg import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, decoding, trajectory
@@ -52,6 +60,7 @@ from omni_msgs_config.ros import cdr_reference, conversions, qos
 from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.trajectory import TrajectoryReference
+from omni_sim_plant import reference_start
 
 #: Most points one chunk may carry (horizon / step + 1): the controller's default
 #: ``max_reference_points``, so that a chunk this node publishes is never rejected.
@@ -84,6 +93,11 @@ class ReferenceSettings(ParameterSection):
                               maximum=3600.0, read_only=True)
     path_step: float = spec(0.05, 'Time between the poses of reference_path', 's',
                             minimum=1e-3, maximum=10.0, read_only=True)
+    wait_for_controller: bool = spec(False, 'Hold the reference\'s t = 0 until the '
+                                     'controller reports on controller_ready that it is '
+                                     'active and holds a reference: chunks from t = 0 '
+                                     'stamped 0 (start on receipt) until then',
+                                     read_only=True)
     executor: str = executor_spec()
     diagnostics_period: float = diagnostics_period_spec()
 
@@ -120,10 +134,13 @@ class ReferenceNode(Node):
         self._chunk_encoder = self._path_encoder = None
         # The reference's t = 0: simulated time 0, or (real time) the grid point at the
         # node's start, so that a circle starts at its t = 0 pose rather than at the
-        # epoch's seconds.
-        use_sim_time = self.get_parameter('use_sim_time').value
-        now = self.get_clock().now().nanoseconds
-        self.origin_ns = 0 if use_sim_time else (now // self.step_ns) * self.step_ns
+        # epoch's seconds; with wait_for_controller, where controller_ready comes.
+        self.start = reference_start.initial_start(
+            self.get_clock().now().nanoseconds, self.step_ns,
+            self.get_parameter('use_sim_time').value, settings.wait_for_controller)
+        if self.start.waiting:
+            self.create_subscription(Bool, contract.CONTROLLER_READY_TOPIC,
+                                     self._on_controller_ready, qos.CONTROLLER_READY_QOS)
         self.pub = self.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
                                          qos.REFERENCE_QOS)
         self.params.listeners.append(self._on_parameters)
@@ -143,9 +160,23 @@ class ReferenceNode(Node):
         self.create_timer(settings.diagnostics_period, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    @property
+    def origin_ns(self) -> int:
+        """The reference's t = 0 on the node clock (ns); 0 while it waits for the controller."""
+        return reference_start.chunk_origin(self.start)
+
     def _on_parameters(self, config, settings, names):
         self.reference = make_reference(config.reference)
         self.publish_chunk()
+
+    def _on_controller_ready(self, msg):
+        was_waiting = self.start.waiting
+        self.start = reference_start.on_controller_ready(
+            self.start, msg.data, self.get_clock().now().nanoseconds)
+        if was_waiting and not self.start.waiting:
+            self.get_logger().info(f'controller ready: reference t = 0 at '
+                                   f'{self.origin_ns * 1e-9:.3f} s')
+            self.publish_chunk()
 
     def _run(self, work):
         if self.run_in_slack is None:
@@ -154,9 +185,12 @@ class ReferenceNode(Node):
             self.run_in_slack(work)
 
     def chunk_start(self, now_ns: int | None = None) -> int:
-        """Return the grid time at or before now (ns), one step back: the chunk's start."""
+        """Return the grid time at or before now (ns), one step back: the chunk's start.
+
+        0 (start on receipt) while waiting for the controller (reference_start).
+        """
         now = self.get_clock().now().nanoseconds if now_ns is None else now_ns
-        return max(self.origin_ns, (now // self.step_ns - 1) * self.step_ns)
+        return reference_start.chunk_start(self.start, now, self.step_ns)
 
     def chunk(self, now_ns: int | None = None) -> TrajectoryReference:
         """Return the chunk in force at now as a TrajectoryReference (what chunk_cdr writes)."""
@@ -221,23 +255,30 @@ class ReferenceNode(Node):
         spec_ = self.params.config.reference
         now = self.get_clock().now().nanoseconds
         values = {'reference_type': spec_.type, 'published_chunks': self.published,
-                  'points_per_chunk': self.count, 'step_s': f'{self.step_ns * 1e-9:g}',
-                  'origin_s': f'{self.origin_ns * 1e-9:.3f}',
-                  'reference_time_s': f'{(now - self.origin_ns) * 1e-9:.3f}'}
+                  'points_per_chunk': self.count, 'step_s': f'{self.step_ns * 1e-9:g}'}
+        if self.start.waiting:  # no origin yet (bags.recorded_start reads the first one)
+            values['waiting_for_controller'] = 'true'
+            message = f'{spec_.type} held at t = 0 (stamp 0): waiting for controller_ready'
+        else:
+            # Exact decimal ns (bags.recorded_start.origin_ns_of reads it back).
+            values['origin_s'] = f'{self.origin_ns // 10**9}.{self.origin_ns % 10**9:09d}'
+            values['reference_time_s'] = f'{(now - self.origin_ns) * 1e-9:.3f}'
+            message = f'publishing {spec_.type}'
         self.diag_pub.publish(conversions.diagnostic_array(now, [
             conversions.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: reference', conversions.OK,
-                f'publishing {spec_.type}', values)]))
+                message, values)]))
 
     def _path_poses(self, now_ns: int | None = None) -> tuple:
         """Return (stamp, pose stamps, (x, y, yaw) poses) of reference_path at now (ns)."""
         settings = self.params.settings
         now = self.get_clock().now().nanoseconds if now_ns is None else now_ns
         step_ns = int(round(settings.path_step * 1e9))
-        start = max(self.origin_ns, now)
+        origin = reference_start.path_origin(self.start, now)
+        start = max(origin, now)
         stamps = [start + k * step_ns
                   for k in range(int(settings.path_window / settings.path_step) + 1)]
-        sample, origin = self.reference.sample, self.origin_ns
+        sample = self.reference.sample
         return start, stamps, [sample((stamp - origin) * 1e-9).position for stamp in stamps]
 
     def reference_path(self, now_ns: int | None = None) -> Path:

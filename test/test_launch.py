@@ -186,6 +186,10 @@ def test_sim_defaults_are_the_configs(context):
             ControllerSettings.control_rate
         assert controller.get_parameter('law.name').value == config.law.name
         assert not controller.get_parameter('use_sim_time').value
+        # Real time starts cleanly: the plant holds its initial state and the reference
+        # its t = 0 until controller_ready (nobody publishes it here).
+        assert plant.waiting_for_controller and plant.get_parameter('paused').value
+        assert by_name['reference'].start.waiting
     finally:
         for n in built:
             n.destroy_node()

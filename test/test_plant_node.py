@@ -466,6 +466,33 @@ def test_lockstep_diagnostics_say_what_the_plant_waits_for(rig):
     assert _diagnostics(r) == (conversions.OK, 'stepping in lockstep: t = 0.001 s')
 
 
+def test_realtime_wait_for_controller_holds_the_initial_state(rig):
+    # The initial state carries the reference's velocity at t = 0 (circle (26): 0.4 m/s
+    # along xi, 0.52 rad/s): under zero torque the model coasts, so a real-time plant that
+    # waits for the controller must not integrate. Test time (FakeWall), not the machine's.
+    r = rig(time_mode='realtime', wait_for_controller=True)
+    wall = FakeWall()
+    r.plant._wall_ns = wall
+    assert r.plant.settings.paused and r.plant.waiting_for_controller
+    start = expected_initial()
+    assert start[3] == pytest.approx(0.4, abs=1e-12)
+    for _ in range(3):
+        wall.ns += 500_000_000
+        r.plant._on_tick()
+    assert r.plant.state == start  # 1.5 s of waiting: not integrated
+    assert _diagnostics(r) == (conversions.WARN, 'paused: waiting for the controller (active, '
+                               'holding the reference) on controller_ready; the initial '
+                               'state held')
+    r.spin_until(lambda: r.odom)  # the held state is published meanwhile
+    assert decoding.odometry_to_sample(r.odom[-1]).state == pytest.approx(start, abs=1e-12)
+    r.plant._on_controller_ready(types.SimpleNamespace(data=True))
+    assert not r.plant.settings.paused and not r.plant.waiting_for_controller
+    wall.ns += 10_000_000
+    r.plant._on_tick()
+    # 10 ms of coasting: xi moves ~ 0.4 m/s * 0.01 s = 4 mm (friction takes < 0.2 mm off).
+    assert r.plant.state[0] - start[0] == pytest.approx(0.004, abs=5e-4)
+
+
 def test_realtime_diagnostics_say_why_the_torques_are_zero(rig):
     r = rig(time_mode='realtime', command_timeout=0.05)
     wall = FakeWall()

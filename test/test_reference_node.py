@@ -160,3 +160,96 @@ def test_reference_node_publishes_diagnostics(context):
         executor.shutdown(timeout_sec=1.0)
         probe.destroy_node()
         node.destroy_node()
+
+
+def test_wait_for_controller_holds_t_zero_until_controller_ready(context):
+    # /clock time: the clock stands at 5.0 s, so the node (and the wait) never depend on
+    # the wall clock. Expected: until controller_ready, the reference from t = 0 stamped
+    # 0 (start on receipt) and no origin in /diagnostics; after it, the origin where the
+    # node heard it (5.0 s) and chunks on the grid origin + k * step.
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Bool
+    node = ReferenceNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('wait_for_controller', value=True),
+        Parameter('path_rate', value=0.0)])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    chunks, diagnostics = [], []
+    clock_pub = probe.create_publisher(ClockMsg, contract.CLOCK_TOPIC, qos.CLOCK_QOS)
+    ready_pub = probe.create_publisher(Bool, contract.CONTROLLER_READY_TOPIC,
+                                       qos.CONTROLLER_READY_QOS)
+    probe.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
+                              chunks.append, qos.REFERENCE_QOS)
+    probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
+                              qos.MONITOR_QOS)
+    core = make_reference(ReferenceSpec())
+
+    def set_clock(ns):
+        clock_pub.publish(ClockMsg(clock=conversions.ns_to_stamp(ns)))
+        spin_until(executor, lambda: node.get_clock().now().nanoseconds == ns)
+
+    def next_chunk(publish=True):
+        count = len(chunks)
+        if publish:
+            node.publish_chunk()
+        spin_until(executor, lambda: len(chunks) > count)
+        return decoding.trajectory_to_reference(chunks[-1])
+
+    def report():
+        count = len(diagnostics)
+        node.publish_diagnostics()
+        spin_until(executor, lambda: len(diagnostics) > count)
+        return decoding.diagnostic_values(diagnostics[-1])['/reference: reference']
+
+    def assert_from_t0(traj, start_ns):
+        assert traj.start_ns == start_ns
+        for t_ns in (0, 10_000_000, 1_000_000_000):
+            exact, got = core.sample(t_ns * 1e-9), traj.sample(start_ns + t_ns)
+            assert got.position[:2] == pytest.approx(exact.position[:2], abs=1e-15)
+            assert got.velocity == pytest.approx(exact.velocity, abs=1e-15)
+
+    try:
+        spin_until(executor, lambda: clock_pub.get_subscription_count() > 0
+                   and ready_pub.get_subscription_count() > 0
+                   and node.diag_pub.get_subscription_count() > 0)
+        set_clock(5_000_000_000)
+        assert_from_t0(next_chunk(), 0)  # waiting at 5 s: still stamp 0 from t = 0
+        values = report()
+        assert values['waiting_for_controller'] == 'true' and 'origin_s' not in values
+        ready_pub.publish(Bool(data=False))  # not ready: keeps waiting
+        ready_pub.publish(Bool(data=True))
+        # The ready publishes a chunk at once: the origin where the node heard it.
+        assert_from_t0(next_chunk(publish=False), 5_000_000_000)
+        assert node.origin_ns == 5_000_000_000
+        values = report()
+        assert values['origin_s'] == '5.000000000' and values['reference_time_s'] == '0.000'
+        assert 'waiting_for_controller' not in values
+        # 25.5 ms on: grid points 5.01 and 5.02 s; the chunk starts one step back, 5.01 s,
+        # at reference time 10 ms.
+        set_clock(5_025_500_000)
+        traj = next_chunk()
+        assert traj.start_ns == 5_010_000_000
+        exact = core.sample(0.01)
+        assert traj.sample(5_010_000_000).position[:2] == \
+            pytest.approx(exact.position[:2], abs=1e-15)
+        # A later not-ready (controller deactivated) leaves the origin where it is.
+        ready_pub.publish(Bool(data=False))
+        executor.spin_once(timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
+        assert node.origin_ns == 5_000_000_000
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        probe.destroy_node()
+
+
+def test_without_wait_for_controller_nothing_waits(context):
+    node = ReferenceNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('path_rate', value=0.0)])
+    try:
+        assert not node.start.waiting and node.origin_ns == 0
+        assert node.get_parameter('wait_for_controller').value is False
+    finally:
+        node.destroy_node()
