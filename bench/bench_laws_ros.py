@@ -19,10 +19,15 @@ For each law (``--laws``) and plant condition (``--conditions``: ``ideal``, and
 measurement delay), this starts the reference, controller and plant nodes as separate
 processes (``bench/common.py``), the controller and the plant at ``--rate`` (500 Hz) in
 real time (controller trigger timer, the default; plant ``time_mode`` realtime), records
-every contract topic with ``record`` for ``--duration`` s from the start, and measures the
-bag with ``analyze_bag --window`` (the last 10 s). The table is printed (markdown) and
-written to ``--json``. analyze_bag measures the error from the recorded odometry: with the
-noisy, delayed plant that is the *measured* error (it includes the noise).
+every contract topic with ``record``, and measures the bag with ``analyze_bag --window``
+(the last 10 s). The plant and the reference node wait for ``controller_ready``
+(``wait_for_controller``) and the reference node starts once the recorder records
+(``common.run_nodes_while_recording``), so every run starts at the configured initial
+error at reference time ~0 and the bag holds it, and the recorder is stopped
+``--duration`` s after the start. The
+table is printed (markdown) and written to ``--json``. analyze_bag measures the error from
+the recorded odometry: with the noisy, delayed plant that is the *measured* error (it
+includes the noise).
 
     .venv/bin/python bench/bench_laws_ros.py                       # 5 laws x 2 conditions
     .venv/bin/python bench/bench_laws_ros.py --laws relay --conditions ideal --duration 20
@@ -36,7 +41,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -65,10 +69,10 @@ def run_one(law: str, condition: str, rate: float, duration: float, window: floa
              **plant_defects(condition, rate)}
     load_before = os.getloadavg()
     recorder = common.start_process([common.venv_script('record'), '-o', str(bag),
-                                     '--duration', str(duration), '--overwrite'])
-    time.sleep(2.0)  # the recorder subscribes before the robot moves
-    codes, logs = common.run_nodes_while_recording(recorder, controller, plant,
-                                                   timeout=duration + 60.0)
+                                     '--duration', str(duration + common.RECORD_BOUND_S),
+                                     '--overwrite'])
+    codes, logs, launch = common.run_nodes_while_recording(recorder, controller, plant,
+                                                           duration, timeout=60.0)
     analysis = subprocess.run([common.venv_script('analyze_bag'), str(bag), '--json', '-',
                                '--window', str(window)], capture_output=True, text=True,
                               timeout=300)
@@ -78,7 +82,8 @@ def run_one(law: str, condition: str, rate: float, duration: float, window: floa
     metrics = json.loads(analysis.stdout)
     shutil.rmtree(bag, ignore_errors=True)
     return {'law': law, 'condition': condition, 'rate_hz': rate, 'duration_s': duration,
-            'window_s': window, 'load_average_before': list(load_before),
+            'window_s': window, **launch,
+            'load_average_before': list(load_before),
             'load_average_after': list(os.getloadavg()), 'metrics': metrics,
             'exit_codes': codes}
 

@@ -19,8 +19,11 @@ loop's error within a factor of 2 for every law". For each law (``--laws``) this
 
 1. runs the real loop as ``bench_laws_ros.py`` does: reference, controller and plant
    nodes as three processes, ``--rate`` (500 Hz) in real time (controller trigger timer,
-   plant ``time_mode`` realtime), circle (26), ideal plant, recorded with ``record``
-   for ``--duration`` s;
+   plant ``time_mode`` realtime), circle (26), ideal plant, recorded with ``record``;
+   the plant and the reference node wait for ``controller_ready`` and the reference node
+   starts once the recorder records (``common.run_nodes_while_recording``), so the run
+   starts at the configured initial error at reference time ~0 with the bag recording;
+   the recorder stops ``--duration`` s after the start;
 2. measures the bag with ``analyze_bag --window W --timing-config T.yaml``: the tracking
    error over the last ``--window`` s and the run's timing over the same window (odometry
    age at each command, command intervals, missed periods, zeros by cause; the offline
@@ -29,10 +32,11 @@ loop's error within a factor of 2 for every law". For each law (``--laws``) this
    stale-odometry settings (the same config, rate, window), and again with ideal
    timing, both from the recorded start (``bags.recorded_start``: the state and the
    reference's time of the sample the first engaged command answers, and the time from
-   it to the end of the bag). A real loop engages seconds after its reference node
-   started, from where the plant coasted to: started at the configured initial error at
-   t = 0 instead, a law whose error is still in its transient after ``--duration`` s
-   (super-twisting) is predicted from another transient;
+   it to the end of the bag). Before the loop waited for the controller it engaged
+   seconds after its reference node started, from where the plant coasted to (1.4-4.6 s,
+   errors up to (0.58 m, -1.15 m, -2.08 rad)), and a law whose error is still in its
+   transient after ``--duration`` s (super-twisting) ended elsewhere each run; the
+   recorded start still covers any other start (a bag that missed it);
 4. prints law | real rms mm / mrad | offline with timing | offline ideal timing | ratio
    real / offline-with-timing (position, heading), and writes everything to ``--json``.
 
@@ -96,15 +100,16 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
     plant = {'time_mode': 'realtime', 'simulation.control_rate': rate}
     load_before = os.getloadavg()
     # The recorder asks the controller for its parameters first (up to 20 s), so the bag
-    # holds its stale-odometry settings (controller_settings) for the offline run; it
-    # records --duration s from then on (the metrics window is the end of the run).
+    # holds its stale-odometry settings (controller_settings) for the offline run; it is
+    # stopped --duration s after the run's start (its own --duration a bound; the metrics
+    # window is the end of the run).
     env = dict(os.environ, PYTHONPATH=str(common.ROOT))  # the tree's record and analyze_bag
     recorder = common.start_process([sys.executable, '-m', 'omni_relay_controller.bags.record',
-                                     '-o', str(bag), '--duration', str(duration), '--overwrite',
+                                     '-o', str(bag), '--duration',
+                                     str(duration + common.RECORD_BOUND_S), '--overwrite',
                                      '--controller-wait', '20'], env=env)
-    time.sleep(0.5)
-    codes, logs = common.run_nodes_while_recording(
-        recorder, controller_parameters(law, rate), plant, timeout=duration + 60.0)
+    codes, logs, launch = common.run_nodes_while_recording(
+        recorder, controller_parameters(law, rate), plant, duration, timeout=60.0)
     analysis = subprocess.run(
         [sys.executable, '-m', 'omni_relay_controller.bags.analyze', str(bag), '--json', '-',
          '--window', str(window), '--timing-config', str(timing_path)],
@@ -122,6 +127,7 @@ def real_loop(law: str, rate: float, duration: float, window: float, workdir: Pa
     return {'metrics': metrics, 'timing_config': str(timing_path), 'controller': controller,
             'start': start.as_dict(),
             'controller_settings_recorded': 'controller_settings' in run,
+            **launch,
             'exit_codes': codes, 'load_average_before': list(load_before),
             'load_average_after': list(os.getloadavg()), 'bag': str(bag)}
 

@@ -22,11 +22,13 @@ Call `claim_ros_domain()` before importing rclpy.
 
 import os
 from pathlib import Path
+import re
 import signal
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numpy as np
@@ -237,23 +239,110 @@ PLANT = 'omni_sim_plant.plant_node'
 REFERENCE = 'omni_sim_plant.reference_node'
 
 
-def run_nodes_while_recording(recorder, controller_parameters, plant_parameters, timeout):
-    """Start reference, controller and plant; wait for ``recorder`` to end (``timeout`` s).
+#: Topics that carry a run's first engaged command (``bags.recorded_start``): the odometry
+#: sample, the command that answers it and the controller's state.
+START_TOPICS = ('/odom', '/wheel_torques', '/controller_state')
+#: After the recorder's subscriptions exist, time for the nodes' writers to match them
+#: before the run starts (DDS discovery of a new reader: ~0.1 s here when loaded).
+RECORDER_MATCH_S = 1.0
+#: The reference node's log line when the controller became ready (its t = 0 fixed).
+READY_LINE = 'controller ready: reference t = 0 at'
+#: A recorder's own ``--duration`` (a bound; the bench stops it ``duration`` s after the
+#: start): the run's duration plus this.
+RECORD_BOUND_S = 60.0
 
-    Then stop the nodes and the recorder (also on an error); return the nodes' exit codes
-    and logs (reference, controller, plant), their log files removed.
+
+class RecorderLog:
+    """The ``record`` child's stderr, read in a thread: which topics it records so far.
+
+    Reading it also keeps the pipe (``start_process``) from filling up and blocking it.
     """
-    procs = [start_node(REFERENCE),
-             start_node(CONTROLLER, controller_parameters),
-             start_node(PLANT, plant_parameters)]
+
+    def __init__(self, proc: subprocess.Popen):
+        self.lines, self.recording = [], set()
+        self._changed = threading.Condition()
+        self._thread = threading.Thread(target=self._read, args=(proc.stderr,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream):
+        for raw in iter(stream.readline, b''):
+            line = raw.decode(errors='replace').rstrip()
+            match = re.match(r'record: recording (\S+) \[', line)
+            with self._changed:
+                self.lines.append(line)
+                if match:
+                    self.recording.add(match.group(1))
+                self._changed.notify_all()
+        with self._changed:
+            self.lines.append(None)  # end of the stream: the recorder exited
+            self._changed.notify_all()
+
+    def wait_recording(self, topics, timeout: float) -> bool:
+        """Wait (at most ``timeout`` s) until the recorder records every one of ``topics``."""
+        deadline = time.monotonic() + timeout
+        with self._changed:
+            while not set(topics) <= self.recording:
+                left = deadline - time.monotonic()
+                if left <= 0 or (self.lines and self.lines[-1] is None):
+                    return False
+                self._changed.wait(left)
+        return True
+
+
+def wait_for_line(proc, text: str, timeout: float) -> float | None:
+    """Wait (at most ``timeout`` s) for ``text`` in a node's log; return when (monotonic)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if text in node_log(proc):
+            return time.monotonic()
+        time.sleep(0.01)
+    return None
+
+
+def run_nodes_while_recording(recorder, controller_parameters, plant_parameters, duration,
+                              timeout, subscribe_timeout=30.0):
+    """Start controller, plant and reference so that ``recorder`` holds the run's start.
+
+    The plant and the reference node wait for the controller's ``controller_ready``
+    (``wait_for_controller``): the plant holds its initial state, the reference its t = 0,
+    until the controller holds a reference, which only the reference node gives it. So the
+    reference node starts last, once the recorder records :data:`START_TOPICS` (and
+    :data:`RECORDER_MATCH_S` later): the run then starts at the configured initial error,
+    at reference time ~0, with the bag recording. ``duration`` s after the reference node
+    logs the start (:data:`READY_LINE`) the recorder is stopped (SIGINT: it closes the
+    bag), so every run records the same length after its start; ``recorder`` should have
+    a ``--duration`` of ``duration`` + :data:`RECORD_BOUND_S` as a bound. Then the nodes
+    are stopped (also on an error). Return the nodes' exit codes (reference, controller,
+    plant), their logs (their log files removed) and a dict of the start's timing: s from
+    the nodes' start to the reference node's (None: the recorder did not record
+    :data:`START_TOPICS` within ``subscribe_timeout`` s; started anyway) and to the
+    controller's ready (None: not seen within ``timeout`` s; the recorder's bound ends it).
+    """
+    log = RecorderLog(recorder)
+    started = time.monotonic()
+    procs = [start_node(CONTROLLER, controller_parameters),
+             start_node(PLANT, {'wait_for_controller': True, **plant_parameters})]
+    start = {'reference_started_after_s': None, 'ready_after_s': None}
     try:
-        recorder.wait(timeout=timeout)
+        if log.wait_recording(START_TOPICS, subscribe_timeout):
+            time.sleep(RECORDER_MATCH_S)
+            start['reference_started_after_s'] = time.monotonic() - started
+        procs.insert(0, start_node(REFERENCE, {'wait_for_controller': True}))
+        ready = wait_for_line(procs[0], READY_LINE, timeout)
+        if ready is None:
+            recorder.wait(timeout=timeout)
+        else:
+            start['ready_after_s'] = ready - started
+            try:
+                recorder.wait(timeout=max(0.0, ready + duration - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
     finally:
-        codes = stop_nodes(procs)
         stop_process(recorder)
+        codes = stop_nodes(procs)
     logs = [node_log(p) for p in procs]
     remove_logs(procs)
-    return codes, logs
+    return codes, logs, start
 
 
 class Monitor:
