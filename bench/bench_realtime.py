@@ -32,6 +32,14 @@ priority (``bench_pingpong.py --role timer``) in the same surroundings (the same
 and hogs running), measured the same way. Runs of all configurations are interleaved,
 repeat by repeat, so that a change in the machine's load spreads over all of them.
 
+Window: both skip ``--warmup`` s once their stream runs, then measure ``--duration`` s
+on the publisher's clock. The system's stream runs for this purpose once the controller
+holds the reference (its /diagnostics say so): its start-up (decoding the feeder's
+10,000-point reference, the burst of missed periods that once came with it) is outside
+the window, as the bare timer has none. What the controller missed before the window is
+reported apart (``startup_missed``: its own ``missed_periods.timer_late`` count when the
+window opens).
+
 Timestamps: the listener (this process) records for every torque message the DDS
 source timestamp (the publisher's system clock when it wrote the message), the DDS
 receive timestamp (this process's DDS layer) and the header stamp (the stamp of the
@@ -325,6 +333,7 @@ def run_system(cfg, duration, warmup) -> dict:
             before.get('superseded_odometry', 0)),
         'fifo': (fifo and 'refused' not in log) if cfg['priority'] else None,
         'refused_lines': [line for line in log.splitlines() if 'refused' in line][:3],
+        'startup_missed': int(before.get('missed_periods.timer_late', 0)),
         'cpu_share': (cpu1[0] - cpu0[0]) / (wall1 - wall0),
         'involuntary_switches': cpu1[1] - cpu0[1],
         # The controller's own tick-cost figures (its last /diagnostics window).
@@ -493,7 +502,8 @@ def main(argv=None) -> int:
             entry['system'].append(system)
             print(f'  [{repeat + 1}/{args.repeats}] {label(cfg)}: p99 '
                   f'{system["jitter_ms"]["p99"]:.3f} ms, missed {system["missed_periods"]} '
-                  f'(bare {entry["baseline"][-1]["missed_periods"]}), zero '
+                  f'(bare {entry["baseline"][-1]["missed_periods"]}; before the window '
+                  f'{system["startup_missed"]}), zero '
                   f'{100 * system["safe_zero_share"]:.2f} %, fifo {system["fifo"]}, load '
                   f'{load[0]}', flush=True)
     results = []
