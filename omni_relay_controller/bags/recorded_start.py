@@ -23,7 +23,11 @@ starts from the state of the sample its first engaged command answers, at refere
 t_e = that sample's stamp - the reference's origin, not from the configured initial error
 at t = 0 as ``simulate`` starts. A law whose error is still in its transient at the end
 of the run (super-twisting's tail on the sliding surface, x' = -(v/mu) x (13), about
-3 s per e-fold) then ends a run of the same length at a different error.
+3 s per e-fold) then ends a run of the same length at a different error. A plant and a
+reference node with ``wait_for_controller`` (``sim.launch.py``, the benches) hold the
+initial state and the reference's t = 0 until the controller is ready: then t_e is ~0
+(minus the milliseconds of ``controller_ready``'s latency) and the state the configured
+initial error, the start this finds.
 
 :func:`engaged_start` (pure) finds that start in a run's odometry and commands;
 :func:`read_start` reads them from a bag. A recorder whose odometry subscription matched
