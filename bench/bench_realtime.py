@@ -49,7 +49,8 @@ does not include this listener's own scheduling.
 Figures per run (the table: the median over ``--repeats``):
 - jitter: |publish interval - period|: p50, p99, max (ms);
 - missed periods: sum over publish gaps of round(gap / period) - 1, and its share of the
-  nominal count (``--duration`` x rate); rate: messages / nominal;
+  nominal count (``--duration`` x rate); rate: messages / nominal; in the JSON, where
+  (``missed_at_s``: s into the window of each late publication and the periods it missed);
 - latency: DDS receive time - header stamp (ms): p50, p99;
 - safe zero: zero-torque commands (sum of the controller's /diagnostics
   ``zero_torque.*`` counters) / commands, over the measured window, with the reasons;
@@ -87,6 +88,8 @@ CASES = ('alone', 'loop', 'sim', 'flood', 'hogs')
 TICK_KEYS = ('tick_duration_ms.', 'command_odometry_age_ms.', 'missed_periods.',
              'late_commands')
 HOG = 'while True: pass'
+#: Most late publications listed per run (``missed_at_s``: [s into the window, periods]).
+MAX_MISSES_LISTED = 500
 #: Targets of issue 11 (quiet machine), checked on the median rows they name.
 TARGETS = {
     'alone': {'rate': 1000.0, 'jitter_p99_ms': 0.5, 'missed_share': 0.001, 'vs_bare': 1.5},
@@ -167,13 +170,20 @@ def stream_figures(torques, period_s, window_ns) -> dict:
                 'missed_share': 1.0, 'latency_ms': common.percentiles([]),
                 'publish_latency_ms': common.percentiles([])}
     source, received, stamps = rows[:, 0], rows[:, 1], rows[:, 2]
-    gaps = np.diff(np.sort(source)) * 1e-9
-    missed = int(np.sum(np.maximum(np.round(gaps / period_s) - 1, 0)))
+    ordered = np.sort(source)
+    gaps = np.diff(ordered) * 1e-9
+    skipped = np.maximum(np.round(gaps / period_s) - 1, 0)
+    missed = int(np.sum(skipped))
+    # Where in the window: bursts (start-up, a neighbour's load) against a steady rate.
+    late = np.nonzero(skipped > 0)[0][:MAX_MISSES_LISTED]
+    missed_at = [[round((int(ordered[i + 1]) - start) * 1e-9, 4), int(skipped[i])]
+                 for i in late]
     return {'messages': int(rows.shape[0]), 'nominal': nominal,
             'rate_share': rows.shape[0] / nominal,
             'jitter_ms': common.percentiles(np.abs(gaps - period_s), 1e3),
             'missed_periods': missed, 'missed_share': missed / nominal,
             'late_over_half_period': int(np.sum(gaps > 1.5 * period_s)),
+            'missed_at_s': missed_at,
             'latency_ms': common.percentiles((received - stamps) * 1e-9, 1e3),
             'publish_latency_ms': common.percentiles((source - stamps) * 1e-9, 1e3)}
 
