@@ -44,7 +44,7 @@ demo: setup
 	$(BIN)/demo --out $(OUT)
 
 test: setup-dev
-	$(BIN)/python -m pytest -ra -n 2 --dist worksteal
+	$(BIN)/python -m pytest -ra -n 3 --dist worksteal
 
 lint: setup-dev
 	$(BIN)/python -m flake8 omni_relay_controller omni_sim_plant omni_msgs_config test bench launch setup.py
