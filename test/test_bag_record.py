@@ -20,6 +20,7 @@ rclpy's C type support reports for the publishers (independent of rosbags' Pytho
 """
 
 import signal
+import struct
 import time
 
 from bag_helpers import odometry, Publishers, RecorderProcess, run_cli
@@ -159,6 +160,52 @@ def test_sigkill_leaves_salvageable_mcap(tmp_path, pubs):
     again = open_bag(recovered)
     assert again.status == 'complete'
     _check_contents(again)
+
+
+def _float64_cdr(value: float) -> bytes:
+    """std_msgs/Float64 as CDR by hand: little-endian encapsulation header, then the double."""
+    return b'\x00\x01\x00\x00' + struct.pack('<d', value)
+
+
+def test_killed_mcap_reads_in_log_time_order_as_a_closed_one(tmp_path):
+    """Salvage yields log-time order across chunks, as rosbags does for a closed bag.
+
+    The recorder writes in the order it takes messages (one per subscription per pass of
+    ``drain_queues``, first the subscription whose callback the executor ran), with rmw's
+    receive stamps, so across topics the file order is not the stamp order, and a chunk
+    may close between the two (what ``test_sigkill_leaves_salvageable_mcap`` met under
+    load). Synthetic stamps in that shape, two chunks: chunk 1 ends with /a at 2300 after
+    /b at 1100; chunk 2 opens with /b at 2000 (earlier than chunk 1's last), holds /b at
+    2300 (a tie with chunk 1's last) and ends with /a at 3000 before /b at 2900.
+    """
+    written = [[('/a', 1000, 0.0), ('/b', 1100, 0.0), ('/a', 2300, 1.0)],
+               [('/b', 2000, 1.0), ('/b', 2300, 2.0), ('/a', 3000, 2.0), ('/b', 2900, 3.0)]]
+    # By hand: ascending log time, a tie in file order (chunk 1's /a first).
+    expected = [('/a', 1000, 0.0), ('/b', 1100, 0.0), ('/b', 2000, 1.0), ('/a', 2300, 1.0),
+                ('/b', 2300, 2.0), ('/b', 2900, 3.0), ('/a', 3000, 2.0)]
+    bags = {}
+    for name in ('closed', 'killed'):
+        writer = BagWriter(tmp_path / name, chunk_period_s=3600.0)
+        for topic in ('/a', '/b'):
+            writer.add_topic(topic, 'std_msgs/msg/Float64')
+        for chunk in written:
+            for topic, stamp, value in chunk:
+                writer.write(topic, stamp, _float64_cdr(value))
+            writer.maybe_flush(force=True)  # close the chunk here
+        if name == 'closed':
+            writer.close()
+        else:
+            writer.abort()  # as SIGKILL leaves it: no summary, footer or metadata.yaml
+        bags[name] = open_bag(tmp_path / name)
+    assert (bags['closed'].status, bags['killed'].status) == ('complete', 'salvaged')
+    for name, bag in bags.items():
+        got = [(t, s, deserialize(d, 'std_msgs/msg/Float64').data) for t, s, d in bag.messages()]
+        assert got == expected, name
+        assert [(t, s) for t, s, _ in bag.messages(['/b'])] == \
+            [(t, s) for t, s, _ in expected if t == '/b'], name
+    assert write_recovered(bags['killed'], tmp_path / 'recovered') == len(expected)
+    again = open_bag(tmp_path / 'recovered')
+    assert [(t, s) for t, s, _ in again.messages()] == [(t, s) for t, s, _ in expected]
 
 
 def test_sigkill_while_publishing_loses_at_most_the_open_chunk(tmp_path, pubs):

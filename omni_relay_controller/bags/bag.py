@@ -79,7 +79,11 @@ class Bag:
         return run_info(self.custom_data)
 
     def messages(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, timestamp ns, CDR bytes) in timestamp order (per chunk when salvaged)."""
+        """(topic, timestamp ns, CDR bytes) in log-time order, salvaged or not.
+
+        Equal stamps come in file order. The file order itself is the recorder's take
+        order, which across topics need not be the order of its receive stamps.
+        """
         wanted = set(self.topics if topics is None else topics)
         try:
             yield from self.iterate(wanted)

@@ -156,8 +156,10 @@ class Recorder:
         machine (measured: bench/bench_bags.py lost 84% over 60 s with one callback per
         wake-up), so a callback empties the rmw queues of all subscriptions with
         ``take_message`` (what the executor itself calls). Receive stamps come from the
-        message info as before, so the order in the bag does not change. ``limit`` bounds
-        one pass so that signals and the duration are still checked.
+        message info as before. The file gets the take order, one message per
+        subscription per pass, which across topics is not the stamp order; readers and
+        salvage yield log-time order (``Bag.messages``). ``limit`` bounds one pass so
+        that signals and the duration are still checked.
         """
         taken, busy = 0, True
         while busy and taken < limit and not self.done:

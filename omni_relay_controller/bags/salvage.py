@@ -19,6 +19,8 @@ the start (``mcap_format.scan_records``): every complete chunk that passes its c
 (``integrity.chunk_records``) is kept; a record cut by the kill ends the scan. A chunk
 that fails (damage, not a kill) raises unless ``allow_damage``; then it is skipped and
 the note names the log-time range it loses. A sqlite3 bag keeps its committed rows.
+Either way the messages are yielded in log-time order (equal stamps in file order), as
+rosbags yields a closed bag's, not in the order they were written.
 :func:`write_recovered` writes what was salvaged as a complete bag.
 """
 
@@ -100,6 +102,11 @@ def salvage_mcap(path: Path, mcap: Path, notes: list, *, allow_damage: bool = Fa
         if cid in by_channel:
             topics[by_channel[cid]].count += 1
             kept.append((by_channel[cid], t, d))
+    # Log-time order over the whole file, as rosbags reads a closed bag (each chunk sorted,
+    # the chunks merged): the recorder writes in take order, which across topics is not
+    # its receive stamps' order, and a chunk may close between the two. A stable sort:
+    # equal stamps stay in file order, as rosbags keeps them.
+    kept.sort(key=lambda message: message[1])
     if not kept and not topics:
         raise BagError(f'{mcap}: incomplete MCAP with no complete chunk; nothing salvaged')
     notes = list(notes) + [d.line() for d in sink.damage]
@@ -136,7 +143,7 @@ def salvage_sqlite(path: Path, db3: Path, notes: list) -> Bag:
             topic_rows = conn.execute('SELECT id, name, type, offered_qos_profiles, '
                                       'type_description_hash FROM topics').fetchall()
             rows = conn.execute('SELECT topic_id, timestamp, data FROM messages '
-                                'ORDER BY timestamp').fetchall()
+                                'ORDER BY timestamp, id').fetchall()  # ties: as written
         finally:
             conn.close()
     except sqlite3.Error as error:
