@@ -110,18 +110,6 @@ def test_bad_arguments_are_refused():
         SlackWork(2 * MS, patience_periods=0)
 
 
-@pytest.fixture
-def context():
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.signals import SignalHandlerOptions
-
-    ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_the_realtime_plant_publishes_its_visualization_after_a_command(context):
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message

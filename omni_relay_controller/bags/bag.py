@@ -110,3 +110,19 @@ def resolve_topic(bag: Bag, name: str) -> str | None:
         return name
     matches = [t for t in bag.topics if t.endswith('/' + name.lstrip('/'))]
     return matches[0] if len(matches) == 1 else None
+
+
+def resolve_loop_topics(bag: Bag, purpose: str, odom_topic: str, torques_topic: str,
+                        diagnostics_topic: str | None) -> tuple:
+    """Resolve a recorded loop's odometry, torques and (optional) diagnostics topics.
+
+    Returns ``(odom, torques, diagnostics)`` bag topic names, diagnostics None when not
+    asked for or absent; BagError naming ``purpose`` when odometry or torque messages lack.
+    """
+    odom = resolve_topic(bag, odom_topic)
+    tau = resolve_topic(bag, torques_topic)
+    diag = resolve_topic(bag, diagnostics_topic) if diagnostics_topic else None
+    if odom is None or tau is None or not bag.topics[tau].count:
+        raise BagError(f'{bag.path}: {purpose} needs {odom_topic} and {torques_topic} '
+                       f'messages (topics: {", ".join(bag.topics) or "none"})')
+    return odom, tau, diag

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 
 from omni_msgs_config import decoding
-from omni_relay_controller.bags.bag import Bag, resolve_topic
+from omni_relay_controller.bags.bag import Bag, resolve_loop_topics
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.typestore import deserialize
 
@@ -147,12 +147,8 @@ def read_start(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
 
     BagError when the bag has no odometry or torques, or no engaged command.
     """
-    odom = resolve_topic(bag, odom_topic)
-    tau = resolve_topic(bag, torques_topic)
-    diag = resolve_topic(bag, diagnostics_topic) if diagnostics_topic else None
-    if odom is None or tau is None or not bag.topics[tau].count:
-        raise BagError(f'{bag.path}: the start needs {odom_topic} and {torques_topic} '
-                       f'messages (topics: {", ".join(bag.topics) or "none"})')
+    odom, tau, diag = resolve_loop_topics(bag, 'the start', odom_topic, torques_topic,
+                                          diagnostics_topic)
     odometry, commands, origin = [], [], None
     # The controller's first report of engaged_commands against the bag's count by then.
     unrecorded = 0

@@ -69,7 +69,7 @@ import numpy as np
 from omni_msgs_config import decoding
 from omni_msgs_config.timing import (mean_burst_length, QUANTILE_LEVELS, QUANTILE_NAMES,
                                      TimingDefects)
-from omni_relay_controller.bags.bag import Bag, resolve_topic
+from omni_relay_controller.bags.bag import Bag, resolve_loop_topics
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.typestore import deserialize
 
@@ -114,12 +114,8 @@ class RecordedTiming:
 def read_timing(bag: Bag, *, odom_topic='odom', torques_topic='wheel_torques',
                 diagnostics_topic='/diagnostics') -> RecordedTiming:
     """Read the timing of a bag's odometry and commands (module docstring); BagError if none."""
-    odom = resolve_topic(bag, odom_topic)
-    tau = resolve_topic(bag, torques_topic)
-    diag = resolve_topic(bag, diagnostics_topic) if diagnostics_topic else None
-    if odom is None or tau is None or not bag.topics[tau].count:
-        raise BagError(f'{bag.path}: timing needs {odom_topic} and {torques_topic} messages '
-                       f'(topics: {", ".join(bag.topics) or "none"})')
+    odom, tau, diag = resolve_loop_topics(bag, 'timing', odom_topic, torques_topic,
+                                          diagnostics_topic)
     o_stamp, o_log, c_stamp, c_log, c_zero = [], [], [], [], []
     reports, statuses = [], []
     topics = [t for t in (odom, tau, diag) if t is not None]
