@@ -404,6 +404,9 @@ class PlantNode(Node):
     def _on_tick(self):
         watchdog = self.core.counters['watchdog_zero_periods']
         wall_ns = self._wall_ns()
+        # The state is integrated to wall_ns: its stamp is the ROS time of that instant,
+        # read beside it, not after the integration (late by the step's run time).
+        stamp_ns = self.get_clock().now().nanoseconds
         self.slack.tick(wall_ns)
         state = self.core.tick(wall_ns, self.settings.paused)
         if self.core.counters['watchdog_zero_periods'] > watchdog:
@@ -411,7 +414,6 @@ class PlantNode(Node):
         if state is None:  # diverged: nothing trustworthy to publish
             self._check_diverged()
             return
-        stamp_ns = self.get_clock().now().nanoseconds
         sample = self.core.measure(stamp_ns, state)  # noise and delay, if any
         if sample is not None:
             self.odom_pub.publish(self._odometry(*sample))

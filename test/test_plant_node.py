@@ -311,6 +311,34 @@ def test_command_timeout_changed_at_run_time_is_applied(rig):
     assert r.plant.counters['watchdog_zero_periods'] == 1
 
 
+def test_realtime_odometry_is_stamped_at_the_instant_it_is_integrated_to(rig):
+    # The tick integrates to its wall-clock reading; the odometry's stamp must be the ROS
+    # time read beside it, before the integration runs, not after it (then every sample
+    # was late by the step's run time, and the controller read the reference there).
+    # An order of clock reads, not a duration: time.time_ns is the ROS clock here.
+    r = rig(time_mode='realtime')
+    wall = FakeWall()
+    r.plant._wall_ns = wall
+    entered, stamped = [], []
+    tick, measure = r.plant.core.tick, r.plant.core.measure
+
+    def timed_tick(*args):
+        entered.append(time.time_ns())
+        return tick(*args)
+
+    def spied_measure(stamp_ns, state):
+        stamped.append((stamp_ns, entered[-1]))
+        return measure(stamp_ns, state)
+
+    r.plant.core.tick, r.plant.core.measure = timed_tick, spied_measure
+    for _ in range(3):
+        r.plant._on_tick()
+        wall.ns += 1_000_000
+    assert len(stamped) == 3
+    assert all(stamp_ns <= integration_started_ns
+               for stamp_ns, integration_started_ns in stamped)
+
+
 STIFF = ('robot.mu_traction', 1.0e4)  # issue 15, item 11: NaN odometry within ms
 
 
