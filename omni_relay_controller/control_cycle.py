@@ -42,10 +42,10 @@ from time import perf_counter_ns
 from typing import Callable
 
 from omni_msgs_config import decoding
+from omni_msgs_config.once_per_cause import OncePerCause
 from omni_msgs_config.samples import INTERNAL_ERROR
 from omni_relay_controller.controller_settings import (changes_config, ControllerSettings,
                                                        grace_capped_warning, odom_grace_s)
-from omni_relay_controller.once_per_cause import OncePerCause
 from omni_relay_controller.reference_intake import ReferenceIntake
 from omni_relay_controller.tick_statistics import TickStatistics
 from omni_relay_controller.tracking import TRIGGER_TIMER

@@ -77,6 +77,7 @@ from omni_msgs_config import contract, decoding
 from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_period_spec,
                                             executor_spec, lock_memory_spec,
                                             realtime_priority_spec)
+from omni_msgs_config.once_per_cause import OncePerCause
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
 from omni_msgs_config.ros import cdr, cdr_reference, conversions, qos
@@ -218,7 +219,8 @@ class PlantNode(Node):
                                       defects=defects, rate_hz=self.rate,
                                       engine=self.engine)
         self.step_listeners = []
-        self._logged = set()
+        self._logged = OncePerCause(self.get_logger())
+        self._diverged_said = set()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM_TOPIC,
                                               qos.CONTROL_QOS)
@@ -339,8 +341,8 @@ class PlantNode(Node):
     def _check_diverged(self):
         """Say once, in one line, why the plant stopped publishing (``core.diverged``)."""
         reason = self.core.diverged
-        if reason is not None and ('diverged', reason) not in self._logged:
-            self._logged.add(('diverged', reason))
+        if reason is not None and reason not in self._diverged_said:
+            self._diverged_said.add(reason)
             self.get_logger().error(f'{reason}; odometry stopped (it cannot be trusted); '
                                     f'~/reset restarts from the initial state')
 
@@ -351,10 +353,7 @@ class PlantNode(Node):
             self.get_logger().info('controller holds the reference: lockstep running')
 
     def _log_once(self, key: str, text: str):
-        if key not in self._logged:
-            self._logged.add(key)
-            self.get_logger().warning(f'{text} (logged once per cause; counted in '
-                                      f'/diagnostics)')
+        self._logged.warn(key, text)
 
     # --- messages -------------------------------------------------------------------
 

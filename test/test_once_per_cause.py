@@ -14,7 +14,7 @@
 
 """OncePerCause: the first warning of each cause is logged, the rest only counted."""
 
-from omni_relay_controller.once_per_cause import OncePerCause
+from omni_msgs_config.once_per_cause import OncePerCause
 
 
 class Logger:

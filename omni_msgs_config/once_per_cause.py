@@ -14,12 +14,12 @@
 
 """A warning logged once per cause: :class:`OncePerCause`.
 
-A controller at 1 kHz that rejects every sample for the same reason must not write a
-thousand lines a second: the first occurrence of each cause (a key such as
-``odom.future_stamp`` or ``zero.odometry_late``) is logged, the rest only counted (in
-``/diagnostics``). A key can be forgotten (``discard``), so that the cause is said again
-the next time it occurs (the horizon warning after a new reference). No rclpy: the logger
-is any object with ``warning(text)``.
+A node at 1 kHz that rejects every message for the same reason (the controller's
+samples, the plant's wheel commands) must not write a thousand lines a second: the first
+occurrence of each cause (a key such as ``odom.future_stamp`` or ``watchdog``) is logged,
+the rest only counted (in ``/diagnostics``). A key can be forgotten (``discard``), so
+that the cause is said again the next time it occurs (the horizon warning after a new
+reference). No rclpy: the logger is any object with ``warning(text)``.
 """
 
 from __future__ import annotations
