@@ -39,7 +39,7 @@ from rosbags.typesys import get_typestore, Stores
 from omni_msgs_config.contract import CONTROLLER_STATE_FIELDS
 from omni_msgs_config.samples import OdometrySample, TOO_MANY_POINTS, ZERO_QUATERNION
 from omni_msgs_config.trajectory import rejected_trajectory, TrajectoryReference, WRONG_JOINT
-from omni_msgs_config.trajectory_cdr import read_uniform
+from omni_msgs_config.trajectory_cdr import read_string, read_uniform
 
 #: Joint name of the planar base in a reference trajectory.
 BASE_JOINT = 'base'
@@ -136,6 +136,8 @@ class _OdometryLayout(NamedTuple):
     pose_at: int
 
 
+_U32_BY_ORDER = {'<': struct.Struct('<I'), '>': struct.Struct('>I')}
+
 #: The layout of the last Odometry decoded: the next one with the same frame ids (the
 #: rest of a topic's messages) is read with one unpack (bench/bench_tick_cost.py --parts).
 _odometry_layout = None
@@ -169,26 +171,22 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
     body = memoryview(cdr)[4:]  # CDR aligns relative to the end of the header
     try:
         sec, nanosec = struct.unpack_from(order + 'iI', body, 0)
-        offset, frames = 8, []
-        for _ in range(2):
-            offset = (offset + 3) & ~3
-            (length,) = struct.unpack_from(order + 'I', body, offset)
-            offset += 4
-            frames.append(bytes(body[offset:offset + max(length - 1, 0)]).decode())
-            offset += length
-        frames_end = offset
-        offset = (offset + 7) & ~7
+        # An empty frame id may come as length 0 (no NUL): rclpy reads it as ''.
+        u32 = _U32_BY_ORDER[order]
+        frame_id, offset = read_string(body, 8, u32, allow_zero_length=True)
+        child_frame_id, frames_end = read_string(body, offset, u32, allow_zero_length=True)
+        offset = (frames_end + 7) & ~7
         px, py, _pz, qx, qy, qz, qw = struct.unpack_from(order + '7d', body, offset)
         offset += (7 + 36) * 8
         vx, vy, _vz, _wx, _wy, wz = struct.unpack_from(order + '6d', body, offset)
-    except (struct.error, UnicodeDecodeError) as error:
+    except (struct.error, ValueError) as error:  # UnicodeDecodeError is a ValueError
         raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
     pose_at = 4 + offset - (7 + 36) * 8
     _odometry_layout = _OdometryLayout(
-        bytes(cdr[:4]), bytes(cdr[12:4 + frames_end]), 4 + frames_end, frames[0], frames[1],
+        bytes(cdr[:4]), bytes(cdr[12:4 + frames_end]), 4 + frames_end, frame_id, child_frame_id,
         struct.Struct(order + 'iI'), struct.Struct(order + '7d288x6d'), pose_at)
-    return _sample(sec * 1_000_000_000 + nanosec, frames[0], frames[1], px, py, qx, qy, qz, qw,
-                   vx, vy, wz)
+    return _sample(sec * 1_000_000_000 + nanosec, frame_id, child_frame_id, px, py, qx, qy, qz,
+                   qw, vx, vy, wz)
 
 
 # --- reference trajectory -----------------------------------------------------------

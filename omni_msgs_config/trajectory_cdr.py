@@ -32,7 +32,9 @@ joint_names (strings), points; per point transforms (Transform: 7 doubles, 8-ali
 velocities (Twist: 6 doubles), accelerations (Twist), time_from_start (int32 sec,
 uint32 nanosec). Anything else (big endian, other counts, points of different shapes, a
 length that does not match, an undecodable string) gives None: the caller then takes the
-generic decoder, which judges the message. No rclpy here.
+generic decoder, which judges the message. :func:`read_string` is the one CDR string
+reader of the core: ``decoding.cdr_odometry_to_sample`` reads its frame ids with it. No
+rclpy here.
 """
 
 from __future__ import annotations
@@ -69,13 +71,22 @@ def _aligned(offset: int, size: int) -> int:
     return 4 + ((offset - 4 + size - 1) & ~(size - 1))
 
 
-def _string(data, offset: int):
-    offset = _aligned(offset, 4)
-    (length,) = _U32.unpack_from(data, offset)
+def read_string(data, offset: int, u32: struct.Struct = _U32, allow_zero_length: bool = False):
+    """Read the CDR string at ``offset`` (first aligned to 4): (text, offset after it).
+
+    A uint32 length counting the terminating NUL (``u32``: its byte order), the UTF-8
+    bytes, the NUL. The offsets may count from the buffer's start or from the end of the
+    encapsulation header: 4 divides both, so the alignment is the same. Length 0 (no NUL:
+    an empty string written without its terminator) is ValueError unless
+    ``allow_zero_length``, then it is ''; so is a length past the end of ``data`` or a
+    last byte that is not NUL. UnicodeDecodeError for bytes that are not UTF-8.
+    """
+    offset = (offset + 3) & ~3
+    (length,) = u32.unpack_from(data, offset)
     offset += 4
     end = offset + length
-    if length < 1 or end > len(data) or data[end - 1] != 0:
-        raise ValueError('bad string')
+    if end > len(data) or (data[end - 1] != 0 if length else not allow_zero_length):
+        raise ValueError(f'bad string of length {length} at {offset - 4}')
     return bytes(data[offset:end - 1]).decode('utf-8'), end
 
 
@@ -121,7 +132,7 @@ def read_uniform(data) -> UniformTrajectory | None:
         return None
     try:
         sec, nanosec = _STAMP.unpack_from(data, 4)
-        frame_id, offset = _string(data, 12)
+        frame_id, offset = read_string(data, 12)
         offset = _aligned(offset, 4)
         (n_names,) = _U32.unpack_from(data, offset)
         if n_names > MAX_NAMES:
@@ -129,7 +140,7 @@ def read_uniform(data) -> UniformTrajectory | None:
         offset += 4
         names = []
         for _ in range(n_names):
-            name, offset = _string(data, offset)
+            name, offset = read_string(data, offset)
             names.append(name)
         offset = _aligned(offset, 4)
         (n,) = _U32.unpack_from(data, offset)

@@ -223,6 +223,27 @@ def test_raw_odometry_reader_keeps_the_defects():
         decoding.cdr_odometry_to_sample(serialize_message(msg)[:40])
 
 
+def test_raw_odometry_reader_frame_ids_of_zero_length_and_without_nul():
+    # A frame id of length 0 (no NUL) is '' for rclpy's decoder, the second implementation.
+    # 'abc' as child keeps the doubles where they were: offsets 12-27 hold len 1, NUL, 3
+    # pad, len 4, 'abc' NUL for ''; len 0, len 4, 'abc' NUL, 4 pad for the zero length.
+    msg = conversions.sample_to_odometry(7, (0.5, -1.0, 0.25, 2.0, 3.0, -4.0), '', 'abc')
+    data = serialize_message(msg)
+    assert data[12:17] == b'\1\0\0\0\0' and data[20:28] == b'\4\0\0\0abc\0'  # 17-19: pad
+    zero = data[:12] + b'\0\0\0\0\4\0\0\0abc\0' + bytes(4) + data[28:]
+    expected = decoding.odometry_to_sample(deserialize_message(zero, Odometry))
+    assert expected == decoding.odometry_to_sample(msg)
+    for _ in range(2):  # the full path, then the same frames from the cached layout
+        assert decoding.cdr_odometry_to_sample(zero) == expected
+    # A frame id whose last byte is not its NUL is no CDR string: refused, not cut short.
+    other = conversions.sample_to_odometry(7, (0.0,) * 6, 'odom', 'base_link')
+    broken = bytearray(serialize_message(other))
+    assert broken[16:21] == b'odom\0'
+    broken[20] = ord('x')
+    with pytest.raises(ValueError, match='not a serialized nav_msgs/Odometry: bad string'):
+        decoding.cdr_odometry_to_sample(bytes(broken))
+
+
 @pytest.mark.parametrize('names', [['left_arm_joint'], [], ['base', 'arm'], ['Base'],
                                    ['x' * 10_000] * 5])
 def test_a_reference_for_another_joint_is_rejected_by_both_decoders(names):

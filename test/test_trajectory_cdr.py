@@ -29,12 +29,12 @@ import struct
 
 from geometry_msgs.msg import Transform, Twist
 import pytest
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from test_cdr import bits, random_double, random_name
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from omni_msgs_config import decoding
-from omni_msgs_config.trajectory_cdr import read_uniform
+from omni_msgs_config.trajectory_cdr import read_string, read_uniform
 
 
 def _transform(rng):
@@ -199,6 +199,41 @@ def test_truncated_padded_and_big_endian_bytes_give_none():
     struct.pack_into('<I', broken, at, 2)
     assert read_uniform(bytes(broken)) is None
     assert first.time_from_start_ns.shape == (3,)
+
+
+def test_read_string_hand_cases():
+    # Hand-built CDR strings: a uint32 length counting the NUL, the bytes, the NUL.
+    data = b'\0\1\0\0' + b'\3\0\0\0ab\0' + b'\0' + b'\0\0\0\0' + b'\1\0\0\0\0'
+    assert read_string(data, 4) == ('ab', 11)
+    with pytest.raises(ValueError, match='bad string of length 0 at 12'):
+        read_string(data, 11)  # aligned to 12 first: length 0, no NUL
+    assert read_string(data, 11, allow_zero_length=True) == ('', 16)
+    assert read_string(data, 16) == ('', 21)  # '' as rclpy writes it: length 1, NUL
+    assert read_string(b'\0\0\0\3ab\0', 0, struct.Struct('>I')) == ('ab', 7)
+    for bad in (b'\3\0\0\0abc', b'\4\0\0\0ab\0', b'\3\0\0\0\xff\xfe\0'):
+        with pytest.raises(ValueError):  # no NUL, past the end, not UTF-8
+            read_string(bad, 0, allow_zero_length=True)
+
+
+def test_a_frame_id_of_zero_length_takes_the_generic_path():
+    rng = random.Random(5)
+    msg = _message(rng, 2, names=['base'])
+    msg.header.frame_id = ''
+    data = serialize_message(msg)
+    assert data[12:17] == b'\1\0\0\0\0' and read_uniform(data) is not None
+    # Length 0 instead: what follows moves 4 bytes up to the first transform's count,
+    # then 4 pad bytes put its doubles back at 44 (8-aligned after the header).
+    assert data[36:44] == struct.pack('<II', 2, 1)  # points, first point's transforms
+    zero = data[:12] + bytes(4) + data[20:44] + bytes(4) + data[44:]
+    again = deserialize_message(zero, MultiDOFJointTrajectory)  # rclpy: '' and the rest
+    assert again.header.frame_id == '' and again.joint_names == ['base']
+    assert [bits(_vector3(p.transforms[0].translation) + _vector3(p.accelerations[0].angular))
+            for p in again.points] == \
+        [bits(_vector3(p.transforms[0].translation) + _vector3(p.accelerations[0].angular))
+         for p in msg.points]
+    # The bulk reader refuses it; the generic decoder (rosbags) judges: it refuses too.
+    assert read_uniform(zero) is None
+    assert decoding.cdr_to_reference(zero, 10).cause == 'undecodable'
 
 
 def test_the_package_references_take_the_bulk_path():
