@@ -42,6 +42,13 @@ def spin_until(executor, done, timeout=10.0):
         executor.spin_once(timeout_sec=0.02)
 
 
+def close(executor, *nodes):
+    """Shut the executor down (bounded), then destroy the nodes in the order given."""
+    executor.shutdown(timeout_sec=1.0)
+    for node in nodes:
+        node.destroy_node()
+
+
 def receive(context, params, clock_ns=None):
     """Start the node, then (late) subscribe; return the decoded trajectory and node."""
     node = ReferenceNode(context=context, parameter_overrides=[
@@ -61,9 +68,7 @@ def receive(context, params, clock_ns=None):
     probe.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC, got.append,
                               qos.REFERENCE_QOS)
     spin_until(executor, lambda: got)
-    executor.shutdown(timeout_sec=1.0)
-    node.destroy_node()
-    probe.destroy_node()
+    close(executor, node, probe)
     return decoding.trajectory_to_reference(got[-1]), node
 
 
@@ -122,9 +127,7 @@ def test_reference_path_samples_the_reference_in_odom(context):
             assert decoding.quaternion_to_yaw(q.x, q.y, q.z, q.w) == \
                 pytest.approx(math.remainder(yaw, 2 * math.pi), abs=1e-12)
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        probe.destroy_node()
+        close(executor, node, probe)
 
 
 def test_reference_path_off(context):
@@ -157,9 +160,7 @@ def test_reference_node_publishes_diagnostics(context):
         assert values['published_chunks'] == '1' and values['points_per_chunk'] == '51'
         assert values['reference_type'] == 'circle' and values['step_s'] == '0.01'
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        probe.destroy_node()
-        node.destroy_node()
+        close(executor, probe, node)
 
 
 def test_wait_for_controller_holds_t_zero_until_controller_ready(context):
@@ -240,9 +241,7 @@ def test_wait_for_controller_holds_t_zero_until_controller_ready(context):
         executor.spin_once(timeout_sec=0.05)
         assert node.origin_ns == 5_000_000_000
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        probe.destroy_node()
+        close(executor, node, probe)
 
 
 def test_without_wait_for_controller_nothing_waits(context):
