@@ -26,8 +26,11 @@ maps it to generalized forces (``WheelMapping.generalized_forces``) and integrat
   ``clock_period`` of simulated time; ``paused`` holds before the next period;
   ``stop_after`` ends the run.
 - :class:`RealtimePlant`: each tick integrates all wall time elapsed since the previous
-  one, the newest command held until its watchdog deadline (``command_timeout``) and zero
-  torque after it, as a motor driver with a watchdog does.
+  one, piecewise: each command acts from its receipt (the wall time ``on_command`` is
+  given) until the next one's receipt, held until its watchdog deadline
+  (``command_timeout``) and zero torque after it, as a motor driver with a watchdog does.
+  A command received between two ticks acts from then, not from the interval's start,
+  and two commands within one interval both act, each over its own part.
 
 Plant defects (``defects.DefectSettings``, off by default): both modes take the same
 models as the offline simulator. The saturated torques go through the actuator lag, the
@@ -367,7 +370,12 @@ class LockstepPlant(_Plant):
 
 
 class RealtimePlant(_Plant):
-    """Integrates elapsed wall time under the held command and its watchdog."""
+    """Integrates elapsed wall time piecewise at the commands' receipt times, with the watchdog.
+
+    ``command``: the newest command (torques, wall receipt ns), for the watchdog and the
+    diagnostics; the one in force at the previous tick and those received since are
+    integrated in turn by :meth:`tick`.
+    """
 
     def __init__(self, model, wheels, initial_state, *, substep_s: float,
                  command_timeout_ns: int, defects: DefectSettings | None = None,
@@ -375,7 +383,9 @@ class RealtimePlant(_Plant):
         super().__init__(model, wheels, initial_state, substep_s, defects, rate_hz, engine)
         self.command_timeout_ns = 0
         self.set_command_timeout(command_timeout_ns)
-        self.command = None  # (torques, wall receive time ns)
+        self.command = None  # (torques, wall receive time ns): the newest
+        self._in_force = None  # the command acting at the previous tick
+        self._pending = []  # commands received since, in receipt order
         self._last_tick_ns = None
 
     def set_command_timeout(self, command_timeout_ns: int):
@@ -399,30 +409,49 @@ class RealtimePlant(_Plant):
         return [(OK, f'running in real time: last command {age_s:.3g} s old')]
 
     def on_command(self, torques, wall_ns: int):
-        """Hold a valid command from ``wall_ns`` until its watchdog deadline."""
+        """Take a valid command received at ``wall_ns``: it acts from then (:meth:`tick`)."""
         self.command = (tuple(torques), int(wall_ns))
+        self._pending.append(self.command)
+
+    def _hold(self, command, start_ns: int, end_ns: int) -> bool:
+        """Integrate [start, end] under ``command`` (None: zero) and its watchdog.
+
+        Return whether the watchdog zeroed a held command's torques in it.
+        """
+        deadline = None if command is None else command[1] + self.command_timeout_ns
+        held_s, zero_s = watchdog_segments(start_ns, end_ns, deadline)
+        for duration, torques in ((held_s, command and command[0]), (zero_s, self.zero)):
+            if duration > 0.0 and self.diverged is None:
+                self._integrate(torques, duration, substeps_for(duration, self.substep_s))
+        return zero_s > 0.0 and command is not None
 
     def tick(self, wall_ns: int, paused: bool = False) -> tuple | None:
         """Integrate from the previous tick to ``wall_ns``; return the state to publish.
 
         The world does not pause when this process is late: all the elapsed time is
-        integrated, the last command held until its deadline and zero torque after it.
-        None once the model diverged (nothing to publish).
+        integrated, in segments that start at the commands' receipt times (a command
+        received before the previous tick, e.g. by another thread, acts from that tick;
+        one received after ``wall_ns`` waits for the next tick), each command held until
+        its deadline and zero torque after it. Paused: no time integrated, the newest
+        command in force. None once the model diverged (nothing to publish).
         """
         wall_ns = int(wall_ns)
+        due = [c for c in self._pending if c[1] <= wall_ns]
+        self._pending = [c for c in self._pending if c[1] > wall_ns]
         if self.diverged is not None:
             self._last_tick_ns = wall_ns
             return None
         if self._last_tick_ns is not None and not paused:
-            deadline = None if self.command is None else \
-                self.command[1] + self.command_timeout_ns
-            held_s, zero_s = watchdog_segments(self._last_tick_ns, wall_ns, deadline)
-            if zero_s > 0.0 and self.command is not None:
+            start, command, zeroed = self._last_tick_ns, self._in_force, False
+            for arrived in due:
+                at = min(wall_ns, max(start, arrived[1]))
+                zeroed |= self._hold(command, start, at)
+                start, command = at, arrived
+            zeroed |= self._hold(command, start, wall_ns)
+            if zeroed:
                 self.counters['watchdog_zero_periods'] += 1
-            for duration, torques in ((held_s, self.command and self.command[0]),
-                                      (zero_s, self.zero)):
-                if duration > 0.0 and self.diverged is None:
-                    self._integrate(torques, duration, substeps_for(duration, self.substep_s))
             self.counters['steps'] += 1
+        if due:
+            self._in_force = due[-1]
         self._last_tick_ns = wall_ns
         return None if self.diverged is not None else self.state

@@ -161,6 +161,98 @@ def test_realtime_tick_holds_the_command_until_its_deadline_then_zero():
     assert plant.counters['watchdog_zero_periods'] == 1
 
 
+def heading_closed_form(psi, rate, u3, duration_s):
+    """Heading and its rate after ``duration_s`` of model (2)'s yaw under constant u3.
+
+    I psi'' + 2 L^2 h psi' = u3 is decoupled from the translation: with a = 2 L^2 h / I
+    and the steady rate w = u3 / (2 L^2 h), psi' = w + (psi'_0 - w) exp(-a t) and
+    psi = psi_0 + w t + (psi'_0 - w) (1 - exp(-a t)) / a.
+    """
+    coeff = CONFIG.coefficients
+    a, steady = coeff.h_rotation / coeff.inertia, u3 / coeff.h_rotation
+    decay = math.exp(-a * duration_s)
+    return (psi + steady * duration_s + (rate - steady) * (1.0 - decay) / a,
+            steady + (rate - steady) * decay)
+
+
+def yaw_torque(tau):
+    """u3 = (L / R) sum tau_i: every wheel pushes along its tangent at distance L."""
+    return CONFIG.robot.wheel_distance / CONFIG.robot.wheel_radius * sum(tau)
+
+
+def test_realtime_commands_act_from_their_receipt_each_over_its_own_part():
+    # Two commands between two ticks 10 ms apart, received at 3 ms and 7 ms: zero torque
+    # (none yet) over [0, 3], A over [3, 7], B over [7, 10]. The old plant held B, the
+    # command in force at the tick, over all 10 ms and never applied A.
+    plant = realtime()
+    plant.tick(0)
+    tau_a, tau_b = (1.0, 1.0, 1.0), (-2.0, -2.0, -2.0)
+    plant.on_command(tau_a, wall_ns=3 * MS)
+    plant.on_command(tau_b, wall_ns=7 * MS)
+    state = plant.tick(10 * MS)
+    psi, rate = heading_closed_form(START[2], START[5], 0.0, 0.003)
+    psi, rate = heading_closed_form(psi, rate, yaw_torque(tau_a), 0.004)
+    psi, rate = heading_closed_form(psi, rate, yaw_torque(tau_b), 0.003)
+    # RK4's error at 1 ms steps (a dt = 0.055) is ~1e-9 of the rate; A's 4 ms at the
+    # wrong time would move the rate by 3 u3 / I * 4 ms ~ 0.1 rad/s.
+    assert state[5] == pytest.approx(rate, rel=1e-7, abs=1e-9)
+    assert state[2] == pytest.approx(psi, rel=1e-9, abs=1e-12)
+    # The whole state: the model's own RK4 chained by hand over the three segments.
+    model, wheels = PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG)
+    sub = CONFIG.simulation.integration_substep
+    expected = START
+    for tau, duration in (((0.0, 0.0, 0.0), 0.003), (tau_a, 0.004), (tau_b, 0.003)):
+        expected = integrate_zoh(model, expected, wheels.generalized_forces(tau), duration,
+                                 substeps_for(duration, sub))
+    assert state == pytest.approx(expected, abs=1e-15)
+    assert plant.command == (tau_b, 7 * MS)  # the newest, for the watchdog and diagnostics
+    # The next interval continues under B, the command in force at the end of this one.
+    after = plant.tick(12 * MS)
+    assert after == pytest.approx(integrate_zoh(
+        model, expected, wheels.generalized_forces(tau_b), 0.002, substeps_for(0.002, sub)),
+        abs=1e-15)
+
+
+def test_realtime_watchdog_runs_within_a_segment_and_a_new_command_ends_it():
+    # Timeout 50 ms: A received at 10 ms is held to 60 ms, zero torque to B at 80 ms.
+    plant = realtime()
+    plant.tick(0)
+    tau_a, tau_b = (2.0, 0.0, -1.0), (0.5, 0.5, 0.5)
+    plant.on_command(tau_a, wall_ns=10 * MS)
+    plant.on_command(tau_b, wall_ns=80 * MS)
+    state = plant.tick(100 * MS)
+    model, wheels = PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG)
+    sub = CONFIG.simulation.integration_substep
+    expected = START
+    for tau, duration in (((0.0, 0.0, 0.0), 0.01), (tau_a, 0.05), ((0.0, 0.0, 0.0), 0.02),
+                          (tau_b, 0.02)):
+        expected = integrate_zoh(model, expected, wheels.generalized_forces(tau), duration,
+                                 substeps_for(duration, sub))
+    assert state == pytest.approx(expected, abs=1e-15)
+    assert plant.counters['watchdog_zero_periods'] == 1
+
+
+def test_realtime_command_stamped_outside_the_interval_is_clamped_or_waits():
+    # Receipt times come from the node's clock; another thread may read one before the
+    # previous tick's (it acts from that tick) or after this tick's (it waits for the next).
+    plant = realtime()
+    plant.tick(5 * MS)
+    tau_a, tau_b = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)
+    plant.on_command(tau_a, wall_ns=2 * MS)
+    plant.on_command(tau_b, wall_ns=12 * MS)
+    state = plant.tick(10 * MS)
+    model, wheels = PlantModel.from_config(CONFIG), WheelMapping.from_config(CONFIG)
+    sub = CONFIG.simulation.integration_substep
+    expected = integrate_zoh(model, START, wheels.generalized_forces(tau_a), 0.005,
+                             substeps_for(0.005, sub))
+    assert state == pytest.approx(expected, abs=1e-15)
+    state = plant.tick(15 * MS)
+    for tau, duration in ((tau_a, 0.002), (tau_b, 0.003)):
+        expected = integrate_zoh(model, expected, wheels.generalized_forces(tau), duration,
+                                 substeps_for(duration, sub))
+    assert state == pytest.approx(expected, abs=1e-15)
+
+
 def test_realtime_paused_tick_does_not_integrate():
     plant = realtime()
     plant.tick(0)
