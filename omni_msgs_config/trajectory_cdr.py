@@ -83,11 +83,14 @@ def read_string(data, offset: int, u32: struct.Struct = _U32, allow_zero_length:
     """
     offset = (offset + 3) & ~3
     (length,) = u32.unpack_from(data, offset)
-    offset += 4
-    end = offset + length
-    if end > len(data) or (data[end - 1] != 0 if length else not allow_zero_length):
-        raise ValueError(f'bad string of length {length} at {offset - 4}')
-    return bytes(data[offset:end - 1]).decode('utf-8'), end
+    start = offset + 4
+    end = start + length
+    if not length:
+        if allow_zero_length:
+            return '', start
+    elif end <= len(data) and not data[end - 1]:
+        return str(data[start:end - 1], 'utf-8'), end
+    raise ValueError(f'bad string of length {length} at {offset}')
 
 
 def _point(data, offset: int):

@@ -262,3 +262,9 @@ def test_joint_state_decoder_refuses_truncated_bytes():
     for cut in (0, 3, 9, 20, 40, 60, 70):
         with pytest.raises(ValueError, match='not a serialized sensor_msgs/JointState'):
             cdr.cdr_joint_state(data[:cut])
+    # A name whose last byte is not its NUL is no CDR string (rclpy would read 'bx').
+    broken = bytearray(data)
+    at = data.index(b'\2\0\0\0b\0')
+    broken[at + 5] = ord('x')
+    with pytest.raises(ValueError, match='not a serialized sensor_msgs/JointState: bad string'):
+        cdr.cdr_joint_state(bytes(broken))

@@ -28,7 +28,8 @@ in declaration order, each primitive aligned to its size relative to the end of 
 header; a string is a uint32 length counting the terminating NUL, the bytes and the NUL;
 a sequence a uint32 count and its elements. Padding bytes are zero here (rmw leaves them
 undefined; a reader skips them). :func:`cdr_joint_state` reads a sensor_msgs/JointState
-the same way (the plant's raw subscription of wheel torques).
+the same way (the plant's raw subscription of wheel torques), its strings with the core's
+one CDR string reader, ``trajectory_cdr.read_string``.
 
 Plain Python (``struct``): no rclpy and no message package. Tested bit for bit against
 rclpy's ``serialize_message``/``deserialize_message`` (test/test_cdr.py).
@@ -39,6 +40,8 @@ from __future__ import annotations
 import math
 import struct
 from typing import NamedTuple, Sequence
+
+from omni_msgs_config.trajectory_cdr import read_string
 
 #: Encapsulation header: CDR, little endian, no options.
 CDR_LE = b'\x00\x01\x00\x00'
@@ -300,16 +303,7 @@ def cdr_joint_state(cdr: bytes) -> JointStateFields:
         sec, nanosec = struct.unpack_from(order + 'iI', body, 0)
         offset = 8
         u32 = struct.Struct(order + 'I')
-
-        def string(offset):
-            offset = (offset + 3) & ~3
-            (length,) = u32.unpack_from(body, offset)
-            offset += 4
-            if length == 0 or offset + length > len(body):
-                raise ValueError(f'string of length {length} at {offset}')
-            return bytes(body[offset:offset + length - 1]).decode(), offset + length
-
-        frame_id, offset = string(offset)
+        frame_id, offset = read_string(body, offset, u32)
         offset = (offset + 3) & ~3
         (count,) = u32.unpack_from(body, offset)
         offset += 4
@@ -317,7 +311,7 @@ def cdr_joint_state(cdr: bytes) -> JointStateFields:
             raise ValueError(f'{count} names')
         names = []
         for _ in range(count):
-            name, offset = string(offset)
+            name, offset = read_string(body, offset, u32)
             names.append(name)
         arrays = []
         for _ in range(3):
