@@ -19,8 +19,11 @@ A thin shell: the model, the lockstep protocol and the watchdog are the pure
 publishes what the core returns. Two time modes:
 
 - ``realtime``: a timer at ``simulation.control_rate`` integrates over the elapsed wall
-  time and publishes odometry; a command older than ``command_timeout`` is replaced by
-  zero torque (a motor driver's watchdog).
+  time (the steady clock) and publishes odometry; each command acts from its receipt
+  (``RealtimePlant.tick``); a command older than ``command_timeout`` is replaced by
+  zero torque (a motor driver's watchdog). The odometry's stamp is the ROS time of the
+  steady instant the state is integrated to (``clock_offset``: the steady reading plus
+  the clocks' offset, not a ROS reading a few us later).
 - ``lockstep``: the plant owns simulated time and publishes /clock. It publishes the
   odometry of period k, waits for the command stamped with that sample's stamp, then
   integrates one period and publishes period k + 1: as fast as the loop allows, and the
@@ -85,6 +88,7 @@ from omni_msgs_config.ros.node_main import run_node
 from omni_msgs_config.ros.parameters import NodeParameters
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
+from omni_sim_plant.clock_offset import ClockOffset
 from omni_sim_plant.defects import DefectSettings, odometry_covariance
 from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
 from omni_sim_plant.mjcf import MjcfSpec
@@ -222,6 +226,8 @@ class PlantNode(Node):
         self._logged = OncePerCause(self.get_logger())
         self._diverged_said = set()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        #: ROS time - steady time, for the real-time odometry's stamps (clock_offset).
+        self.clock_offset = ClockOffset()
         self.odom_pub = self.create_publisher(Odometry, contract.ODOM_TOPIC,
                                               qos.CONTROL_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC,
@@ -297,6 +303,9 @@ class PlantNode(Node):
 
     def _wall_ns(self) -> int:
         return self._steady.now().nanoseconds
+
+    def _ros_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
     @staticmethod
     def _instability(config) -> str | None:
@@ -404,8 +413,11 @@ class PlantNode(Node):
         watchdog = self.core.counters['watchdog_zero_periods']
         wall_ns = self._wall_ns()
         # The state is integrated to wall_ns: its stamp is the ROS time of that instant,
-        # read beside it, not after the integration (late by the step's run time).
-        stamp_ns = self.get_clock().now().nanoseconds
+        # wall_ns plus the clocks' offset bounded by this bracketed read (clock_offset), not
+        # the ROS reading itself, a few us to ms after wall_ns (and not after the
+        # integration, late by the step's run time).
+        self.clock_offset.observe(wall_ns, self._ros_ns(), self._wall_ns())
+        stamp_ns = self.clock_offset.stamp(wall_ns)
         self.slack.tick(wall_ns)
         state = self.core.tick(wall_ns, self.settings.paused)
         if self.core.counters['watchdog_zero_periods'] > watchdog:

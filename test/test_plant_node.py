@@ -339,6 +339,33 @@ def test_realtime_odometry_is_stamped_at_the_instant_it_is_integrated_to(rig):
                for stamp_ns, integration_started_ns in stamped)
 
 
+def test_realtime_stamp_is_the_ros_time_of_the_integrated_instant_not_a_later_read(rig):
+    # Both clocks on the test's timeline: at true time s the steady clock reads s, the ROS
+    # clock s + O. A tick reads steady (W = s_k, what it integrates to), ROS d1 later
+    # (3, 40 preempted, 2, 900 preempted us), steady again 1 us after that. Stamped with
+    # the ROS reading (the old way) the samples are late by d1; stamped W + the clocks'
+    # offset (clock_offset: the first read's interval [O - 1 us, O + 3 us], whose middle
+    # the later reads' bounds keep), every one is W + O + 1 us.
+    r = rig(time_mode='realtime')
+    offset, us = 10 ** 18, 1_000
+    ticks = [10 ** 12 + k * 2_000_000 for k in range(4)]
+    gaps = [3 * us, 40 * us, 2 * us, 900 * us]
+    steady = iter([v for s, d1 in zip(ticks, gaps) for v in (s, s + d1 + us)])
+    ros = iter([s + d1 + offset for s, d1 in zip(ticks, gaps)])
+    r.plant._wall_ns = lambda: next(steady)
+    r.plant._ros_ns = lambda: next(ros)
+    stamped, measure = [], r.plant.core.measure
+
+    def spied_measure(stamp_ns, state):
+        stamped.append(stamp_ns)
+        return measure(stamp_ns, state)
+
+    r.plant.core.measure = spied_measure
+    for _ in ticks:
+        r.plant._on_tick()
+    assert [stamp - s for stamp, s in zip(stamped, ticks)] == [offset + us] * 4
+
+
 STIFF = ('robot.mu_traction', 1.0e4)  # issue 15, item 11: NaN odometry within ms
 
 
