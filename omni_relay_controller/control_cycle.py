@@ -46,7 +46,7 @@ from omni_msgs_config.once_per_cause import OncePerCause
 from omni_msgs_config.samples import INTERNAL_ERROR
 from omni_relay_controller.controller_settings import (changes_config, ControllerSettings,
                                                        grace_capped_warning, odom_grace_s)
-from omni_relay_controller.reference_intake import ReferenceIntake
+from omni_relay_controller.reference_intake import decode_priority_for, ReferenceIntake
 from omni_relay_controller.tick_statistics import TickStatistics
 from omni_relay_controller.tracking import TRIGGER_TIMER
 from omni_relay_controller.zero_on_error import zero_on_error
@@ -108,10 +108,16 @@ class ControlCycle:
 
     # --- inputs -----------------------------------------------------------------------
 
-    def open_reference_intake(self, max_reference_points: int):
-        """Configure: a reference worker (raw CDR in); no raw sample pending."""
+    def open_reference_intake(self, max_reference_points: int, realtime_priority: int = 0):
+        """Configure: a reference worker (raw CDR in); no raw sample pending.
+
+        With a ``realtime_priority`` the worker decodes at SCHED_FIFO ``DECODE_PRIORITY``
+        (``reference_intake``: an ordinary worker holding the interpreter lock would be
+        preempted with it, and the control thread would wait).
+        """
         self.intake = ReferenceIntake(functools.partial(
-            decoding.cdr_to_reference, max_points=max_reference_points))
+            decoding.cdr_to_reference, max_points=max_reference_points),
+            decode_priority=decode_priority_for(realtime_priority))
         self._newest_odometry = None
 
     def close_reference_intake(self):

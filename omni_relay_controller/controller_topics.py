@@ -77,7 +77,7 @@ class ControllerTopics:
         # References arrive as raw CDR and are decoded in a worker thread (their cost grows
         # with their length); a short steady timer brings each result back to this thread
         # (rclpy's EventsExecutor has no guard conditions), and so does every command.
-        cycle.open_reference_intake(settings.max_reference_points)
+        cycle.open_reference_intake(settings.max_reference_points, settings.realtime_priority)
         self._reference_poll = node.create_timer(
             REFERENCE_POLL_PERIOD_S, cycle.adopt_references,
             clock=Clock(clock_type=ClockType.STEADY_TIME))

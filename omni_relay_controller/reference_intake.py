@@ -26,6 +26,18 @@ arrives while another is being decoded replaces any older one still waiting (cou
 control thread gets the interpreter back within a few ms (the generic decoder's garbage
 collector passes excepted: the reason for the bulk read).
 
+The interpreter lock makes the worker's scheduling the control thread's: a worker at
+normal priority that holds the lock and is preempted by an ordinary process keeps a
+SCHED_FIFO control thread waiting for as long as the preemption lasts, not the 0.2 ms
+switch interval (measured at 1 kHz, priority 80, load 4-7: 2-14 ms gaps between ticks
+during one 45 ms decode, hundreds of missed periods). With a ``decode_priority`` the
+worker runs SCHED_FIFO at that priority while it decodes, and ordinary again between
+messages: nothing ordinary preempts it while it holds the lock, and the control thread
+(above it) takes the lock back at the next switch interval. ``decode_priority_for``
+gives the controller's: the lowest FIFO priority, below the DDS threads, when the node
+has a ``realtime_priority``. A decode then holds one core from ordinary processes for
+its own length (bounded by ``max_reference_points``; the kernel's RT throttling too).
+
 No rclpy here: ``decode`` is a plain callable; ``wake`` (optional) is called when a
 result is ready.
 """
@@ -37,16 +49,30 @@ import threading
 from typing import Callable
 
 
+#: SCHED_FIFO priority of a decode in a real-time node: the lowest, under every other
+#: thread of the process (control thread ``realtime_priority``, DDS threads one below).
+DECODE_PRIORITY = 1
+
+
+def decode_priority_for(realtime_priority: int) -> int:
+    """Return the worker's decode priority for a node's ``realtime_priority`` (0: none)."""
+    return DECODE_PRIORITY if realtime_priority > 0 else 0
+
+
 class ReferenceIntake:
     """Decode the newest submitted message in a worker thread; see the module docstring.
 
     ``decode(data) -> result`` must not raise for bad data (return a rejected result);
     an exception it raises anyway is handed over as the result, so the node can count it.
+    ``decode_priority`` > 0: SCHED_FIFO at that priority during each decode (the module
+    docstring); refused by the OS, the decode runs ordinary.
     """
 
-    def __init__(self, decode: Callable, wake: Callable[[], None] | None = None):
+    def __init__(self, decode: Callable, wake: Callable[[], None] | None = None,
+                 decode_priority: int = 0):
         self._decode = decode
         self._wake = wake
+        self.decode_priority = decode_priority
         self._lock = threading.Lock()
         self._has_work = threading.Condition(self._lock)
         self._pending = None  # (data, received_ns) waiting for the worker
@@ -85,9 +111,28 @@ class ReferenceIntake:
             self._has_work.notify()
         self._thread.join(timeout_s)
 
+    @staticmethod
+    def _schedule(policy: int, priority: int) -> bool:
+        """Set this thread's policy; return whether the OS granted it."""
+        try:
+            os.sched_setscheduler(0, policy, os.sched_param(priority))
+        except OSError:
+            return False
+        return True
+
+    def _decode_at_priority(self, data):
+        raised = self.decode_priority > 0 and self._schedule(os.SCHED_FIFO,
+                                                             self.decode_priority)
+        try:
+            return self._decode(data)
+        finally:
+            if raised:
+                self._schedule(os.SCHED_OTHER, 0)
+
     def _run(self):
         # Started by a FIFO thread (a configure after the node's realtime_priority), the
-        # worker would inherit FIFO and hold a core for a long decode: it runs ordinary.
+        # worker would inherit the control thread's priority and decode above the DDS
+        # threads: it runs ordinary, and at decode_priority only while it decodes.
         try:
             if os.sched_getscheduler(0) != os.SCHED_OTHER:
                 os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
@@ -101,7 +146,7 @@ class ReferenceIntake:
                     return
                 (data, received_ns), self._pending = self._pending, None
             try:
-                result = self._decode(data)
+                result = self._decode_at_priority(data)
             except Exception as error:  # noqa: B902 -- handed to the node, which counts it
                 result = error
             with self._lock:

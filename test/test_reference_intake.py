@@ -127,3 +127,42 @@ def test_a_worker_started_by_a_fifo_thread_runs_ordinary():
                           timeout=60, cwd=root)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [os.SCHED_OTHER, os.SCHED_FIFO]
+
+
+def test_decode_priority_is_the_lowest_fifo_one_for_a_realtime_node_only():
+    from omni_relay_controller.reference_intake import decode_priority_for
+    # The lowest SCHED_FIFO priority is 1 (sched(7)); none without a node priority.
+    assert [decode_priority_for(p) for p in (0, 1, 80, 99)] == [0, 1, 1, 1]
+    assert os.sched_get_priority_min(os.SCHED_FIFO) == 1
+
+
+def _policy_during_decode(decode_priority):
+    """(policy, priority) of the worker while it decodes, and after (once idle again)."""
+    def decode(data):
+        return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+    item = ReferenceIntake(decode, decode_priority=decode_priority)
+    try:
+        item.submit(b'x', 1)
+        wait_for(lambda: item._ready)
+        [(during, _)] = item.take()
+        # take() returned: the decode's finally has run (it precedes the hand-over).
+        after = (os.sched_getscheduler(item._thread.native_id),
+                 os.sched_getparam(item._thread.native_id).sched_priority)
+    finally:
+        item.close()
+    return during, after
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='needs CAP_SYS_NICE to grant SCHED_FIFO')
+def test_a_decode_runs_fifo_at_its_priority_then_the_worker_is_ordinary_again():
+    # A worker holding the interpreter lock must not be preempted by ordinary processes
+    # while a FIFO control thread waits for the lock; idle, it runs ordinary.
+    during, after = _policy_during_decode(1)
+    assert during == (os.SCHED_FIFO, 1)
+    assert after == (os.SCHED_OTHER, 0)
+
+
+def test_without_a_decode_priority_the_decode_runs_ordinary():
+    during, after = _policy_during_decode(0)
+    assert during == (os.SCHED_OTHER, 0) and after == (os.SCHED_OTHER, 0)
