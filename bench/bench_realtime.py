@@ -27,10 +27,31 @@ Cases (``--cases``; every one with and without ``realtime_priority``, ``--priori
 - ``hogs``: ``alone`` beside two CPU hogs (``python -c 'while True: pass'``, started by the
   bench, stopped at the end of the run).
 
-Each run is preceded by its baseline: a bare rclpy timer process at the same rate and
-priority (``bench_pingpong.py --role timer``) in the same surroundings (the same feeder
-and hogs running), measured the same way. Runs of all configurations are interleaved,
-repeat by repeat, so that a change in the machine's load spreads over all of them.
+Each run has its baseline: a bare rclpy timer process at the same rate and priority
+(``bench_pingpong.py --role timer``) in the same surroundings (the same feeder and hogs
+running), measured the same way, just before the run in repeats 1, 3, 5, ... and just
+after it in repeats 2, 4, ... Runs of all configurations are interleaved, repeat by
+repeat, so that a change in the machine's load spreads over all of them. The two do
+not run at once: side by side at the same FIFO priority on two CPUs they would take CPU
+from each other's DDS threads and from the feeder, and measure that.
+
+How "at most 1.5x the bare timer's missed periods" is decided (the ``vs_bare`` target):
+the missed periods are summed over the repeats, for the system and for its baselines,
+and the ratio of the two sums (over equal nominal periods) gets a 95 % interval
+(``rate_ratio.burst_rate_ratio``: each late gap one event of its periods, so that one
+stall of 50 periods is not 50 pieces of evidence). Met if the whole interval is <= 1.5,
+not met if it is all above, else OPEN (undecided: the counts are too few; run longer or
+repeat more). A few missed periods per 10,000 are Poisson noise, and a median of per-run
+ratios means nothing when a bare count is 0; the medians in the table are kept for the
+jitter and the other figures. The late publications (one per late gap) are reported the
+same way, with their exact interval, beside it.
+
+The machine: ``steal_ms``, the CPU time the hypervisor took over each window
+(/proc/stat; coarse, 10 ms units); with ``--witness``, one witness process per CPU
+(SCHED_FIFO 99, waking every 1 ms) records every wake-up later than 0.5 ms: a stall of
+the machine no process priority can avoid (``machine_stalls``), and the missed periods
+of the late gaps that overlap one (``missed_in_stalls``), for the system and the bare
+timer alike. The witness costs both a few microseconds per millisecond of each CPU.
 
 Window: both skip ``--warmup`` s once their stream runs, then measure ``--duration`` s
 on the publisher's clock. The system's stream runs for this purpose once the controller
@@ -46,7 +67,7 @@ receive timestamp (this process's DDS layer) and the header stamp (the stamp of 
 odometry sample the command answers). Jitter is therefore measured at the publisher and
 does not include this listener's own scheduling.
 
-Figures per run (the table: the median over ``--repeats``):
+Figures per run (the table: the median over ``--repeats``; the pooled lines: sums):
 - jitter: |publish interval - period|: p50, p99, max (ms);
 - missed periods: sum over publish gaps of round(gap / period) - 1, and its share of the
   nominal count (``--duration`` x rate); rate: messages / nominal; in the JSON, where
@@ -60,6 +81,8 @@ Figures per run (the table: the median over ``--repeats``):
 
     .venv/bin/python bench/bench_realtime.py                                  # everything
     .venv/bin/python bench/bench_realtime.py --cases alone --duration 10 --repeats 3
+    .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 30 \
+        --repeats 8 --witness --json /tmp/rt_alone.json         # the 1.5x target, decided
     .venv/bin/python bench/bench_realtime.py --cases loop sim --rates 500 --priorities 0
     .venv/bin/python bench/bench_realtime.py --json /tmp/rt.json
     .venv/bin/python bench/bench_realtime.py --cases loop --rates 500 --priorities 0 80 \
@@ -70,14 +93,17 @@ import argparse
 import json
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402, I100  (bench/ is not a package)
+import rate_ratio  # noqa: E402
 
 CONTROLLER_STATUS = '/controller: relay controller'
 TORQUES = 'wheel_torques'
@@ -90,7 +116,15 @@ TICK_KEYS = ('tick_duration_ms.', 'command_odometry_age_ms.', 'missed_periods.',
 HOG = 'while True: pass'
 #: Most late publications listed per run (``missed_at_s``: [s into the window, periods]).
 MAX_MISSES_LISTED = 500
-#: Targets of issue 11 (quiet machine), checked on the median rows they name.
+#: The machine witness (``--witness``): SCHED_FIFO priority, period, and the lateness of a
+#: wake-up it records as a stall of the machine (s).
+WITNESS_PRIORITY = 99
+WITNESS_PERIOD_S = 0.001
+WITNESS_LATE_S = 0.0005
+#: Most stalls a witness keeps.
+MAX_STALLS = 100_000
+#: Targets of issue 11 (quiet machine), checked on the median rows they name; vs_bare on
+#: the sums over the repeats (``pooled``, the module docstring).
 TARGETS = {
     'alone': {'rate': 1000.0, 'jitter_p99_ms': 0.5, 'missed_share': 0.001, 'vs_bare': 1.5},
     'flood': {'rate': 1000.0, 'rate_error': 0.01},
@@ -153,13 +187,67 @@ def feed(odom_hz: float, horizon_s: float, realtime_priority: int = 0) -> int:
     return 0
 
 
+def witness(out: str, cpu: int) -> int:
+    """Machine witness on ``cpu``: wake every 1 ms at SCHED_FIFO 99; on SIGINT write stalls.
+
+    Nothing in the benchmark runs above it, so a wake-up later than 0.5 ms is the
+    machine's (a hypervisor taking the virtual CPU, interrupts), not a process's: each
+    one is written to ``out`` as [due (system clock ns), lateness ns]. One per CPU (the
+    bench starts them), each costing a few microseconds per ms, beside the bare timer and
+    the controller alike.
+    """
+    import gc
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # also from a nohup shell
+    gc.disable()
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(WITNESS_PRIORITY))
+    except OSError as error:
+        print(f'witness: warning: SCHED_FIFO {WITNESS_PRIORITY} refused '
+              f'({os.strerror(error.errno)}): stalls include preemption', file=sys.stderr)
+    period, late = int(WITNESS_PERIOD_S * 1e9), int(WITNESS_LATE_S * 1e9)
+    stalls = []
+    due = time.time_ns() + period
+    try:
+        while True:
+            wait = due - time.time_ns()
+            if wait > 0:
+                time.sleep(wait * 1e-9)
+            now = time.time_ns()
+            if now - due > late and len(stalls) < MAX_STALLS:
+                stalls.append((due, now - due))
+            due += period
+            if now > due:  # late: skip the missed slots
+                due += period * ((now - due) // period + 1)
+    except KeyboardInterrupt:
+        pass
+    Path(out).write_text(json.dumps(stalls))
+    return 0
+
+
+def steal_ms() -> float:
+    """Return the CPU time the hypervisor took from this machine's CPUs so far (ms).
+
+    The ``steal`` column of /proc/stat's ``cpu`` line, summed over the CPUs (0 on bare
+    metal); coarse (10 ms units), so a window's difference says whether, not exactly when.
+    """
+    try:
+        fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()
+        return int(fields[8]) * 1000.0 / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return float('nan')
+
+
 # --------------------------------------------------------------------------- figures
 
-def stream_figures(torques, period_s, window_ns) -> dict:
+def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
     """Figures of one stream of (source ns, receive ns, stamp ns) over ``window_ns``.
 
     The window is on the publisher's clock (source timestamps; one system clock for all
     processes here), so a listener that receives late does not move messages out of it.
+    ``stalls`` (the witness's [due ns, lateness ns], or None): the missed periods of the
+    late gaps that overlap a stall of the machine are counted apart (``missed_in_stalls``).
     """
     start, end = window_ns
     rows = np.array([t for t in torques if start <= t[0] < end], dtype=np.int64)
@@ -178,14 +266,44 @@ def stream_figures(torques, period_s, window_ns) -> dict:
     late = np.nonzero(skipped > 0)[0][:MAX_MISSES_LISTED]
     missed_at = [[round((int(ordered[i + 1]) - start) * 1e-9, 4), int(skipped[i])]
                  for i in late]
-    return {'messages': int(rows.shape[0]), 'nominal': nominal,
+    extra = {}
+    if stalls is not None:
+        extra = witness_figures(stalls, window_ns)
+        extra['missed_in_stalls'] = missed_in_stalls(ordered, skipped, stalls)
+    return {**extra, 'messages': int(rows.shape[0]), 'nominal': nominal,
             'rate_share': rows.shape[0] / nominal,
             'jitter_ms': common.percentiles(np.abs(gaps - period_s), 1e3),
             'missed_periods': missed, 'missed_share': missed / nominal,
             'late_over_half_period': int(np.sum(gaps > 1.5 * period_s)),
+            # Late gaps by the periods each missed ({periods: gaps}): bursts, for the ratio.
+            'late_gap_periods': {str(int(k)): int(n) for k, n in zip(
+                *np.unique(skipped[skipped > 0], return_counts=True))},
             'missed_at_s': missed_at,
             'latency_ms': common.percentiles((received - stamps) * 1e-9, 1e3),
             'publish_latency_ms': common.percentiles((source - stamps) * 1e-9, 1e3)}
+
+
+def witness_figures(stalls, window_ns) -> dict:
+    """Return the witness's stalls in the window: count, total and longest (ms)."""
+    start, end = window_ns
+    late = [lateness for due, lateness in stalls if start <= due < end]
+    return {'machine_stalls': len(late), 'machine_stalled_ms': sum(late) * 1e-6,
+            'machine_stall_max_ms': max(late, default=0) * 1e-6}
+
+
+def missed_in_stalls(ordered, skipped, stalls) -> int:
+    """Missed periods of the late gaps [publication i, i + 1] that overlap a stall."""
+    spans = np.array([(due, due + lateness) for due, lateness in stalls], dtype=np.int64)
+    if spans.size == 0:
+        return 0
+    spans = spans[np.argsort(spans[:, 0])]
+    total = 0
+    for i in np.nonzero(skipped > 0)[0]:
+        # Stalls that began before the gap ended and ended after it began.
+        began = spans[:np.searchsorted(spans[:, 0], ordered[i + 1]), 1]
+        if np.any(began > ordered[i]):
+            total += int(skipped[i])
+    return total
 
 
 def _cpu_sample(pid):
@@ -232,8 +350,19 @@ def _joint_state():
 
 
 def _surroundings(cfg, duration):
-    """Start what runs beside the measured process: the odometry source, the hogs."""
+    """Start what runs beside the measured process: the odometry source, the hogs, the witness.
+
+    The witnesses (``cfg['witness']``: one per CPU) come first, each process's output
+    file its ``witness_path``.
+    """
     procs = []
+    for cpu in sorted(os.sched_getaffinity(0)) if cfg.get('witness') else ():
+        out = tempfile.NamedTemporaryFile(prefix='witness_', suffix='.json', delete=False)
+        out.close()
+        proc = common.start_process([sys.executable, __file__, '--role', 'witness',
+                                     '--witness-out', out.name, '--witness-cpu', str(cpu)])
+        proc.witness_path = out.name
+        procs.append(proc)
     if cfg['case'] in ('alone', 'flood', 'hogs'):
         procs.append(common.start_process([
             sys.executable, __file__, '--role', 'feeder', '--odom-hz', str(cfg['odom_hz']),
@@ -244,13 +373,31 @@ def _surroundings(cfg, duration):
     return procs
 
 
-def _measure(monitor, torques, duration, warmup):
-    """Skip ``warmup`` s, then record ``duration`` s; return the window (system ns)."""
+def _measure(monitor, torques, duration, warmup, machine):
+    """Skip ``warmup`` s, then record ``duration`` s; return the window (system ns).
+
+    ``machine['steal_ms']``: the hypervisor's steal over the window (``steal_ms``).
+    """
     monitor.spin_for(warmup)
     torques.clear()
-    start = time.time_ns()
+    steal0, start = steal_ms(), time.time_ns()
     monitor.spin_for(duration)
+    machine['steal_ms'] = steal_ms() - steal0
     return start, time.time_ns()
+
+
+def _stop_surroundings(procs):
+    """Stop the surroundings; return the witnesses' stalls, all CPUs (None: no witness)."""
+    for proc in procs:
+        common.stop_process(proc)
+    stalls = None
+    for proc in procs:
+        path = getattr(proc, 'witness_path', None)
+        if path:
+            text = Path(path).read_text()
+            Path(path).unlink(missing_ok=True)
+            stalls = (stalls or []) + (json.loads(text) if text else [])
+    return stalls
 
 
 def run_baseline(cfg, duration, warmup) -> dict:
@@ -267,14 +414,14 @@ def run_baseline(cfg, duration, warmup) -> dict:
             torques = monitor.record_timestamps(TORQUES, _joint_state(), _deep_qos())
             monitor.wait_for(lambda: len(torques) > 10, 60.0, 'the timer stream')
             fifo = _fifo(child)
-            window = _measure(monitor, torques, duration, warmup)
+            machine = {}
+            window = _measure(monitor, torques, duration, warmup, machine)
             monitor.spin_for(0.5)  # what was published in the window and is still on its way
             samples = list(torques)
     finally:
-        for proc in procs:
-            common.stop_process(proc)
-    figures = stream_figures(samples, 1.0 / cfg['rate'], window)
-    figures['fifo'] = fifo if cfg['priority'] else None
+        stalls = _stop_surroundings(procs)
+    figures = stream_figures(samples, 1.0 / cfg['rate'], window, stalls)
+    figures.update(machine, fifo=fifo if cfg['priority'] else None)
     return figures
 
 
@@ -316,7 +463,8 @@ def run_system(cfg, duration, warmup) -> dict:
             monitor.spin_for(warmup)
             before = dict(monitor.diagnostics[CONTROLLER_STATUS])
             cpu0, wall0 = _cpu_sample(controller.pid), time.monotonic()
-            window = _measure(monitor, torques, duration, 0.0)
+            machine = {}
+            window = _measure(monitor, torques, duration, 0.0, machine)
             cpu1, wall1 = _cpu_sample(controller.pid), time.monotonic()
             fifo = _fifo(controller)
             received = lambda: monitor.diagnostics[CONTROLLER_STATUS]['_received_ns']  # noqa
@@ -328,9 +476,9 @@ def run_system(cfg, duration, warmup) -> dict:
         common.stop_nodes(nodes)
         log = ''.join(common.node_log(p) for p in nodes)
         common.remove_logs(nodes)
-        for proc in procs:
-            common.stop_process(proc)
-    figures = stream_figures(samples, 1.0 / cfg['rate'], window)
+        stalls = _stop_surroundings(procs)
+    figures = stream_figures(samples, 1.0 / cfg['rate'], window, stalls)
+    figures.update(machine)
     commands = int(after['commands']) - int(before['commands'])
     zeros = {k.split('.', 1)[1]: int(v) - int(before.get(k, 0)) for k, v in after.items()
              if k.startswith('zero_torque.')}
@@ -364,6 +512,36 @@ def summarize(runs, keys) -> dict:
     return {'/'.join(k): common.median_of(runs, k) for k in keys}
 
 
+def pooled(system, baseline) -> dict:
+    """Return the sums over the repeats of the system and its bare timer, and their ratios.
+
+    ``missed``: missed periods, the target's unit, with the 95 % interval of their rate
+    ratio that counts a burst as one event of many periods (``rate_ratio.burst_rate_ratio``
+    over the late gaps' sizes); ``late``: late publications (gaps of more than 1.5
+    periods), one per cause, with the exact interval (``rate_ratio.rate_ratio``).
+    Exposures: the nominal periods of the windows.
+    """
+    out = {'repeats': len(system)}
+    exposure = (sum(r['nominal'] for r in system), sum(r['nominal'] for r in baseline))
+
+    def sizes(runs):
+        return [int(k) for r in runs for k, n in r.get('late_gap_periods', {}).items()
+                for _ in range(n)]
+
+    for name, key in (('missed', 'missed_periods'), ('late', 'late_over_half_period')):
+        a, b = sum(r[key] for r in system), sum(r[key] for r in baseline)
+        interval = rate_ratio.burst_rate_ratio(sizes(system), sizes(baseline), *exposure) \
+            if name == 'missed' else rate_ratio.rate_ratio(a, b, *exposure)
+        out[name] = {'per_repeat': [r[key] for r in system],
+                     'bare_per_repeat': [r[key] for r in baseline], **interval,
+                     'system': a, 'bare': b}
+    for name in ('steal_ms', 'machine_stalls', 'missed_in_stalls'):
+        if all(name in r for r in system + baseline):
+            out[name] = {'system': sum(r[name] for r in system),
+                         'bare': sum(r[name] for r in baseline)}
+    return out
+
+
 def label(cfg) -> str:
     """Row label of a configuration."""
     extra = {'flood': f' +{cfg["odom_hz"] / 1000:g}kHz odom', 'hogs': ' +2 hogs'}
@@ -386,13 +564,26 @@ def print_table(results, duration, repeats):
               f'{m["missed_periods"]:>7.0f} {100 * m["missed_share"]:>7.2f} '
               f'{m["rate_share"]:>6.3f} {m["latency_ms/p50"]:>6.3f} {m["latency_ms/p99"]:>6.2f} '
               f'{100 * m["safe_zero_share"]:>6.2f} {fifo:>5} {m["cpu_share"]:>5.2f}')
+    print('\nsums over the repeats (bare timer and system alternating, run by run); ratio of '
+          'the rates with its exact 95 % interval')
+    for res in results:
+        pool = res['pooled']
+        for name, what in (('missed', 'missed periods'), ('late', 'late publications')):
+            c = pool[name]
+            print(f'{res["label"]:<34} {what:<18} {c["system"]:>5} vs bare {c["bare"]:>5}: '
+                  f'ratio {c["ratio"]:.2f} [{c["low"]:.2f}, {c["high"]:.2f}]; per repeat '
+                  f'{c["per_repeat"]} vs {c["bare_per_repeat"]}')
+        machine = [f'{name} {pool[name]["system"]:g} vs {pool[name]["bare"]:g}'
+                   for name in ('steal_ms', 'machine_stalls', 'missed_in_stalls') if name in pool]
+        if machine:
+            print(f'{"":<34} machine (system vs bare): {"; ".join(machine)}')
 
 
 def check_targets(results) -> list:
     """Check the issue's targets against the median rows; one line each (met or not, figures)."""
     lines = []
     for res in results:
-        cfg, m, b = res['config'], res['median'], res['baseline_median']
+        cfg, m = res['config'], res['median']
         target = TARGETS.get(cfg['case'])
         if target is None or cfg['rate'] != target['rate']:
             continue
@@ -405,9 +596,15 @@ def check_targets(results) -> list:
                            f'{100 * target["missed_share"]:g} %',
                            m['missed_share'] <= target['missed_share']))
         if 'vs_bare' in target:
-            limit = target['vs_bare'] * b['missed_periods']
-            checks.append((f'missed {m["missed_periods"]:.0f} <= {target["vs_bare"]}x bare '
-                           f'{b["missed_periods"]:.0f}', m['missed_periods'] <= limit))
+            pool = res['pooled']
+            c, late = pool['missed'], pool['late']
+            ok = rate_ratio.verdict(c, target['vs_bare'])
+            checks.append((f'missed periods {c["system"]} <= {target["vs_bare"]}x bare '
+                           f'{c["bare"]} (sums over {pool["repeats"]} repeats): ratio '
+                           f'{c["ratio"]:.2f}, 95 % [{c["low"]:.2f}, {c["high"]:.2f}]: {ok}; '
+                           f'late publications {late["system"]} vs {late["bare"]}: '
+                           f'{rate_ratio.verdict(late, target["vs_bare"])}',
+                           {rate_ratio.MET: True, rate_ratio.NOT_MET: False}.get(ok)))
         if 'rate_error' in target:
             checks.append((f'torque rate {m["rate_share"]:.4f} of nominal within '
                            f'{100 * target["rate_error"]:g} %',
@@ -417,7 +614,8 @@ def check_targets(results) -> list:
                            f'{100 * target["safe_zero_share"]:g} %',
                            m['safe_zero_share'] <= target['safe_zero_share']))
         for text, ok in checks:
-            lines.append(f'{"MET " if ok else "MISS"} {res["label"]}: {text}')
+            mark = 'OPEN' if ok is None else 'MET ' if ok else 'MISS'
+            lines.append(f'{mark} {res["label"]}: {text}')
     return lines
 
 
@@ -433,15 +631,16 @@ def configurations(args) -> list:
             for prio in args.priorities:
                 odom = args.flood_hz if case == 'flood' else rate
                 cfgs.append({'case': case, 'rate': float(rate), 'priority': prio,
-                             'odom_hz': float(odom)})
+                             'odom_hz': float(odom), 'witness': args.witness})
     return cfgs
 
 
 def main(argv=None) -> int:
     """Run the selected configurations, baseline beside each; print the table and targets."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--role', choices=('bench', 'feeder'), default='bench',
-                        help='feeder: the odometry source (started by the bench)')
+    parser.add_argument('--role', choices=('bench', 'feeder', 'witness'), default='bench',
+                        help='feeder: the odometry source; witness: the machine witness '
+                        '(both started by the bench)')
     parser.add_argument('--cases', nargs='+', choices=CASES, default=list(CASES))
     parser.add_argument('--rates', type=float, nargs='+', default=[500.0, 1000.0],
                         help='Hz, for loop and sim')
@@ -462,13 +661,21 @@ def main(argv=None) -> int:
     parser.add_argument('--plant-param', action='append', default=[],
                         help='NAME:=VALUE for the plant of the loop case (repeatable), '
                              'e.g. plant.engine:=mujoco')
+    parser.add_argument('--witness', action='store_true',
+                        help='run the machine witness (one process per CPU, SCHED_FIFO 99, '
+                        '1 kHz wake-ups) beside every run: stalls of the machine, and the '
+                        'missed periods in them')
     parser.add_argument('--json', type=Path, help='also write every run to this file')
     parser.add_argument('--odom-hz', type=float, default=1000.0, help='feeder role: Hz')
     parser.add_argument('--horizon', type=float, default=120.0,
                         help='feeder role: s covered by the reference')
+    parser.add_argument('--witness-out', help='witness role: file of its stalls')
+    parser.add_argument('--witness-cpu', type=int, default=0, help='witness role: its CPU')
     args = parser.parse_args(argv)
     if args.role == 'feeder':
         return feed(args.odom_hz, args.horizon)
+    if args.role == 'witness':
+        return witness(args.witness_out, args.witness_cpu)
     if args.duration <= 0 or args.repeats < 1 or args.warmup < 0 or any(
             r <= 0 for r in args.rates + [args.alone_rate, args.flood_hz]) or any(
             not 0 <= p <= 99 for p in args.priorities):
@@ -501,8 +708,14 @@ def main(argv=None) -> int:
             entry = runs[label(cfg)]
             load = load_average()
             try:
-                entry['baseline'].append(run_baseline(cfg, args.duration, args.warmup))
-                system = run_system(cfg, args.duration, args.warmup)
+                # Bare timer first in repeats 1, 3, ..., second in 2, 4, ...: a drift of
+                # the machine's load over the run favours neither.
+                if repeat % 2 == 0:
+                    bare = run_baseline(cfg, args.duration, args.warmup)
+                    system = run_system(cfg, args.duration, args.warmup)
+                else:
+                    system = run_system(cfg, args.duration, args.warmup)
+                    bare = run_baseline(cfg, args.duration, args.warmup)
             except (RuntimeError, KeyError, OSError) as error:
                 print(f'  [{repeat + 1}/{args.repeats}] {label(cfg)}: failed: {error}',
                       flush=True)
@@ -510,12 +723,16 @@ def main(argv=None) -> int:
                 continue
             system['load'] = load
             entry['system'].append(system)
+            entry['baseline'].append(bare)
             print(f'  [{repeat + 1}/{args.repeats}] {label(cfg)}: p99 '
                   f'{system["jitter_ms"]["p99"]:.3f} ms, missed {system["missed_periods"]} '
                   f'(bare {entry["baseline"][-1]["missed_periods"]}; before the window '
                   f'{system["startup_missed"]}), zero '
                   f'{100 * system["safe_zero_share"]:.2f} %, fifo {system["fifo"]}, load '
-                  f'{load[0]}', flush=True)
+                  f'{load[0]}, steal {system["steal_ms"]:.0f} ms (bare {bare["steal_ms"]:.0f})'
+                  + (f', machine stalls {system["machine_stalls"]} (bare '
+                     f'{bare["machine_stalls"]}), missed in them {system["missed_in_stalls"]} '
+                     f'(bare {bare["missed_in_stalls"]})' if args.witness else ''), flush=True)
     results = []
     for name, entry in runs.items():
         if not entry['system'] or len(entry['baseline']) != len(entry['system']):
@@ -529,6 +746,7 @@ def main(argv=None) -> int:
                         'system': entry['system'], 'baseline': entry['baseline'],
                         'median': summarize(entry['system'], SYSTEM_KEYS),
                         'baseline_median': summarize(entry['baseline'], KEYS),
+                        'pooled': pooled(entry['system'], entry['baseline']),
                         'fifo': '-' if fifo[0] is None else
                         ('yes' if all(fifo) else 'NO' if not any(fifo) else 'some')})
     machine.update(load_after=load_average(), uptime_after=subprocess.run(
