@@ -28,6 +28,11 @@ it falls in a burst: at each tick not already in one, a burst starts with probab
 or, when ``missed_burst_lengths`` holds five quantiles, a length drawn from them (rounded
 to whole periods, at least 1; a real loop's long tail, :func:`bursts`).
 A burst of n missed ticks leaves the last command held over n + 1 periods.
+The command of tick k acts on the plant from t_k (``timed_run``): a measured lateness is
+that of the commands' receipt (``analyze_bag --timing-config`` fits the recorder's
+receipt times to the grid, ``bags.timing_stats``), so t_k is when the command reaches
+the plant, the controller's tick plus its run time and transport, and the real-time
+plant applies a command from its receipt too (``plant_core.RealtimePlant``).
 
 **Odometry samples.** Sample j is due on the plant's own grid j T + phi (``odometry_phase``
 phi, the plant's timer offset against the controller's, in [0, T)) and captured at
