@@ -36,15 +36,20 @@ not run at once: side by side at the same FIFO priority on two CPUs they would t
 from each other's DDS threads and from the feeder, and measure that.
 
 How "at most 1.5x the bare timer's missed periods" is decided (the ``vs_bare`` target):
-the missed periods are summed over the repeats, for the system and for its baselines,
+the missed periods at the publisher (``missed_published``: a late gap's periods less the
+messages the writer published in it that this listener never received, told by the
+writers' publication sequence numbers, ``listener_lost``; a reliable keep-last-10 writer
+drops what a listener starved for more than 10 periods has not acknowledged, and the
+listener here is an ordinary process) are summed over the repeats, for the system and
+for its baselines,
 and the ratio of the two sums (over equal nominal periods) gets a 95 % interval
 (``rate_ratio.burst_rate_ratio``: each late gap one event of its periods, so that one
 stall of 50 periods is not 50 pieces of evidence). Met if the whole interval is <= 1.5,
 not met if it is all above, else OPEN (undecided: the counts are too few; run longer or
 repeat more). A few missed periods per 10,000 are Poisson noise, and a median of per-run
 ratios means nothing when a bare count is 0; the medians in the table are kept for the
-jitter and the other figures. The late publications (one per late gap) are reported the
-same way, with their exact interval, beside it.
+jitter and the other figures. The missed periods as received and the late publications
+(one per late gap, exact interval) are reported the same way beside it.
 
 The machine: ``steal_ms``, the CPU time the hypervisor took over each window
 (/proc/stat; coarse, 10 ms units); with ``--witness``, one witness process per CPU
@@ -258,10 +263,19 @@ def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
                 'missed_share': 1.0, 'latency_ms': common.percentiles([]),
                 'publish_latency_ms': common.percentiles([])}
     source, received, stamps = rows[:, 0], rows[:, 1], rows[:, 2]
-    ordered = np.sort(source)
+    order = np.argsort(source, kind='stable')
+    ordered = source[order]
     gaps = np.diff(ordered) * 1e-9
     skipped = np.maximum(np.round(gaps / period_s) - 1, 0)
     missed = int(np.sum(skipped))
+    # Messages the writer published in a gap that never reached this listener (its
+    # sequence numbers jump): a reliable keep-last-10 writer drops what a listener
+    # starved for more than 10 periods has not acknowledged. Those periods were not
+    # missed by the publisher.
+    lost = np.zeros_like(skipped)
+    if rows.shape[1] > 3 and np.all(rows[:, 3] > 0):
+        lost = np.maximum(np.diff(rows[order, 3]) - 1, 0).astype(float)
+    published_gaps = np.maximum(skipped - lost, 0)
     # Where in the window: bursts (start-up, a neighbour's load) against a steady rate.
     late = np.nonzero(skipped > 0)[0][:MAX_MISSES_LISTED]
     missed_at = [[round((int(ordered[i + 1]) - start) * 1e-9, 4), int(skipped[i])]
@@ -278,6 +292,11 @@ def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
             # Late gaps by the periods each missed ({periods: gaps}): bursts, for the ratio.
             'late_gap_periods': {str(int(k)): int(n) for k, n in zip(
                 *np.unique(skipped[skipped > 0], return_counts=True))},
+            'listener_lost': int(np.sum(lost)),
+            'missed_published': int(np.sum(published_gaps)),
+            'late_published': int(np.sum(published_gaps > 0)),
+            'late_gap_periods_published': {str(int(k)): int(n) for k, n in zip(
+                *np.unique(published_gaps[published_gaps > 0], return_counts=True))},
             'missed_at_s': missed_at,
             'latency_ms': common.percentiles((received - stamps) * 1e-9, 1e3),
             'publish_latency_ms': common.percentiles((source - stamps) * 1e-9, 1e3)}
@@ -524,18 +543,20 @@ def pooled(system, baseline) -> dict:
     out = {'repeats': len(system)}
     exposure = (sum(r['nominal'] for r in system), sum(r['nominal'] for r in baseline))
 
-    def sizes(runs):
-        return [int(k) for r in runs for k, n in r.get('late_gap_periods', {}).items()
-                for _ in range(n)]
+    def sizes(runs, key):
+        return [int(k) for r in runs for k, n in r.get(key, {}).items() for _ in range(n)]
 
-    for name, key in (('missed', 'missed_periods'), ('late', 'late_over_half_period')):
-        a, b = sum(r[key] for r in system), sum(r[key] for r in baseline)
-        interval = rate_ratio.burst_rate_ratio(sizes(system), sizes(baseline), *exposure) \
-            if name == 'missed' else rate_ratio.rate_ratio(a, b, *exposure)
+    for name, key, gaps in (('published', 'missed_published', 'late_gap_periods_published'),
+                            ('missed', 'missed_periods', 'late_gap_periods'),
+                            ('late', 'late_over_half_period', None)):
+        a, b = sum(r.get(key, 0) for r in system), sum(r.get(key, 0) for r in baseline)
+        interval = rate_ratio.burst_rate_ratio(sizes(system, gaps), sizes(baseline, gaps),
+                                               *exposure) \
+            if gaps else rate_ratio.rate_ratio(a, b, *exposure)
         out[name] = {'per_repeat': [r[key] for r in system],
                      'bare_per_repeat': [r[key] for r in baseline], **interval,
                      'system': a, 'bare': b}
-    for name in ('steal_ms', 'machine_stalls', 'missed_in_stalls'):
+    for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls'):
         if all(name in r for r in system + baseline):
             out[name] = {'system': sum(r[name] for r in system),
                          'bare': sum(r[name] for r in baseline)}
@@ -568,13 +589,15 @@ def print_table(results, duration, repeats):
           'the rates with its exact 95 % interval')
     for res in results:
         pool = res['pooled']
-        for name, what in (('missed', 'missed periods'), ('late', 'late publications')):
+        for name, what in (('published', 'missed, publisher'), ('missed', 'missed periods'),
+                           ('late', 'late publications')):
             c = pool[name]
             print(f'{res["label"]:<34} {what:<18} {c["system"]:>5} vs bare {c["bare"]:>5}: '
                   f'ratio {c["ratio"]:.2f} [{c["low"]:.2f}, {c["high"]:.2f}]; per repeat '
                   f'{c["per_repeat"]} vs {c["bare_per_repeat"]}')
         machine = [f'{name} {pool[name]["system"]:g} vs {pool[name]["bare"]:g}'
-                   for name in ('steal_ms', 'machine_stalls', 'missed_in_stalls') if name in pool]
+                   for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls')
+                   if name in pool]
         if machine:
             print(f'{"":<34} machine (system vs bare): {"; ".join(machine)}')
 
@@ -597,11 +620,13 @@ def check_targets(results) -> list:
                            m['missed_share'] <= target['missed_share']))
         if 'vs_bare' in target:
             pool = res['pooled']
-            c, late = pool['missed'], pool['late']
+            c, raw, late = pool['published'], pool['missed'], pool['late']
             ok = rate_ratio.verdict(c, target['vs_bare'])
             checks.append((f'missed periods {c["system"]} <= {target["vs_bare"]}x bare '
-                           f'{c["bare"]} (sums over {pool["repeats"]} repeats): ratio '
-                           f'{c["ratio"]:.2f}, 95 % [{c["low"]:.2f}, {c["high"]:.2f}]: {ok}; '
+                           f'{c["bare"]} (publisher side, sums over {pool["repeats"]} '
+                           f'repeats): ratio {c["ratio"]:.2f}, 95 % [{c["low"]:.2f}, '
+                           f'{c["high"]:.2f}]: {ok}; as received {raw["system"]} vs '
+                           f'{raw["bare"]}: {rate_ratio.verdict(raw, target["vs_bare"])}; '
                            f'late publications {late["system"]} vs {late["bare"]}: '
                            f'{rate_ratio.verdict(late, target["vs_bare"])}',
                            {rate_ratio.MET: True, rate_ratio.NOT_MET: False}.get(ok)))

@@ -399,12 +399,14 @@ class Monitor:
         return log
 
     def record_timestamps(self, topic, msg_type, profile=None):
-        """Record (source ns, DDS receive ns, header stamp ns) of every message on ``topic``.
+        """Record (source ns, DDS receive ns, header stamp ns, sequence) of every message.
 
         The source timestamp is the publisher's clock when it wrote the message (the DDS
         writer, system clock) and the receive timestamp this process's DDS layer when it
         arrived: neither depends on when this process's executor runs the callback, so a
-        stream's jitter is measured at its publisher, not at this listener.
+        stream's jitter is measured at its publisher, not at this listener. The sequence
+        is the writer's publication sequence number (0 if the RMW gives none): a jump
+        says the writer published messages this listener never received.
         """
         from omni_msgs_config import decoding
         from omni_msgs_config.ros import qos
@@ -413,7 +415,8 @@ class Monitor:
 
         def on_message(data, info, log=log):
             log.append((info['source_timestamp'], info['received_timestamp'],
-                        decoding.cdr_header_stamp_ns(data)))
+                        decoding.cdr_header_stamp_ns(data),
+                        info.get('publication_sequence_number', 0)))
 
         self._subscriptions.append(self.node.create_subscription(
             msg_type, topic, on_message, profile or qos.CONTROL_QOS, raw=True))
