@@ -38,7 +38,7 @@ from std_srvs.srv import Trigger
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import conversions, dds_teardown, qos
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel
 from omni_sim_plant.offline_simulator import initial_state
@@ -80,10 +80,8 @@ class Rig:
         self.cmd_pub.publish(msg)
 
     def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.plant.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.context)
+        # Listener off before the participant goes: no Fast DDS hang (dds_teardown).
+        dds_teardown.close_context(self.context, [self.plant, self.probe], self.executor)
 
 
 @pytest.fixture

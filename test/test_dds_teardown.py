@@ -1,0 +1,106 @@
+# Copyright 2026 omni_relay_controller maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""dds_teardown: the participant listener really goes off before the Context's last node.
+
+The hang itself (a discovery callback in flight when rmw's infinite ``set_listener`` spins)
+needs a widened callback to show on demand and is reproduced outside the suite
+(docs/guide/install.md). Here: the detach reaches the real participant -- a node whose
+listener is off no longer learns of a remote publisher that a control participant sees --,
+``close_context`` leaves nothing alive, and under another rmw the detach does nothing.
+Each participant has a private Context; waits are bounded.
+"""
+
+import time
+
+import pytest
+import rclpy
+from rclpy._rclpy_pybind11 import InvalidHandle
+from rclpy.context import Context
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Bool
+
+from omni_msgs_config.ros import dds_teardown
+
+FASTRTPS = rclpy.get_rmw_implementation_identifier().startswith('rmw_fastrtps')
+
+
+def _context():
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    return ctx
+
+
+def _wait(done, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not done():
+        assert time.monotonic() < deadline, 'bounded wait expired'
+        time.sleep(0.02)
+
+
+@pytest.fixture
+def contexts():
+    made = []
+
+    def make(name):
+        ctx = _context()
+        made.append((ctx, rclpy.create_node(name, context=ctx)))
+        return made[-1][1]
+    yield make
+    for ctx, node in made:
+        dds_teardown.close_context(ctx, [node])
+
+
+@pytest.mark.skipif(not FASTRTPS, reason='the detach is for rmw_fastrtps')
+def test_a_detached_participant_no_longer_learns_of_remote_publishers(contexts):
+    observed, control, remote = contexts('observed'), contexts('control'), contexts('remote')
+    remote.create_publisher(Bool, 'before_detach', 1)
+    _wait(lambda: observed.count_publishers('/before_detach') == 1)
+
+    assert dds_teardown.detach_discovery_listener(observed) is True
+    remote.create_publisher(Bool, 'after_detach', 1)
+    _wait(lambda: control.count_publishers('/after_detach') == 1)
+    # As long again as the control took, and a little more: the observed never hears.
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        assert observed.count_publishers('/after_detach') == 0
+        time.sleep(0.02)
+    assert observed.count_publishers('/before_detach') == 1   # what it knew stays
+
+
+def test_close_context_destroys_the_nodes_and_shuts_the_context_down():
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = _context()
+    nodes = [rclpy.create_node(name, context=ctx) for name in ('first', 'second')]
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes:
+        executor.add_node(node)
+    executor.spin_once(timeout_sec=0.01)
+
+    assert dds_teardown.close_context(ctx, nodes, executor) is FASTRTPS
+    assert not ctx.ok()
+    for node in nodes:
+        with pytest.raises(InvalidHandle), node.handle:
+            pass
+
+
+def test_under_another_rmw_the_detach_does_nothing(contexts, monkeypatch):
+    observed, remote = contexts('observed'), contexts('remote')
+    monkeypatch.setattr(rclpy, 'get_rmw_implementation_identifier',
+                        lambda: 'rmw_cyclonedds_cpp')
+    assert dds_teardown.detach_discovery_listener(observed) is False
+    monkeypatch.undo()
+    remote.create_publisher(Bool, 'still_heard', 1)
+    _wait(lambda: observed.count_publishers('/still_heard') == 1)
