@@ -104,3 +104,29 @@ def test_under_another_rmw_the_detach_does_nothing(contexts, monkeypatch):
     monkeypatch.undo()
     remote.create_publisher(Bool, 'still_heard', 1)
     _wait(lambda: observed.count_publishers('/still_heard') == 1)
+
+
+def test_an_executables_node_is_destroyed_after_the_detach(monkeypatch):
+    from omni_msgs_config.ros import node_main
+
+    calls = []
+    monkeypatch.setattr(node_main, 'detach_discovery_listener',
+                        lambda node: calls.append(('detach', node)))
+
+    class Node:
+        def destroy_node(self):
+            calls.append(('destroy', self))
+    node = Node()
+    node_main.close_node(node)
+    assert calls == [('detach', node), ('destroy', node)]
+
+
+@pytest.mark.skipif(not FASTRTPS, reason='the detach is for rmw_fastrtps')
+def test_the_detach_of_a_destroyed_node_does_nothing():
+    ctx = _context()
+    node, kept = (rclpy.create_node(name, context=ctx) for name in ('gone', 'kept'))
+    node.destroy_node()
+    try:
+        assert dds_teardown.detach_discovery_listener(node) is False
+    finally:
+        assert dds_teardown.close_context(ctx, [kept]) is True   # the listener was still on

@@ -96,7 +96,8 @@ def detach_discovery_listener(node, timeout_s: int = DETACH_TIMEOUT_S) -> bool:
     get_participant.argtypes = [ctypes.c_void_p]
     set_listener.restype = ctypes.c_uint32
     set_listener.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]
-    rmw_node = get_rmw_handle(node.handle.pointer)
+    rcl_node = node.handle.pointer
+    rmw_node = rcl_node and get_rmw_handle(rcl_node)   # 0 once the node is destroyed
     participant = rmw_node and get_participant(rmw_node)
     if not participant:
         return False

@@ -42,6 +42,7 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from omni_msgs_config.params import Config, ConfigError, SECTIONS
+from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
 from omni_msgs_config.ros.params_files import params_file_problem
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.ros.realtime import apply_realtime, raise_helper_threads
@@ -251,7 +252,18 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         executor.add_node(node)
         return lambda: spin_slice(executor), lambda: _stop(node, executor)
 
-    return run_until_signal(name, args, node_factory, start, lambda node: node.destroy_node())
+    return run_until_signal(name, args, node_factory, start, close_node)
+
+
+def close_node(node):
+    """Destroy an executable's node, its DDS participant listener off first (dds_teardown).
+
+    The node is its Context's only one, so its ``destroy_node`` deletes the participant,
+    which could otherwise hang forever in Fast DDS when a discovery callback is in flight
+    (other nodes of a launch leaving at the same time, issue 14).
+    """
+    detach_discovery_listener(node)
+    node.destroy_node()
 
 
 def run_until_signal(name: str, args, make, start, close) -> int:
