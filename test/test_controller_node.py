@@ -43,7 +43,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import conversions, dds_teardown, qos
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.controller_node import ControllerNode
 from omni_relay_controller.tracking import TrackingController
@@ -92,10 +92,8 @@ class Loop:
         self.spin_until(lambda: len(items) >= count, timeout)
 
     def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.controller.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.context)
+        # Listener off before the participant goes: no Fast DDS hang (dds_teardown).
+        dds_teardown.close_context(self.context, [self.controller, self.probe], self.executor)
 
 
 @pytest.fixture

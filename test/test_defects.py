@@ -37,7 +37,7 @@ from rclpy.signals import SignalHandlerOptions
 from omni_msgs_config import contract
 from omni_msgs_config.params import Config, ConfigError
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import qos
+from omni_msgs_config.ros import dds_teardown, qos
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.laws import make_law
 from omni_sim_plant.defects import (ActuatorLag, DefectSettings, friction_function,
@@ -340,6 +340,7 @@ def test_plant_node_fills_the_odometry_covariance_and_delays():
         assert tuple(got[-1].twist.covariance) == twist
         assert plant.core.sensor.delay == 2
         executor.shutdown()
+        dds_teardown.detach_discovery_listener(plant)   # no Fast DDS hang (dds_teardown)
         plant.destroy_node()
         probe.destroy_node()
     finally:

@@ -31,7 +31,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import ConfigError, ReferenceSpec
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import conversions, dds_teardown, qos
 from omni_sim_plant.reference_node import ReferenceNode
 
 
@@ -43,8 +43,13 @@ def spin_until(executor, done, timeout=10.0):
 
 
 def close(executor, *nodes):
-    """Shut the executor down (bounded), then destroy the nodes in the order given."""
+    """Shut the executor down (bounded), then destroy the nodes in the order given.
+
+    They are all of the test's Context, so its DDS participant listener goes off first:
+    the last ``destroy_node`` cannot hang in Fast DDS (dds_teardown).
+    """
     executor.shutdown(timeout_sec=1.0)
+    dds_teardown.detach_discovery_listener(nodes[0])
     for node in nodes:
         node.destroy_node()
 
