@@ -34,6 +34,7 @@ from __future__ import annotations
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, flatten
+from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
 from omni_msgs_config.ros.node_main import EXECUTORS, spin_slice, SPIN_SLICE_S
 from omni_msgs_config.ros.parameters import parameter_overrides_of
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
@@ -169,7 +170,14 @@ class InProcessNodes:
         self.nodes = {}
 
     def close(self):
-        """Shut the executor down and destroy the nodes."""
+        """Shut the executor down and destroy the nodes: the end of their Context.
+
+        The Context's DDS participant listener goes off first, so the last ``destroy_node``
+        cannot hang in Fast DDS's participant deletion (dds_teardown, issue 14); every
+        caller (``sim``, ``harness.running_nodes``) shuts the Context down next.
+        """
         if self.executor is not None:
             self.executor.shutdown(timeout_sec=1.0)
+        if self.nodes:
+            detach_discovery_listener(next(iter(self.nodes.values())))
         self.destroy()

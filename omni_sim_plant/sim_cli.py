@@ -55,7 +55,6 @@ import rclpy
 import yaml
 
 from omni_msgs_config.params import Config, ConfigError, load_config, SECTIONS
-from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
 from omni_msgs_config.ros.node_main import (apply_node_realtime, own_arguments,
                                             parameter_help, run_until_signal)
 from omni_msgs_config.ros.parameters import CONFIG_FILE
@@ -232,14 +231,7 @@ def main(args=None) -> int:
         return sim.spin_slice, lambda: sim.stop() if rclpy.ok() else None
 
     # The executables' loop (node_main.run_node).
-    def close(sim):
-        # The process's one Context goes: its participant listener off first, so the last
-        # destroy_node cannot hang in Fast DDS (dds_teardown, issue 14).
-        if sim.nodes:
-            detach_discovery_listener(next(iter(sim.nodes.values())))
-        sim.close()
-
-    return run_until_signal(PROG, rest, lambda: Sim(routed), start, close)
+    return run_until_signal(PROG, rest, lambda: Sim(routed), start, lambda sim: sim.close())
 
 
 if __name__ == '__main__':

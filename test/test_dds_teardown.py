@@ -23,6 +23,7 @@ Each participant has a private Context; waits are bounded.
 """
 
 import time
+import types
 
 import pytest
 import rclpy
@@ -130,3 +131,16 @@ def test_the_detach_of_a_destroyed_node_does_nothing():
         assert dds_teardown.detach_discovery_listener(node) is False
     finally:
         assert dds_teardown.close_context(ctx, [kept]) is True   # the listener was still on
+
+
+def test_the_in_process_nodes_close_after_the_detach(monkeypatch):
+    from omni_sim_plant import in_process
+
+    calls = []
+    monkeypatch.setattr(in_process, 'detach_discovery_listener',
+                        lambda node: calls.append(('detach', node)))
+    plant = object()
+    composer = types.SimpleNamespace(executor=None, nodes={'plant': plant, 'reference': 1},
+                                     destroy=lambda: calls.append(('destroy', None)))
+    in_process.InProcessNodes.close(composer)
+    assert calls == [('detach', plant), ('destroy', None)]
