@@ -40,7 +40,9 @@ the missed periods at the publisher (``missed_published``: a late gap's periods 
 messages the writer published in it that this listener never received, told by the
 writers' publication sequence numbers, ``listener_lost``; a reliable keep-last-10 writer
 drops what a listener starved for more than 10 periods has not acknowledged, and the
-listener here is an ordinary process) are summed over the repeats, for the system and
+listener here is an ordinary process, unless ``--listener-priority`` gives it SCHED_FIFO
+below the measured processes: at load 7-8 that took the listener's losses from
+hundreds of periods per run to none) are summed over the repeats, for the system and
 for its baselines,
 and the ratio of the two sums (over equal nominal periods) gets a 95 % interval
 (``rate_ratio.burst_rate_ratio``: each late gap one event of its periods, so that one
@@ -87,7 +89,7 @@ Figures per run (the table: the median over ``--repeats``; the pooled lines: sum
     .venv/bin/python bench/bench_realtime.py                                  # everything
     .venv/bin/python bench/bench_realtime.py --cases alone --duration 10 --repeats 3
     .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 30 \
-        --repeats 8 --witness --json /tmp/rt_alone.json         # the 1.5x target, decided
+        --repeats 8 --witness --listener-priority 1 --json /tmp/rt_alone.json  # the 1.5x
     .venv/bin/python bench/bench_realtime.py --cases loop sim --rates 500 --priorities 0
     .venv/bin/python bench/bench_realtime.py --json /tmp/rt.json
     .venv/bin/python bench/bench_realtime.py --cases loop --rates 500 --priorities 0 80 \
@@ -95,6 +97,7 @@ Figures per run (the table: the median over ``--repeats``; the pooled lines: sum
 """
 
 import argparse
+import errno
 import json
 import os
 from pathlib import Path
@@ -405,6 +408,25 @@ def _measure(monitor, torques, duration, warmup, machine):
     return start, time.time_ns()
 
 
+def listener_priority(priority: int):
+    """Run this process's threads (the listener's, its DDS threads) at SCHED_FIFO ``priority``.
+
+    With SCHED_RESET_ON_FORK: the processes and threads it starts later begin ordinary.
+    0 puts them back to ordinary. A refusal is one warning line.
+    """
+    policy = os.SCHED_FIFO | os.SCHED_RESET_ON_FORK if priority > 0 else os.SCHED_OTHER
+    refused = []
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            os.sched_setscheduler(int(tid), policy, os.sched_param(priority))
+        except OSError as error:
+            if error.errno != errno.ESRCH:  # a thread that has just ended
+                refused.append(os.strerror(error.errno))
+    if refused:
+        print(f'warning: listener priority {priority} refused for {len(refused)} thread(s) '
+              f'({refused[0]})', file=sys.stderr)
+
+
 def _stop_surroundings(procs):
     """Stop the surroundings; return the witnesses' stalls, all CPUs (None: no witness)."""
     for proc in procs:
@@ -431,6 +453,7 @@ def run_baseline(cfg, duration, warmup) -> dict:
     try:
         with common.Monitor('bench_realtime_baseline') as monitor:
             torques = monitor.record_timestamps(TORQUES, _joint_state(), _deep_qos())
+            listener_priority(cfg.get('listener_priority', 0))
             monitor.wait_for(lambda: len(torques) > 10, 60.0, 'the timer stream')
             fifo = _fifo(child)
             machine = {}
@@ -438,6 +461,7 @@ def run_baseline(cfg, duration, warmup) -> dict:
             monitor.spin_for(0.5)  # what was published in the window and is still on its way
             samples = list(torques)
     finally:
+        listener_priority(0)
         stalls = _stop_surroundings(procs)
     figures = stream_figures(samples, 1.0 / cfg['rate'], window, stalls)
     figures.update(machine, fifo=fifo if cfg['priority'] else None)
@@ -475,6 +499,7 @@ def run_system(cfg, duration, warmup) -> dict:
         with common.Monitor('bench_realtime_monitor') as monitor:
             monitor.watch_diagnostics()
             torques = monitor.record_timestamps(TORQUES, _joint_state(), _deep_qos())
+            listener_priority(cfg.get('listener_priority', 0))
             nodes, controller = _system_nodes(cfg)
             monitor.wait_for(lambda: monitor.diagnostics.get(CONTROLLER_STATUS, {}).get(
                 'reference_held') == 'True' and len(torques) > 10, 60.0,
@@ -492,6 +517,7 @@ def run_system(cfg, duration, warmup) -> dict:
             after = dict(monitor.diagnostics[CONTROLLER_STATUS])
             samples = list(torques)  # after >= 1 s more: late deliveries are in
     finally:
+        listener_priority(0)
         common.stop_nodes(nodes)
         log = ''.join(common.node_log(p) for p in nodes)
         common.remove_logs(nodes)
@@ -536,8 +562,9 @@ def pooled(system, baseline) -> dict:
 
     ``missed``: missed periods, the target's unit, with the 95 % interval of their rate
     ratio that counts a burst as one event of many periods (``rate_ratio.burst_rate_ratio``
-    over the late gaps' sizes); ``late``: late publications (gaps of more than 1.5
-    periods), one per cause, with the exact interval (``rate_ratio.rate_ratio``).
+    over the late gaps' sizes), ``published`` at the publisher, ``missed`` as received;
+    ``late``: the publisher's late publications (gaps of more than 1.5 periods), one per
+    cause, with the exact interval (``rate_ratio.rate_ratio``).
     Exposures: the nominal periods of the windows.
     """
     out = {'repeats': len(system)}
@@ -548,7 +575,7 @@ def pooled(system, baseline) -> dict:
 
     for name, key, gaps in (('published', 'missed_published', 'late_gap_periods_published'),
                             ('missed', 'missed_periods', 'late_gap_periods'),
-                            ('late', 'late_over_half_period', None)):
+                            ('late', 'late_published', None)):
         a, b = sum(r.get(key, 0) for r in system), sum(r.get(key, 0) for r in baseline)
         interval = rate_ratio.burst_rate_ratio(sizes(system, gaps), sizes(baseline, gaps),
                                                *exposure) \
@@ -656,7 +683,8 @@ def configurations(args) -> list:
             for prio in args.priorities:
                 odom = args.flood_hz if case == 'flood' else rate
                 cfgs.append({'case': case, 'rate': float(rate), 'priority': prio,
-                             'odom_hz': float(odom), 'witness': args.witness})
+                             'odom_hz': float(odom), 'witness': args.witness,
+                             'listener_priority': args.listener_priority})
     return cfgs
 
 
@@ -690,6 +718,10 @@ def main(argv=None) -> int:
                         help='run the machine witness (one process per CPU, SCHED_FIFO 99, '
                         '1 kHz wake-ups) beside every run: stalls of the machine, and the '
                         'missed periods in them')
+    parser.add_argument('--listener-priority', type=int, default=0,
+                        help='SCHED_FIFO priority of this process (the listener) during each '
+                        'run, below the measured ones (0: ordinary); the processes it starts '
+                        'begin ordinary')
     parser.add_argument('--json', type=Path, help='also write every run to this file')
     parser.add_argument('--odom-hz', type=float, default=1000.0, help='feeder role: Hz')
     parser.add_argument('--horizon', type=float, default=120.0,
@@ -703,9 +735,10 @@ def main(argv=None) -> int:
         return witness(args.witness_out, args.witness_cpu)
     if args.duration <= 0 or args.repeats < 1 or args.warmup < 0 or any(
             r <= 0 for r in args.rates + [args.alone_rate, args.flood_hz]) or any(
-            not 0 <= p <= 99 for p in args.priorities):
+            not 0 <= p <= 99 for p in args.priorities + [args.listener_priority]):
         parser.error('--duration, --rates, --alone-rate, --flood-hz must be > 0, '
-                     '--repeats >= 1, --warmup >= 0, --priorities in 0..99')
+                     '--repeats >= 1, --warmup >= 0, --priorities and --listener-priority '
+                     'in 0..99')
     common.claim_ros_domain()
     cfgs = configurations(args)
     env = None
