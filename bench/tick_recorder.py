@@ -25,7 +25,8 @@ Recorded in the controller process, written at exit to ``$TICK_RECORDER_DIR`` (d
 duration, and the control thread's minor page faults and voluntary and involuntary
 context switches after it (getrusage of the thread, about 2 us a tick); every garbage
 collector pass (start, duration, generation, thread); the reference worker's decode spans
-and each reference received; spin slices; /diagnostics reports longer than 0.1 ms; each
+and each reference received; each odometry callback; spin slices; /diagnostics reports
+longer than 0.1 ms; each
 thread's policy, priority and counters at exit. ``wall_offset_ns`` maps the recorder's
 clock to the system clock (the witness's and the DDS source timestamps').
 The analysis lists each gap between tick starts longer than 1.5 periods with what
@@ -81,6 +82,8 @@ def install(state: dict):
             ticks.append((t, perf_counter_ns() - t, use.ru_minflt, use.ru_nvcsw, use.ru_nivcsw))
 
     control_cycle.ControlCycle.on_timer = tick
+    control_cycle.ControlCycle.keep_newest_odometry = timed(
+        'odometry', control_cycle.ControlCycle.keep_newest_odometry)
     intake_init = reference_intake.ReferenceIntake.__init__
 
     def init(self, decode, wake=None, decode_priority=0):
@@ -134,8 +137,12 @@ def analyze(path: str, period_ns: int = 1_000_000) -> list:
         start, end = prev[0], nxt[0]
         if end - start <= 1.5 * period_ns:
             continue
-        seen = [f'{k} {(b - a) / 1e6:.2f} ms' for k, a, b, _ in state['events']
-                if a < end and b > start and k != 'spin slice']
+        inside = [(k, a, b) for k, a, b, _ in state['events'] if a < end and b > start]
+        odometry = [b - a for k, a, b in inside if k == 'odometry']
+        seen = [f'{k} {(b - a) / 1e6:.2f} ms' for k, a, b in inside
+                if k not in ('spin slice', 'odometry')]
+        if odometry:
+            seen.append(f'{len(odometry)} odometry callbacks, {sum(odometry) / 1e3:.0f} us')
         seen += [f'gc gen{g} {d / 1e6:.2f} ms' for a, d, g, _ in state['gc']
                  if a < end and a + d > start - period_ns]
         lines.append(f'  {(start - t0) * 1e-9:8.3f} s: gap {(end - start) / 1e6:6.2f} ms, '
