@@ -54,7 +54,7 @@ if os.environ.pop('PYTHONDONTWRITEBYTECODE', None) is not None:
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
     """Run the slowest modules first (test/suite_schedule.py): the same items, reordered."""
-    items[:] = suite_schedule.order(items)
+    items[:] = suite_schedule.order(items, int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', 1)))
 
 
 @pytest.fixture

@@ -16,13 +16,17 @@
 """The order the suite runs in: its slowest modules first, so no worker ends on a long tail.
 
 ``make test`` runs ``pytest -n 3 --dist worksteal``: xdist gives each worker a contiguous
-third of the collected items and, when one runs dry, moves the last half of the longest
-queue (by count, not by time) to it. In file-name order a module of long tests could start
-near the end of a queue and run alone while the other workers waited. :func:`order` sorts
-whole modules by :data:`SHARE` (their share of the suite's test time, in per mille),
-slowest first and keeping each module's items together and in pytest's order, so module
-fixtures are still set up once per worker; a module missing from :data:`SHARE` (new) counts
-as 0 and runs among the quickest, in file-name order. Every item still runs: only the order
+share of the collected items by count (``len // workers``, the rest split again) and, when
+one runs dry, moves the last half of the longest queue (by count, not by time) to it. In
+file-name order a module of long tests could start near the end of a queue and run alone
+while the other workers waited. :func:`order` lays the items out as one block per worker,
+each block of exactly the size xdist will hand out: whole modules, slowest first by
+:data:`SHARE` (their share of the suite's test time, in per mille), each going to the block
+with the least time so far, so every block holds about a third of the time and starts with
+its slow modules and ends with quick ones; what is stolen is then the quick tail. A module
+stays together and in pytest's order (its fixtures set up once per worker) unless it is
+the one that fills a block, whose rest starts another block. A module missing from
+:data:`SHARE` (new) counts as 0, among the quickest. Every item still runs: only the order
 changes.
 
 :data:`SHARE` was measured from a full ``-n 3`` run (each test's setup + call + teardown,
@@ -121,10 +125,32 @@ SHARE = {
 }
 
 
-def order(items):
-    """Return ``items`` grouped by module, modules slowest first (:data:`SHARE`)."""
+def _name(item) -> str:
+    return item.nodeid.split('::')[0].rsplit('/', 1)[-1]
+
+
+def order(items, workers: int = 1):
+    """Return ``items`` in one block per worker (see above); slowest modules first if 1."""
     modules = {}
     for item in items:
-        modules.setdefault(item.nodeid.split('::')[0].rsplit('/', 1)[-1], []).append(item)
+        modules.setdefault(_name(item), []).append(item)
     ranked = sorted(modules, key=lambda name: -SHARE.get(name, 0.0))
-    return [item for name in ranked for item in modules[name]]
+    if workers <= 1:
+        return [item for name in ranked for item in modules[name]]
+    sizes, rest = [], len(items)
+    for k in range(workers):  # what xdist's worksteal scheduler hands out, in turn
+        sizes.append(rest // (workers - k))
+        rest -= sizes[-1]
+    blocks = [[] for _ in sizes]
+    time = [0.0] * workers
+    for name in ranked:
+        pending = modules[name]
+        per_item = SHARE.get(name, 0.0) / len(pending)
+        while pending:
+            k = min((k for k in range(workers) if len(blocks[k]) < sizes[k]),
+                    key=lambda k: time[k])
+            room = sizes[k] - len(blocks[k])
+            taken, pending = pending[:room], pending[room:]
+            blocks[k].extend(taken)
+            time[k] += per_item * len(taken)
+    return [item for block in blocks for item in block]
