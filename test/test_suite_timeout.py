@@ -13,13 +13,18 @@
 # limitations under the License.
 
 
-"""The suite's hang guard: setup.cfg's pytest-timeout fails a hung test with the stacks.
+"""The suite's hang guards: a hung test fails with the stacks instead of blocking CI.
 
 Beside two CPU hogs a test's teardown once hung in Fast DDS (``destroy_node`` ->
 ``destroy_participant`` -> ``DomainParticipant::set_listener`` spinning), and CI waited
-forever. The guard uses the thread method, since such a hang is in C code where a signal
-never reaches Python. Checked here by running pytest on a test that blocks in C
-(``time.sleep``) with the suite's ini and a 1 s limit.
+forever. Two guards in setup.cfg, checked here by running pytest on a blocked test with
+the suite's ini and the limits shortened:
+
+- pytest-timeout, thread method, for a hang in C code that released the GIL
+  (``time.sleep``): a signal never reaches Python there, a thread does;
+- faulthandler with exit, for a hang in C code that holds the GIL, as that teardown
+  spin does (rclpy keeps the GIL through ``destroy_node``): no Python thread runs again,
+  pytest-timeout's neither, but faulthandler's watchdog is a C thread.
 """
 
 from pathlib import Path
@@ -36,6 +41,9 @@ def test_setup_cfg_arms_the_thread_timeout():
     cfg.read(ROOT / 'setup.cfg')
     assert cfg['tool:pytest']['timeout_method'] == 'thread'
     assert 60 <= int(cfg['tool:pytest']['timeout']) <= 3600
+    # The GIL guard fires only where pytest-timeout could not: later than it.
+    assert cfg['tool:pytest'].getboolean('faulthandler_exit_on_timeout')
+    assert int(cfg['tool:pytest']['timeout']) < float(cfg['tool:pytest']['faulthandler_timeout'])
 
 
 def test_a_test_blocked_in_c_code_fails_with_its_stack(tmp_path):
@@ -55,3 +63,24 @@ def test_a_test_blocked_in_c_code_fails_with_its_stack(tmp_path):
     out = done.stdout + done.stderr
     assert done.returncode != 0, out
     assert 'Timeout' in out and 'time.sleep(60)' in out, out
+
+
+def test_a_test_blocked_in_c_code_holding_the_gil_ends_its_process_with_the_stack(tmp_path):
+    # ctypes.PyDLL keeps the GIL through the call: libc's sleep(60) stands for the spin.
+    (tmp_path / 'test_gil.py').write_text(textwrap.dedent("""
+        import ctypes
+
+
+        def test_holding_the_gil():
+            ctypes.PyDLL(None).sleep(60)
+    """))
+    done = subprocess.run(
+        [sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider', '-c',
+         str(ROOT / 'setup.cfg'), '--rootdir', str(tmp_path), '-o', 'timeout=1',
+         '-o', 'faulthandler_timeout=2', str(tmp_path / 'test_gil.py')],
+        capture_output=True, text=True, timeout=50)
+    out = done.stdout + done.stderr
+    # Without the exit the sleep returns after 60 s, past this run's 50 s bound, and the
+    # test passes: subprocess.run raises TimeoutExpired instead of returning.
+    assert done.returncode != 0, out
+    assert 'Timeout (0:00:02)!' in out and 'test_holding_the_gil' in out, out
