@@ -33,6 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
 from omni_relay_controller.bags.bag import Bag
 from omni_relay_controller.bags.errors import BagError, UsageError
 from omni_relay_controller.bags.qos import adapted_durability, adapted_reliability
@@ -161,6 +162,7 @@ def play(bag: Bag, *, topics=None, remaps=None, rate: float = 1.0, loop: bool = 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     errors_ns: list[int] = []
     published = 0
+    node = None
     try:
         node = rclpy.create_node('omni_bag_player')
         player = Player(node, bag, topics, remaps, qos_depth, clock_hz)
@@ -179,6 +181,8 @@ def play(bag: Bag, *, topics=None, remaps=None, rate: float = 1.0, loop: bool = 
                 break
         time.sleep(0.2)  # let reliable writers hand the last samples over
     finally:
+        if node is not None:  # its participant's deletion cannot hang (dds_teardown)
+            detach_discovery_listener(node)
         rclpy.try_shutdown()
     return {'published': published,
             'timing_error_p50_us': percentile(errors_ns, 50) / 1e3,

@@ -50,6 +50,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from omni_msgs_config import contract
+from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
 from omni_relay_controller.bags.cli import Parser, report
 from omni_relay_controller.bags.dds_playback import message_class
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
@@ -363,7 +364,7 @@ def _record(args, topics, output, stop) -> int:
         custom[CUSTOM_PREFIX + key] = value
     check_output(output, args.overwrite)  # at once, not after the controller's wait
     context = Context()
-    writer = recorder = None
+    writer = recorder = node = None
     finished = False
     try:
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -407,6 +408,8 @@ def _record(args, topics, output, stop) -> int:
             else:
                 writer.close()
         finally:
+            if node is not None:  # its participant's deletion cannot hang (dds_teardown)
+                detach_discovery_listener(node)
             rclpy.try_shutdown(context=context)
     reason = stop['signal'] or ('max-messages' if recorder.done else 'duration')
     _log(f'stopped ({reason}); wrote {writer.message_count} messages to {output}: '
