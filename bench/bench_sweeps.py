@@ -50,7 +50,8 @@ sys.path.insert(0, str(ROOT))
 
 from omni_msgs_config.params import Config  # noqa: E402
 from omni_sim_plant.batch_runner import LOCAL_CLUSTER_CONFIG  # noqa: E402
-from omni_sim_plant.monte_carlo import draw_runs, METRICS, run_monte_carlo  # noqa: E402
+from omni_sim_plant.monte_carlo import (draw_runs, METRICS, run_monte_carlo,  # noqa: E402
+                                        run_settings)
 from omni_sim_plant.offline_simulator import simulate_batch  # noqa: E402
 
 
@@ -96,6 +97,10 @@ def main(argv=None) -> int:
     if args.runs < 1 or args.repeats < 1 or args.workers < 1:
         parser.error('--runs, --repeats and --workers must be >= 1')
     config = Config()
+    try:  # the Monte Carlo's own check of duration, window and rate, as one usage line
+        run_settings(config, args.seed, args.duration, None, args.window)
+    except ValueError as error:
+        parser.error(str(error))
     chunk = args.chunk_size or math.ceil(args.runs / args.workers)
     common = {'seed': args.seed, 'duration': args.duration, 'window': args.window,
               'timeout': args.timeout, 'per_run': True}
