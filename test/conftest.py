@@ -23,9 +23,6 @@ hundreds of subprocesses compiled every module it imported again, ours and the v
 0.2 s of CPU per process (0.73 s -> 0.54 s for importing simulate_cli and analyze_bag,
 measured). The run compiles them once into a cache outside the tree and the venv instead
 (PYTHONPYCACHEPREFIX); the code that runs is the same.
-
-The collected items run slowest module first (test/suite_schedule.py), so that at ``-n 3`` no
-worker ends the run alone on a module of long tests.
 """
 
 import os
@@ -40,7 +37,6 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from ros_env import claim_ros_domain  # noqa: E402 (after the path)
-import suite_schedule  # noqa: E402 (after the path)
 
 claim_ros_domain()
 os.environ.setdefault('MPLBACKEND', 'Agg')
@@ -49,12 +45,6 @@ if os.environ.pop('PYTHONDONTWRITEBYTECODE', None) is not None:
         tempfile.gettempdir(), f'omni_relay_controller_pycache_{os.getuid()}'))
     sys.dont_write_bytecode = False
     sys.pycache_prefix = os.environ['PYTHONPYCACHEPREFIX']
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_collection_modifyitems(config, items):
-    """Run the slowest modules first (test/suite_schedule.py): the same items, reordered."""
-    items[:] = suite_schedule.order(items, int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', 1)))
 
 
 @pytest.fixture
