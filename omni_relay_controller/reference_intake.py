@@ -133,11 +133,7 @@ class ReferenceIntake:
         # Started by a FIFO thread (a configure after the node's realtime_priority), the
         # worker would inherit the control thread's priority and decode above the DDS
         # threads: it runs ordinary, and at decode_priority only while it decodes.
-        try:
-            if os.sched_getscheduler(0) != os.SCHED_OTHER:
-                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        except OSError:
-            pass
+        self._schedule(os.SCHED_OTHER, 0)
         while True:
             with self._lock:
                 while self._pending is None and not self._closed:

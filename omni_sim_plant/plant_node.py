@@ -495,7 +495,7 @@ class PlantNode(Node):
         """Body, wheels and commanded wheel forces at the current state (odom frame)."""
         angles, distance, radius = self._marker_geometry
         stamp = conversions.ns_to_stamp(self.core.stamp_ns() if self.lockstep
-                                        else self.get_clock().now().nanoseconds)
+                                        else self._ros_ns())
         specs = markers.robot_markers(self.core.state, self.last_torques, angles, distance,
                                       radius, self.settings.marker_force_scale)
         return MarkerArray(markers=[_marker(spec, stamp) for spec in specs])
@@ -539,7 +539,7 @@ class PlantNode(Node):
         level, message = core.diagnose(self._wall_ns(), self.settings.paused,
                                        self.waiting_for_controller)
         level = _LEVELS[level]
-        stamp = core.stamp_ns() if self.lockstep else self.get_clock().now().nanoseconds
+        stamp = core.stamp_ns() if self.lockstep else self._ros_ns()
         self.diag_pub.publish(conversions.diagnostic_array(stamp, [
             conversions.diagnostic_status(
                 f'{self.get_fully_qualified_name()}: simulated plant', level, message,
