@@ -59,6 +59,16 @@ The machine: ``steal_ms``, the CPU time the hypervisor took over each window
 the machine no process priority can avoid (``machine_stalls``), and the missed periods
 of the late gaps that overlap one (``missed_in_stalls``), for the system and the bare
 timer alike. The witness costs both a few microseconds per millisecond of each CPU.
+Over each window the kernel's own counters are kept in the JSON (``proc``,
+bench/machine_counters.py): per CPU the times of /proc/stat, the interrupts and soft
+interrupts by source, and the measured process's threads' time on a CPU and waiting on a
+run queue (``measured_wait_ms``: its spinning thread's, printed).
+
+Pinning (``--pin CPU``, several values: one configuration each, interleaved): the
+measured process, the controller or the bare timer alike, with all its threads (the
+affinity is set before the fork, so its DDS threads inherit it), on that CPU; the feeder,
+the listener (this process) and the loop's other nodes on the others. The witnesses stay
+one per CPU, the hogs anywhere.
 
 Window: both skip ``--warmup`` s once their stream runs, then measure ``--duration`` s
 on the publisher's clock. The system's stream runs for this purpose once the controller
@@ -90,6 +100,8 @@ Figures per run (the table: the median over ``--repeats``; the pooled lines: sum
     .venv/bin/python bench/bench_realtime.py --cases alone --duration 10 --repeats 3
     .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 30 \
         --repeats 8 --witness --listener-priority 1 --json /tmp/rt_alone.json  # the 1.5x
+    .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 10 \
+        --repeats 4 --witness --listener-priority 1 --pin -1 1      # unpinned vs pinned
     .venv/bin/python bench/bench_realtime.py --cases loop sim --rates 500 --priorities 0
     .venv/bin/python bench/bench_realtime.py --json /tmp/rt.json
     .venv/bin/python bench/bench_realtime.py --cases loop --rates 500 --priorities 0 80 \
@@ -97,6 +109,7 @@ Figures per run (the table: the median over ``--repeats``; the pooled lines: sum
 """
 
 import argparse
+import contextlib
 import errno
 import json
 import os
@@ -111,6 +124,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402, I100  (bench/ is not a package)
+import machine_counters  # noqa: E402
 import rate_ratio  # noqa: E402
 
 CONTROLLER_STATUS = '/controller: relay controller'
@@ -131,6 +145,8 @@ WITNESS_PERIOD_S = 0.001
 WITNESS_LATE_S = 0.0005
 #: Most stalls a witness keeps.
 MAX_STALLS = 100_000
+#: The CPUs this bench may use (``--pin`` splits them).
+ALL_CPUS = frozenset(os.sched_getaffinity(0))
 #: Targets of issue 11 (quiet machine), checked on the median rows they name; vs_bare on
 #: the sums over the repeats (``pooled``, the module docstring).
 TARGETS = {
@@ -386,26 +402,94 @@ def _surroundings(cfg, duration):
         proc.witness_path = out.name
         procs.append(proc)
     if cfg['case'] in ('alone', 'flood', 'hogs'):
-        procs.append(common.start_process([
-            sys.executable, __file__, '--role', 'feeder', '--odom-hz', str(cfg['odom_hz']),
-            '--horizon', str(duration + 60.0)],
-            env=dict(os.environ, PYTHONPATH=str(common.ROOT))))
+        with started_on(split_cpus(cfg)[1]):
+            procs.append(common.start_process([
+                sys.executable, __file__, '--role', 'feeder', '--odom-hz',
+                str(cfg['odom_hz']), '--horizon', str(duration + 60.0)],
+                env=dict(os.environ, PYTHONPATH=str(common.ROOT))))
     if cfg['case'] == 'hogs':
         procs += [common.start_process([sys.executable, '-c', HOG]) for _ in range(2)]
     return procs
 
 
-def _measure(monitor, torques, duration, warmup, machine):
+def _measure(monitor, torques, duration, warmup, machine, pid=None):
     """Skip ``warmup`` s, then record ``duration`` s; return the window (system ns).
 
-    ``machine['steal_ms']``: the hypervisor's steal over the window (``steal_ms``).
+    ``machine['steal_ms']``: the hypervisor's steal over the window (``steal_ms``);
+    ``machine['proc']``: what the kernel counted over it (``machine_counters``: per CPU
+    the times of /proc/stat, the interrupts and soft interrupts by source; the measured
+    process ``pid``'s threads' time on a CPU and waiting on a run queue), and
+    ``measured_wait_ms``, the run-queue wait of its main (spinning) thread.
     """
     monitor.spin_for(warmup)
     torques.clear()
+    counters0 = machine_counters.snapshot(pid)
     steal0, start = steal_ms(), time.time_ns()
     monitor.spin_for(duration)
     machine['steal_ms'] = steal_ms() - steal0
-    return start, time.time_ns()
+    end = time.time_ns()
+    machine['proc'] = machine_counters.difference(counters0, machine_counters.snapshot(pid))
+    main = machine['proc'].get('schedstat', {}).get('main', {})
+    machine['measured_wait_ms'] = main.get('wait_ns', 0) * 1e-6
+    machine['measured_cpus'] = _cpus_of(pid)
+    return start, end
+
+
+def _cpus_of(pid):
+    """Return the CPUs each thread of ``pid`` may run on, as {CPU list: threads} (None: no pid)."""
+    if pid is None:
+        return None
+    out = {}
+    try:
+        for task in Path(f'/proc/{pid}/task').iterdir():
+            for line in (task / 'status').read_text().splitlines():
+                if line.startswith('Cpus_allowed_list'):
+                    key = line.split(':', 1)[1].strip()
+                    out[key] = out.get(key, 0) + 1
+    except OSError:
+        pass
+    return out
+
+
+def split_cpus(cfg) -> tuple:
+    """Return (measured CPUs, others' CPUs) of a configuration; (None, None) unpinned.
+
+    ``cfg['pin']`` (``--pin``): the measured process (the controller, or the bare timer)
+    on that CPU, the feeder, the listener and the loop's other nodes on the rest.
+    """
+    if cfg.get('pin') is None:
+        return None, None
+    return machine_counters.cpu_split(ALL_CPUS, cfg['pin'])
+
+
+@contextlib.contextmanager
+def started_on(cpus):
+    """Start the block's processes on ``cpus`` (None: where this thread may run).
+
+    A child inherits the CPU affinity of the thread that forks it, and its threads that of
+    the thread creating them: set on this thread before the fork, it covers all of the
+    child's threads (its DDS threads too) from their start.
+    """
+    if not cpus:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cpus)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+def listener_cpus(cpus):
+    """Run this process's threads (the listener's, its DDS threads) on ``cpus`` (None: all)."""
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            os.sched_setaffinity(int(tid), cpus or ALL_CPUS)
+        except OSError as error:
+            if error.errno != errno.ESRCH:
+                print(f'warning: listener CPUs {sorted(cpus or ALL_CPUS)} refused '
+                      f'({os.strerror(error.errno)})', file=sys.stderr)
 
 
 def listener_priority(priority: int):
@@ -445,23 +529,26 @@ def run_baseline(cfg, duration, warmup) -> dict:
     """Run a bare rclpy timer at the configuration's rate and priority, same surroundings."""
     script = str(Path(__file__).resolve().parent / 'bench_pingpong.py')
     procs = _surroundings(cfg, duration)
-    child = common.start_process([sys.executable, script, '--role', 'timer', '--rate',
-                                  str(cfg['rate']), '--realtime-priority',
-                                  str(cfg['priority'])],
-                                 env=dict(os.environ, PYTHONPATH=str(common.ROOT)))
+    with started_on(split_cpus(cfg)[0]):
+        child = common.start_process([sys.executable, script, '--role', 'timer', '--rate',
+                                      str(cfg['rate']), '--realtime-priority',
+                                      str(cfg['priority'])],
+                                     env=dict(os.environ, PYTHONPATH=str(common.ROOT)))
     procs.append(child)
     try:
         with common.Monitor('bench_realtime_baseline') as monitor:
             torques = monitor.record_timestamps(TORQUES, _joint_state(), _deep_qos())
             listener_priority(cfg.get('listener_priority', 0))
+            listener_cpus(split_cpus(cfg)[1])
             monitor.wait_for(lambda: len(torques) > 10, 60.0, 'the timer stream')
             fifo = _fifo(child)
             machine = {}
-            window = _measure(monitor, torques, duration, warmup, machine)
+            window = _measure(monitor, torques, duration, warmup, machine, child.pid)
             monitor.spin_for(0.5)  # what was published in the window and is still on its way
             samples = list(torques)
     finally:
         listener_priority(0)
+        listener_cpus(None)
         stalls = _stop_surroundings(procs)
     figures = stream_figures(samples, 1.0 / cfg['rate'], window, stalls)
     figures.update(machine, fifo=fifo if cfg['priority'] else None)
@@ -474,20 +561,26 @@ def _system_nodes(cfg):
     rt = {'realtime_priority': prio} if prio else {}
     controller = {'trigger': 'timer', 'control_rate': float(cfg['rate']), **rt,
                   **cfg.get('controller_params', {})}
+    measured, others = split_cpus(cfg)
     if cfg['case'] == 'sim':
-        sim = common.start_node(SIM, {**controller, 'time_mode': 'realtime',
-                                      'simulation.control_rate': float(cfg['rate'])})
+        with started_on(measured):
+            sim = common.start_node(SIM, {**controller, 'time_mode': 'realtime',
+                                          'simulation.control_rate': float(cfg['rate'])})
         return [sim], sim
     if cfg['case'] == 'loop':
-        procs = [common.start_node(common.REFERENCE)]
-        procs.append(common.start_node(cfg.get('controller_module', common.CONTROLLER),
-                                       controller, env=cfg.get('env')))
-        procs.append(common.start_node(common.PLANT, {
-            'time_mode': 'realtime', 'simulation.control_rate': float(cfg['rate']), **rt,
-            **cfg.get('plant_params', {})}))
+        with started_on(others):
+            procs = [common.start_node(common.REFERENCE)]
+        with started_on(measured):
+            procs.append(common.start_node(cfg.get('controller_module', common.CONTROLLER),
+                                           controller, env=cfg.get('env')))
+        with started_on(others):
+            procs.append(common.start_node(common.PLANT, {
+                'time_mode': 'realtime', 'simulation.control_rate': float(cfg['rate']), **rt,
+                **cfg.get('plant_params', {})}))
         return procs, procs[1]
-    proc = common.start_node(cfg.get('controller_module', common.CONTROLLER), controller,
-                             env=cfg.get('env'))
+    with started_on(measured):
+        proc = common.start_node(cfg.get('controller_module', common.CONTROLLER), controller,
+                                 env=cfg.get('env'))
     return [proc], proc
 
 
@@ -500,6 +593,7 @@ def run_system(cfg, duration, warmup) -> dict:
             monitor.watch_diagnostics()
             torques = monitor.record_timestamps(TORQUES, _joint_state(), _deep_qos())
             listener_priority(cfg.get('listener_priority', 0))
+            listener_cpus(split_cpus(cfg)[1])
             nodes, controller = _system_nodes(cfg)
             monitor.wait_for(lambda: monitor.diagnostics.get(CONTROLLER_STATUS, {}).get(
                 'reference_held') == 'True' and len(torques) > 10, 60.0,
@@ -508,7 +602,7 @@ def run_system(cfg, duration, warmup) -> dict:
             before = dict(monitor.diagnostics[CONTROLLER_STATUS])
             cpu0, wall0 = _cpu_sample(controller.pid), time.monotonic()
             machine = {}
-            window = _measure(monitor, torques, duration, 0.0, machine)
+            window = _measure(monitor, torques, duration, 0.0, machine, controller.pid)
             cpu1, wall1 = _cpu_sample(controller.pid), time.monotonic()
             fifo = _fifo(controller)
             received = lambda: monitor.diagnostics[CONTROLLER_STATUS]['_received_ns']  # noqa
@@ -518,6 +612,7 @@ def run_system(cfg, duration, warmup) -> dict:
             samples = list(torques)  # after >= 1 s more: late deliveries are in
     finally:
         listener_priority(0)
+        listener_cpus(None)
         common.stop_nodes(nodes)
         log = ''.join(common.node_log(p) for p in nodes)
         common.remove_logs(nodes)
@@ -583,7 +678,8 @@ def pooled(system, baseline) -> dict:
         out[name] = {'per_repeat': [r[key] for r in system],
                      'bare_per_repeat': [r[key] for r in baseline], **interval,
                      'system': a, 'bare': b}
-    for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls'):
+    for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls',
+                 'measured_wait_ms'):
         if all(name in r for r in system + baseline):
             out[name] = {'system': sum(r[name] for r in system),
                          'bare': sum(r[name] for r in baseline)}
@@ -593,7 +689,9 @@ def pooled(system, baseline) -> dict:
 def label(cfg) -> str:
     """Row label of a configuration."""
     extra = {'flood': f' +{cfg["odom_hz"] / 1000:g}kHz odom', 'hogs': ' +2 hogs'}
-    return f'{cfg["case"]}{extra.get(cfg["case"], "")} {cfg["rate"]:g}Hz prio {cfg["priority"]}'
+    pin = '' if cfg.get('pin') is None else f' cpu {cfg["pin"]}'
+    return (f'{cfg["case"]}{extra.get(cfg["case"], "")} {cfg["rate"]:g}Hz prio '
+            f'{cfg["priority"]}{pin}')
 
 
 def print_table(results, duration, repeats):
@@ -623,8 +721,8 @@ def print_table(results, duration, repeats):
                   f'ratio {c["ratio"]:.2f} [{c["low"]:.2f}, {c["high"]:.2f}]; per repeat '
                   f'{c["per_repeat"]} vs {c["bare_per_repeat"]}')
         machine = [f'{name} {pool[name]["system"]:g} vs {pool[name]["bare"]:g}'
-                   for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls')
-                   if name in pool]
+                   for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls',
+                                'measured_wait_ms') if name in pool]
         if machine:
             print(f'{"":<34} machine (system vs bare): {"; ".join(machine)}')
 
@@ -681,10 +779,12 @@ def configurations(args) -> list:
         rates = args.rates if case in ('loop', 'sim') else [args.alone_rate]
         for rate in rates:
             for prio in args.priorities:
-                odom = args.flood_hz if case == 'flood' else rate
-                cfgs.append({'case': case, 'rate': float(rate), 'priority': prio,
-                             'odom_hz': float(odom), 'witness': args.witness,
-                             'listener_priority': args.listener_priority})
+                for pin in args.pin:
+                    odom = args.flood_hz if case == 'flood' else rate
+                    cfgs.append({'case': case, 'rate': float(rate), 'priority': prio,
+                                 'odom_hz': float(odom), 'witness': args.witness,
+                                 'listener_priority': args.listener_priority,
+                                 'pin': None if pin < 0 else pin})
     return cfgs
 
 
@@ -722,6 +822,12 @@ def main(argv=None) -> int:
                         help='SCHED_FIFO priority of this process (the listener) during each '
                         'run, below the measured ones (0: ordinary); the processes it starts '
                         'begin ordinary')
+    parser.add_argument('--pin', type=int, nargs='+', default=[-1], metavar='CPU',
+                        help='run the measured process (the controller, the bare timer alike; '
+                        'all its threads) on this CPU and the feeder, the listener and the '
+                        "loop's other nodes on the others (-1: no pinning); several: one "
+                        'configuration each, interleaved; the witnesses stay one per CPU, '
+                        'the hogs anywhere')
     parser.add_argument('--json', type=Path, help='also write every run to this file')
     parser.add_argument('--odom-hz', type=float, default=1000.0, help='feeder role: Hz')
     parser.add_argument('--horizon', type=float, default=120.0,
@@ -739,6 +845,12 @@ def main(argv=None) -> int:
         parser.error('--duration, --rates, --alone-rate, --flood-hz must be > 0, '
                      '--repeats >= 1, --warmup >= 0, --priorities and --listener-priority '
                      'in 0..99')
+    for pin in args.pin:
+        try:
+            if pin >= 0:
+                machine_counters.cpu_split(ALL_CPUS, pin)
+        except ValueError as error:
+            parser.error(f'--pin {pin}: {error}')
     common.claim_ros_domain()
     cfgs = configurations(args)
     env = None
@@ -788,6 +900,8 @@ def main(argv=None) -> int:
                   f'{system["startup_missed"]}), zero '
                   f'{100 * system["safe_zero_share"]:.2f} %, fifo {system["fifo"]}, load '
                   f'{load[0]}, steal {system["steal_ms"]:.0f} ms (bare {bare["steal_ms"]:.0f})'
+                  f', run-queue wait {system["measured_wait_ms"]:.0f} ms (bare '
+                  f'{bare["measured_wait_ms"]:.0f})'
                   + (f', machine stalls {system["machine_stalls"]} (bare '
                      f'{bare["machine_stalls"]}), missed in them {system["missed_in_stalls"]} '
                      f'(bare {bare["missed_in_stalls"]})' if args.witness else ''), flush=True)
