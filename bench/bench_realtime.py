@@ -303,6 +303,11 @@ def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
     if stalls is not None:
         extra = witness_figures(stalls, window_ns)
         extra['missed_in_stalls'] = missed_in_stalls(ordered, skipped, stalls)
+        # The late gaps no stall of the machine explains, by their periods (for the ratio).
+        outside = skipped[(skipped > 0) & ~in_stalls(ordered, skipped, stalls)]
+        extra['missed_outside_stalls'] = int(np.sum(outside))
+        extra['late_gap_periods_outside_stalls'] = {str(int(k)): int(n) for k, n in zip(
+            *np.unique(outside, return_counts=True))}
     return {**extra, 'messages': int(rows.shape[0]), 'nominal': nominal,
             'rate_share': rows.shape[0] / nominal,
             'jitter_ms': common.percentiles(np.abs(gaps - period_s), 1e3),
@@ -331,17 +336,21 @@ def witness_figures(stalls, window_ns) -> dict:
 
 def missed_in_stalls(ordered, skipped, stalls) -> int:
     """Missed periods of the late gaps [publication i, i + 1] that overlap a stall."""
+    return int(np.sum(skipped[in_stalls(ordered, skipped, stalls)]))
+
+
+def in_stalls(ordered, skipped, stalls):
+    """Return, per gap [publication i, i + 1], whether it is late and overlaps a stall."""
+    mask = np.zeros(len(skipped), dtype=bool)
     spans = np.array([(due, due + lateness) for due, lateness in stalls], dtype=np.int64)
     if spans.size == 0:
-        return 0
+        return mask
     spans = spans[np.argsort(spans[:, 0])]
-    total = 0
     for i in np.nonzero(skipped > 0)[0]:
         # Stalls that began before the gap ended and ended after it began.
         began = spans[:np.searchsorted(spans[:, 0], ordered[i + 1]), 1]
-        if np.any(began > ordered[i]):
-            total += int(skipped[i])
-    return total
+        mask[i] = bool(np.any(began > ordered[i]))
+    return mask
 
 
 def _cpu_sample(pid):
@@ -668,9 +677,13 @@ def pooled(system, baseline) -> dict:
     def sizes(runs, key):
         return [int(k) for r in runs for k, n in r.get(key, {}).items() for _ in range(n)]
 
-    for name, key, gaps in (('published', 'missed_published', 'late_gap_periods_published'),
-                            ('missed', 'missed_periods', 'late_gap_periods'),
-                            ('late', 'late_published', None)):
+    names = [('published', 'missed_published', 'late_gap_periods_published'),
+             ('missed', 'missed_periods', 'late_gap_periods'),
+             ('late', 'late_published', None)]
+    if all('missed_outside_stalls' in r for r in system + baseline):
+        names.append(('outside_stalls', 'missed_outside_stalls',
+                      'late_gap_periods_outside_stalls'))
+    for name, key, gaps in names:
         a, b = sum(r.get(key, 0) for r in system), sum(r.get(key, 0) for r in baseline)
         interval = rate_ratio.burst_rate_ratio(sizes(system, gaps), sizes(baseline, gaps),
                                                *exposure) \
@@ -715,7 +728,9 @@ def print_table(results, duration, repeats):
     for res in results:
         pool = res['pooled']
         for name, what in (('published', 'missed, publisher'), ('missed', 'missed periods'),
-                           ('late', 'late publications')):
+                           ('late', 'late publications'), ('outside_stalls', 'outside stalls')):
+            if name not in pool:
+                continue
             c = pool[name]
             print(f'{res["label"]:<34} {what:<18} {c["system"]:>5} vs bare {c["bare"]:>5}: '
                   f'ratio {c["ratio"]:.2f} [{c["low"]:.2f}, {c["high"]:.2f}]; per repeat '
