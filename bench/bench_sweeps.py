@@ -26,7 +26,11 @@ is bit-identical, and prints the batch's cost model measured in the same run: th
 time of a batch of 1 run and of N runs over a short run gives t(R) = a + b R per control
 period, a the per-period Python overhead, b the per-run numpy work. W chunks cannot be
 faster than (a + b N) / (a + b N / W) (Amdahl's bound, start-up aside): printed as the
-"ceiling". The load average before and after says how shared the machine was.
+"ceiling", next to t(N) / t(N / W) measured directly (the batch's (6, R) blocks make t(R)
+not quite linear down to R = 1). The overhead a is then split by part, each timed alone
+at R = 1 on the functions ``simulate_batch`` calls: the control step shared with the
+controller node (the law, the wheel chain), the plant's RK4 step, the reference sample.
+The load average before and after says how shared the machine was.
 
     .venv/bin/python bench/bench_sweeps.py                      # 400 x 30 s, W = 2, 3 repeats
     .venv/bin/python bench/bench_sweeps.py --runs 2000 --duration 10 --repeats 1
@@ -48,24 +52,35 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from omni_msgs_config.numerics import ARRAY  # noqa: E402
 from omni_msgs_config.params import Config  # noqa: E402
+from omni_msgs_config.references import make_reference  # noqa: E402
+from omni_msgs_config.wheels import WheelMapping  # noqa: E402
+from omni_relay_controller import control_step  # noqa: E402
+from omni_relay_controller.control_step import wheel_chain  # noqa: E402
+from omni_relay_controller.laws import make_law  # noqa: E402
 from omni_sim_plant.batch_runner import LOCAL_CLUSTER_CONFIG  # noqa: E402
+from omni_sim_plant.dynamics import PlantModel, substeps_for, zoh_stepper  # noqa: E402
 from omni_sim_plant.monte_carlo import (draw_runs, METRICS, run_monte_carlo,  # noqa: E402
                                         run_settings)
-from omni_sim_plant.offline_simulator import simulate_batch  # noqa: E402
+from omni_sim_plant.offline_simulator import initial_state, simulate_batch  # noqa: E402
 
 
 def _load() -> str:
     return '/'.join(f'{v:.2f}' for v in os.getloadavg())
 
 
-def cost_model(config: Config, runs: int, duration: float = 1.0, repeats: int = 3) -> tuple:
-    """Return (a, b) of t(R) = a + b R per control period (s): best of ``repeats``."""
+def cost_model(config: Config, runs: int, chunk: int, duration: float = 1.0,
+               repeats: int = 3) -> tuple:
+    """Return (a, b, t(N), t(chunk)) per control period (s), t(R) = a + b R: best of ``repeats``.
+
+    a and b from R = 1 and R = N; t(chunk) measured, not interpolated.
+    """
     draws = draw_runs(config, runs, np.random.default_rng(0))
     rate = config.simulation.control_rate
     steps = int(round(duration * rate))
     best = {}
-    for r in (1, runs):
+    for r in dict.fromkeys((1, chunk, runs)):
         walls = []
         for _ in range(repeats):
             walls.append(simulate_batch(
@@ -74,7 +89,43 @@ def cost_model(config: Config, runs: int, duration: float = 1.0, repeats: int = 
                 window=duration / 2).wall_time_s)
         best[r] = min(walls) / steps
     b = max(0.0, (best[runs] - best[1]) / max(runs - 1, 1))
-    return best[1] - b, b
+    return best[1] - b, b, best[runs], best[chunk]
+
+
+def _best_call(function, calls: int = 2000, repeats: int = 5) -> float:
+    """Best mean wall time of one ``function()`` call over ``repeats`` rounds (s)."""
+    best = math.inf
+    for _ in range(repeats):
+        started = time.perf_counter()
+        for _ in range(calls):
+            function()
+        best = min(best, (time.perf_counter() - started) / calls)
+    return best
+
+
+def overhead_parts(config: Config) -> dict:
+    """Per-period cost (s) of each part of ``simulate_batch``'s period, one run (R = 1).
+
+    The same objects the batch builds: the config's law and reference, the wheel chain
+    and the plant's stepper for ``ARRAY``, at the initial state of one drawn run.
+    """
+    draws = draw_runs(config, 1, np.random.default_rng(0))
+    period = 1.0 / config.simulation.control_rate
+    model = PlantModel.from_config(config, draws.delta_mass, draws.delta_inertia)
+    law, reference = make_law(config), make_reference(config.reference)
+    chain = wheel_chain(WheelMapping.from_config(config), ARRAY)
+    advance = zoh_stepper(model, period, substeps_for(
+        period, config.simulation.integration_substep), ARRAY)
+    state = advance(initial_state(reference, draws.initial_error.T,
+                                  draws.initial_velocity_error.T), (np.zeros(1),) * 3)
+    sample = reference.sample(0.5)
+    out, _, applied = control_step.control_step(law, chain, state, sample, period, ARRAY)
+    return {'reference sample': _best_call(lambda: reference.sample(0.5)),
+            'control step': _best_call(lambda: control_step.control_step(
+                law, chain, state, sample, period, ARRAY)),
+            'of which the law': _best_call(lambda: law.compute(state, sample, period, ARRAY)),
+            'of which the wheel chain': _best_call(lambda: chain(out.u)),
+            'plant RK4 step': _best_call(lambda: advance(state, applied))}
 
 
 def main(argv=None) -> int:
@@ -138,8 +189,9 @@ def main(argv=None) -> int:
     finally:
         if cluster is not None:
             cluster.close(timeout=60)
-    a, b = cost_model(config, args.runs)
+    a, b, t_runs, t_chunk = cost_model(config, args.runs, chunk)
     ceiling = (a + b * args.runs) / (a + b * chunk)
+    parts = overhead_parts(config)
     t_one, t_cold = statistics.median(one), statistics.median(cold)
     print(f'medians of {args.repeats}: one process {t_one:.2f} s; --workers {args.workers} '
           f'(cluster start included) {t_cold:.2f} s')
@@ -149,7 +201,10 @@ def main(argv=None) -> int:
     print(f'batch cost per control period: a = {a * 1e6:.0f} us overhead + b = '
           f'{b * 1e6:.3f} us per run; {args.runs} runs: {(a + b * args.runs) * 1e6:.0f} us, '
           f'a chunk of {chunk}: {(a + b * chunk) * 1e6:.0f} us -> ceiling '
-          f'{ceiling:.2f}x with {args.workers} workers (start-up aside)')
+          f'{ceiling:.2f}x with {args.workers} workers (start-up aside); measured t({args.runs}) '
+          f'/ t({chunk}) = {t_runs * 1e6:.0f} / {t_chunk * 1e6:.0f} us = {t_runs / t_chunk:.2f}x')
+    print('overhead by part, one run: ' + ', '.join(
+        f'{name} {value * 1e6:.0f} us' for name, value in parts.items()))
     print(f'per-run metrics bit-identical: {same}; load average after: {_load()}')
     print(f'speedup (one process / --workers {args.workers}): {t_one / t_cold:.2f}x')
     if args.json:
@@ -159,6 +214,8 @@ def main(argv=None) -> int:
             'workers_s': t_cold, 'speedup': t_one / t_cold,
             'running_cluster_s': statistics.median(warm) if warm else None,
             'overhead_per_period_s': a, 'per_run_per_period_s': b, 'ceiling': ceiling,
+            'period_s_all_runs': t_runs, 'period_s_one_chunk': t_chunk,
+            'overhead_parts_s': parts,
             'bit_identical': same, 'load_after': os.getloadavg()}, indent=2))
     return 0 if same else 1
 

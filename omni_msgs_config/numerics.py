@@ -51,8 +51,19 @@ def _clip_scalar(value: float, low: float, high: float) -> float:
     return low if value < low else (high if value > high else value)
 
 
+def _clip_array(value, low, high):
+    """``numpy.clip`` elementwise (the same bits, NaN kept), without its Python wrappers.
+
+    np.clip dispatches through two Python layers to the same min(max(value, low), high);
+    the ufuncs directly cost half its 2.7 us per call (a batch clips three torques per
+    control period).
+    """
+    return np.minimum(np.maximum(value, low), high)
+
+
 SCALAR = SimpleNamespace(cos=math.cos, sin=math.sin, sign=_sign_scalar, wrap=_wrap_scalar,
                          clip=_clip_scalar)
-ARRAY = SimpleNamespace(cos=np.cos, sin=np.sin, sign=np.sign, wrap=_wrap_array, clip=np.clip)
+ARRAY = SimpleNamespace(cos=np.cos, sin=np.sin, sign=np.sign, wrap=_wrap_array,
+                        clip=_clip_array)
 
 wrap_angle = _wrap_scalar

@@ -117,7 +117,12 @@ def zoh_stepper(model: PlantModel, period: float, substeps: int, ops=SCALAR, fri
     ``friction``, when given, is a state-dependent generalized force
     ``friction(psi, xi', eta', psi') -> (f1, f2, f3)`` added to u at every RK4 stage
     (``defects.friction_function``); None (the default) is model (2) exactly.
+
+    For a batch (``ops`` not ``SCALAR``) the stepper is :func:`_stacked_stepper`: the same
+    products and sums, element by element, on (3, R) blocks; it returns a (6, R) array.
     """
+    if ops is not SCALAR:
+        return _stacked_stepper(model, period, substeps, ops, friction)
     acc = acceleration_function(model, ops)
     if friction is not None:
         plain = acc
@@ -148,6 +153,67 @@ def zoh_stepper(model: PlantModel, period: float, substeps: int, ops=SCALAR, fri
             vy = vy + sixth * (a1y + 2.0 * (a2y + a3y) + a4y)
             w = w + sixth * (a1w + 2.0 * (a2w + a3w) + a4w)
         return (x, y, p, vx, vy, w)
+
+    return advance
+
+
+def _stacked_stepper(model: PlantModel, period: float, substeps: int, ops, friction=None):
+    """Return the RK4 stepper of :func:`zoh_stepper` for a batch: the state as one (6, R) array.
+
+    Classic RK4 on y = (xi, eta, psi, xi', eta', psi'): k = (y[3:], acc(y)), the stages
+    y + (dt/2) k1, y + (dt/2) k2, y + dt k3 and y + (dt/6) (k1 + 2 (k2 + k3) + k4), each
+    one numpy call on (6, R) instead of six on (R,); the accelerations are
+    :func:`acceleration_function`'s expressions written into k's rows. Every element is
+    the product or sum the component-wise stepper computes, in the same order, so the
+    bits are the same (``test_dynamics`` checks it). The constants are (R,) and (6, R)
+    arrays, built once per batch size: numpy multiplies two arrays faster than a float and
+    an array. A period is then 112 numpy calls instead of 152, the batch's per-period
+    overhead (``bench/bench_sweeps.py``). Returns ``advance(state, u) -> (6, R) array``.
+    """
+    cos, sin = ops.cos, ops.sin
+    mass, inertia = model.mass, model.inertia
+    dt = period / substeps
+    divide, empty, full = np.divide, np.empty, np.full
+    stages = range(substeps)
+    built = {}
+
+    def constants(runs):
+        """m_d, c_F, h, 2 L^2 h as (R,) and dt/2, dt, dt/6, 2 as (6, R) arrays."""
+        coefficients = (model.m_d, model.c_F, model.h, model.h_rotation)
+        rows = tuple(full(runs, float(x)) for x in coefficients)
+        blocks = tuple(full((6, runs), x) for x in (0.5 * dt, dt, dt / 6.0, 2.0))
+        built[runs] = rows + blocks
+        return built[runs]
+
+    def advance(state, u):
+        y = np.asarray(state, dtype=float)
+        runs = y.shape[1]
+        m_d, c_F, h, h_rotation, half, whole, sixth, two = built.get(runs) or constants(runs)
+        u1, u2, u3 = u
+
+        def derivative(y):
+            """Return k = (xi', eta', psi', xi'', eta'', psi'') of (2) at y, u held."""
+            k = empty(y.shape)
+            k[:3] = y[3:]
+            _, _, psi, xi_dot, eta_dot, psi_dot = y
+            f1, f2, f3 = u1, u2, u3
+            if friction is not None:
+                g1, g2, g3 = friction(psi, xi_dot, eta_dot, psi_dot)
+                f1, f2, f3 = f1 + g1, f2 + g2, f3 + g3
+            c, s = cos(psi), sin(psi)
+            coupling = m_d * psi_dot - c_F
+            divide(c * f1 - s * f2 - h * xi_dot - coupling * eta_dot, mass, out=k[3])
+            divide(s * f1 + c * f2 - h * eta_dot + coupling * xi_dot, mass, out=k[4])
+            divide(f3 - h_rotation * psi_dot, inertia, out=k[5])
+            return k
+
+        for _ in stages:
+            k1 = derivative(y)
+            k2 = derivative(y + half * k1)
+            k3 = derivative(y + half * k2)
+            k4 = derivative(y + whole * k3)
+            y = y + sixth * (k1 + two * (k2 + k3) + k4)
+        return y
 
     return advance
 

@@ -430,6 +430,7 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
     zero_u = (np.zeros(runs),) * 3
     delay = 0 if sensor is None else sensor.delay
     step = control_step.control_step
+    hypot, absolute = np.hypot, np.abs
     started = time.perf_counter()
     for k in range(steps):
         ref_sample = reference.sample(k * period)
@@ -453,8 +454,8 @@ def simulate_batch(config: Config, delta_mass, delta_inertia, initial_error,
             errors = tracking_errors(state, ref_sample, ARRAY)[0]
         row = k - (steps - kept)
         if row >= 0:
-            pos_err[row] = np.hypot(errors[0], errors[1])
-            head_err[row] = np.abs(errors[2])
+            hypot(errors[0], errors[1], out=pos_err[row])  # written in place: no copy
+            absolute(errors[2], out=head_err[row])
             if details:
                 u_kept[row] = applied
                 saturated[row] = np.any(np.abs(np.asarray(tau)) >= limit, axis=0)

@@ -27,6 +27,8 @@ import pytest
 
 from omni_msgs_config.numerics import ARRAY, SCALAR
 from omni_msgs_config.params import Config, ConfigError
+from omni_msgs_config.wheels import WheelMapping
+from omni_sim_plant.defects import friction_function
 from omni_sim_plant.dynamics import (check_integration_stable, integrate_zoh,
                                      integration_instability, largest_stable_step, PlantModel,
                                      rk4_gain, state_derivative, substeps_for, zoh_stepper)
@@ -162,6 +164,56 @@ def test_array_ops_equal_scalar_ops():
         np.testing.assert_allclose([c[i] for c in z_arr],
                                    integrate_zoh(single, s, ui, 2e-3, 2, SCALAR),
                                    rtol=1e-13, atol=1e-13)
+
+
+def _hand_rk4(model, state, u, period, substeps, friction=None):
+    """Classic RK4 of model (2) with u held, chained by hand on (R,) arrays (module doc's (2)).
+
+    k = f(y); y + dt/2 k1, y + dt/2 k2, y + dt k3; y + dt/6 (k1 + 2 (k2 + k3) + k4), with
+    M xi'' = cos(psi) u1 - sin(psi) u2 - h xi' - (m_d psi' - c_F) eta' and so on, each
+    written in the order (2) is read.
+    """
+    def f(y):
+        _, _, psi, vx, vy, w = y
+        u1, u2, u3 = u
+        if friction is not None:
+            g = friction(psi, vx, vy, w)
+            u1, u2, u3 = u1 + g[0], u2 + g[1], u3 + g[2]
+        c, s, k = np.cos(psi), np.sin(psi), model.m_d * w - model.c_F
+        return [vx, vy, w, (c * u1 - s * u2 - model.h * vx - k * vy) / model.mass,
+                (s * u1 + c * u2 - model.h * vy + k * vx) / model.mass,
+                (u3 - model.h_rotation * w) / model.inertia]
+
+    dt = period / substeps
+    y = list(state)
+    for _ in range(substeps):
+        k1 = f(y)
+        k2 = f([a + 0.5 * dt * b for a, b in zip(y, k1)])
+        k3 = f([a + 0.5 * dt * b for a, b in zip(y, k2)])
+        k4 = f([a + dt * b for a, b in zip(y, k3)])
+        y = [a + dt / 6.0 * (b1 + 2.0 * (b2 + b3) + b4)
+             for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+    return y
+
+
+@pytest.mark.parametrize('substeps', [1, 3])
+@pytest.mark.parametrize('with_friction', [False, True])
+def test_batch_stepper_is_hand_chained_rk4_bit_for_bit(substeps, with_friction):
+    # The batch stepper works on (6, R) blocks; each element must be the RK4 of (2) above.
+    rng = np.random.default_rng(11)
+    n = 40
+    batch = PlantModel.from_config(CONFIG, rng.uniform(-5.0, 5.0, n), rng.uniform(-0.1, 0.1, n))
+    friction = friction_function(WheelMapping.from_config(CONFIG), rng.uniform(0.0, 0.5, n),
+                                 0.05, ARRAY) if with_friction else None
+    advance = zoh_stepper(batch, 2e-3, substeps, ARRAY, friction)
+    state = tuple(rng.uniform(-2.0, 2.0, (6, n)))
+    expected = state
+    for k in range(30):
+        u = tuple(rng.uniform(-200.0, 200.0, (3, n)))
+        state = advance(state, u)
+        expected = _hand_rk4(batch, expected, u, 2e-3, substeps, friction)
+        assert np.shape(state) == (6, n)
+        assert np.array_equal(np.asarray(state), np.asarray(expected)), k
 
 
 def test_substeps_for():

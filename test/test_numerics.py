@@ -36,3 +36,15 @@ def test_sign_and_clip_agree():
     values = [-2.0, -0.0, 0.0, 1e-300, 3.0]
     assert [SCALAR.sign(v) for v in values] == list(ARRAY.sign(np.array(values)))
     assert [SCALAR.clip(v, -1, 1) for v in values] == list(ARRAY.clip(np.array(values), -1, 1))
+
+
+def test_array_clip_is_numpy_clip_bit_for_bit():
+    # numpy.clip is the second implementation: same values, signed zeros, NaN and infinities.
+    values = np.array([-np.inf, -3.0, -1.0, -0.5, -0.0, 0.0, 1e-300, 0.999999, 1.0, 7.0,
+                       np.inf, np.nan])
+    got, expected = ARRAY.clip(values, -1.0, 1.0), np.clip(values, -1.0, 1.0)
+    assert np.array_equal(got, expected, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(expected))
+    bounds = np.array([0.5, 2.0, -0.0, 3.0, 0.25, 0.1, 0.0, 1.0, 4.0, 5.0, 6.0, 7.0])
+    assert np.array_equal(ARRAY.clip(values, -bounds, bounds), np.clip(values, -bounds, bounds),
+                          equal_nan=True)
