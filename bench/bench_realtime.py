@@ -303,6 +303,8 @@ def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
     if stalls is not None:
         extra = witness_figures(stalls, window_ns)
         extra['missed_in_stalls'] = missed_in_stalls(ordered, skipped, stalls)
+        if stalls and len(stalls[0]) > 2:
+            extra['missed_in_stalls_by_cpu'] = missed_in_stalls_by_cpu(ordered, skipped, stalls)
         # The late gaps no stall of the machine explains, by their periods (for the ratio).
         outside = skipped[(skipped > 0) & ~in_stalls(ordered, skipped, stalls)]
         extra['missed_outside_stalls'] = int(np.sum(outside))
@@ -329,7 +331,7 @@ def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
 def witness_figures(stalls, window_ns) -> dict:
     """Return the witness's stalls in the window: count, total and longest (ms)."""
     start, end = window_ns
-    late = [lateness for due, lateness in stalls if start <= due < end]
+    late = [stall[1] for stall in stalls if start <= stall[0] < end]
     return {'machine_stalls': len(late), 'machine_stalled_ms': sum(late) * 1e-6,
             'machine_stall_max_ms': max(late, default=0) * 1e-6}
 
@@ -339,10 +341,30 @@ def missed_in_stalls(ordered, skipped, stalls) -> int:
     return int(np.sum(skipped[in_stalls(ordered, skipped, stalls)]))
 
 
+def missed_in_stalls_by_cpu(ordered, skipped, stalls) -> dict:
+    """Missed periods of the late gaps that overlap a stall, by the stalled CPU.
+
+    ``stalls``: [due ns, lateness ns, CPU] (the witness of that CPU). A gap that
+    overlaps stalls of several CPUs counts under ``both``. A process pinned to one CPU
+    whose misses fall in the other CPU's stalls depends on that CPU (a lock, a wake-up).
+    """
+    out = {}
+    for cpu in sorted({stall[2] for stall in stalls}):
+        mine = [stall for stall in stalls if stall[2] == cpu]
+        out[cpu] = in_stalls(ordered, skipped, mine)
+    if not out:
+        return {}
+    hits = np.array(list(out.values()))
+    several = hits.sum(axis=0) > 1
+    figures = {str(cpu): int(np.sum(skipped[mask & ~several])) for cpu, mask in out.items()}
+    figures['both'] = int(np.sum(skipped[several]))
+    return figures
+
+
 def in_stalls(ordered, skipped, stalls):
     """Return, per gap [publication i, i + 1], whether it is late and overlaps a stall."""
     mask = np.zeros(len(skipped), dtype=bool)
-    spans = np.array([(due, due + lateness) for due, lateness in stalls], dtype=np.int64)
+    spans = np.array([(stall[0], stall[0] + stall[1]) for stall in stalls], dtype=np.int64)
     if spans.size == 0:
         return mask
     spans = spans[np.argsort(spans[:, 0])]
@@ -408,7 +430,7 @@ def _surroundings(cfg, duration):
         out.close()
         proc = common.start_process([sys.executable, __file__, '--role', 'witness',
                                      '--witness-out', out.name, '--witness-cpu', str(cpu)])
-        proc.witness_path = out.name
+        proc.witness_path, proc.witness_cpu = out.name, cpu
         procs.append(proc)
     if cfg['case'] in ('alone', 'flood', 'hogs'):
         with started_on(split_cpus(cfg)[1]):
@@ -530,7 +552,9 @@ def _stop_surroundings(procs):
         if path:
             text = Path(path).read_text()
             Path(path).unlink(missing_ok=True)
-            stalls = (stalls or []) + (json.loads(text) if text else [])
+            cpu = proc.witness_cpu
+            stalls = (stalls or []) + [[due, late, cpu] for due, late in
+                                       (json.loads(text) if text else [])]
     return stalls
 
 
@@ -696,6 +720,11 @@ def pooled(system, baseline) -> dict:
         if all(name in r for r in system + baseline):
             out[name] = {'system': sum(r[name] for r in system),
                          'bare': sum(r[name] for r in baseline)}
+    name = 'missed_in_stalls_by_cpu'
+    if all(name in r for r in system + baseline):
+        out[name] = {side: {cpu: sum(r[name].get(cpu, 0) for r in runs)
+                            for cpu in sorted({c for r in runs for c in r[name]})}
+                     for side, runs in (('system', system), ('bare', baseline))}
     return out
 
 
@@ -738,6 +767,8 @@ def print_table(results, duration, repeats):
         machine = [f'{name} {pool[name]["system"]:g} vs {pool[name]["bare"]:g}'
                    for name in ('listener_lost', 'steal_ms', 'machine_stalls', 'missed_in_stalls',
                                 'measured_wait_ms') if name in pool]
+        if 'missed_in_stalls_by_cpu' in pool:
+            machine.append(f'missed in stalls by stalled CPU {pool["missed_in_stalls_by_cpu"]}')
         if machine:
             print(f'{"":<34} machine (system vs bare): {"; ".join(machine)}')
 
@@ -919,7 +950,10 @@ def main(argv=None) -> int:
                   f'{bare["measured_wait_ms"]:.0f})'
                   + (f', machine stalls {system["machine_stalls"]} (bare '
                      f'{bare["machine_stalls"]}), missed in them {system["missed_in_stalls"]} '
-                     f'(bare {bare["missed_in_stalls"]})' if args.witness else ''), flush=True)
+                     f'(bare {bare["missed_in_stalls"]}), by stalled CPU '
+                     f'{system.get("missed_in_stalls_by_cpu")} (bare '
+                     f'{bare.get("missed_in_stalls_by_cpu")})' if args.witness else ''),
+                  flush=True)
     results = []
     for name, entry in runs.items():
         if not entry['system'] or len(entry['baseline']) != len(entry['system']):

@@ -19,6 +19,8 @@ Pure parsers of the kernel's text (no I/O but ``snapshot``), for bench/bench_rea
 - ``/proc/stat``'s per-CPU lines: time in user, system, hard and soft interrupts, steal
   (the hypervisor's), idle, in clock ticks;
 - ``/proc/interrupts`` and ``/proc/softirqs``: counts per source and per CPU;
+- ``/proc/vmstat``: the machine's page faults (minor and major), page-cache refaults and
+  direct reclaim (``VMSTAT_FIELDS``);
 - ``/proc/<pid>/task/<tid>/schedstat``: a thread's time on a CPU, its time waiting on a
   run queue (runnable, not running: the contention a pinned process would show) and its
   time slices, in ns;
@@ -26,6 +28,8 @@ Pure parsers of the kernel's text (no I/O but ``snapshot``), for bench/bench_rea
 """
 
 STAT_FIELDS = ('user', 'nice', 'system', 'idle', 'iowait', 'irq', 'softirq', 'steal')
+VMSTAT_FIELDS = ('pgfault', 'pgmajfault', 'workingset_refault_file', 'pgscan_direct',
+                 'allocstall_normal', 'thp_fault_alloc')
 
 
 def parse_stat(text: str) -> dict:
@@ -61,6 +65,16 @@ def parse_per_cpu(text: str) -> dict:
         if name.isdigit() and len(fields) > cpus:
             name = f'{name} {fields[-1]}'
         out[name] = [int(f) for f in fields[:cpus]]
+    return out
+
+
+def parse_vmstat(text: str) -> dict:
+    """Parse /proc/vmstat's ``VMSTAT_FIELDS``: {name: count} (those the kernel has)."""
+    out = {}
+    for line in text.splitlines():
+        name, _, value = line.partition(' ')
+        if name in VMSTAT_FIELDS and value.strip().isdigit():
+            out[name] = int(value)
     return out
 
 
@@ -131,7 +145,8 @@ def snapshot(pid=None) -> dict:
 
     out = {'stat': parse_stat(read('/proc/stat')),
            'interrupts': parse_per_cpu(read('/proc/interrupts')),
-           'softirqs': parse_per_cpu(read('/proc/softirqs'))}
+           'softirqs': parse_per_cpu(read('/proc/softirqs')),
+           'vmstat': parse_vmstat(read('/proc/vmstat'))}
     if pid is not None:
         threads = {}
         try:

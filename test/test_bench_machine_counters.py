@@ -69,6 +69,11 @@ def test_softirqs_per_cpu():
     assert mc.parse_per_cpu('') == {}
 
 
+def test_vmstat_keeps_the_named_counters_only():
+    text = 'nr_free_pages 1000\npgfault 363556862\npgmajfault 66140\npswpin 0\n'
+    assert mc.parse_vmstat(text) == {'pgfault': 363556862, 'pgmajfault': 66140}
+
+
 def test_schedstat_fields():
     assert mc.parse_schedstat('506388084 14557616 7312\n') == {
         'run_ns': 506388084, 'wait_ns': 14557616, 'slices': 7312}

@@ -60,3 +60,16 @@ def test_a_stall_beside_the_gaps_explains_none_of_them():
     figures = bench_realtime.stream_figures(_rows(), 0.001, (0, 14 * MS), early)
     assert figures['missed_in_stalls'] == 0 and figures['missed_outside_stalls'] == 6
     assert figures['late_gap_periods_outside_stalls'] == {'2': 1, '4': 1}
+
+
+def test_missed_in_stalls_are_told_by_the_stalled_cpu():
+    ordered = np.array([t * MS for t in SOURCE], dtype=np.int64)
+    skipped = np.array([0, 0, 2, 0, 0, 4, 0], dtype=float)
+    # CPU 0 stalls in the first late gap, CPU 1 in the first and in the second.
+    stalls = [(int(4.5 * MS), int(0.7 * MS), 0), (int(3.0 * MS), MS, 1),
+              (int(9.0 * MS), MS, 1)]
+    assert bench_realtime.missed_in_stalls_by_cpu(ordered, skipped, stalls) == {
+        '0': 0, '1': 4, 'both': 2}
+    figures = bench_realtime.stream_figures(_rows(), 0.001, (0, 14 * MS), stalls)
+    assert figures['missed_in_stalls_by_cpu'] == {'0': 0, '1': 4, 'both': 2}
+    assert figures['missed_in_stalls'] == 6 and figures['missed_outside_stalls'] == 0
