@@ -35,15 +35,17 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from test_cdr import assert_same_bytes
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, dds_teardown, qos
+from omni_msgs_config.ros import cdr_reference, conversions, dds_teardown, qos
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.controller_node import ControllerNode
 from omni_relay_controller.tracking import TrackingController
@@ -623,9 +625,21 @@ def test_an_internal_error_publishes_zero_counts_and_keeps_serving(loop, monkeyp
 
 
 def _big_reference(points):
-    step = 10_000_000
-    return conversions.reference_to_trajectory(
-        TrajectoryReference.from_reference(CIRCLE, 1, step, points))
+    """Return the CDR of ``reference_to_trajectory`` of ``points`` circle samples (raw).
+
+    Laid out by ``cdr_reference.TrajectoryEncoder``: rclpy's serialization of the message
+    but for the padding rmw leaves undefined (test_cdr_reference.py; checked here on the
+    2,001 points). Building the 100,000-point message of Python objects made this test
+    cost ~6-7 s of CPU, the bytes ~2.7 s (measured).
+    """
+    reference = TrajectoryReference.from_reference(CIRCLE, 1, 10_000_000, points)
+    encoder = cdr_reference.TrajectoryEncoder(points, reference.frame_id, decoding.BASE_JOINT,
+                                              bool(reference.accelerations))
+    data = encoder.encode(reference)
+    if points <= 10_000:
+        assert_same_bytes(data, encoder,
+                          serialize_message(conversions.reference_to_trajectory(reference)))
+    return data
 
 
 def test_references_beyond_max_points_are_refused_and_every_tick_still_answered(loop):
