@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from omni_msgs_config.params import Config
 from omni_relay_controller.laws.interface import sliding_variables
@@ -39,9 +38,16 @@ from omni_sim_plant.offline_simulator import simulate_batch
 CONFIG = Config()
 
 
+@pytest.fixture(scope='module')
+def stats():
+    """Return scipy.stats, imported by the tests that use it (~0.6 s, not at collection)."""
+    from scipy import stats
+    return stats
+
+
 @pytest.mark.parametrize('k, n', [(0, 1), (1, 1), (0, 10), (3, 10), (9, 10), (10, 10),
                                   (995, 1000), (1000, 1000), (1, 5000)])
-def test_clopper_pearson_matches_scipy(k, n):
+def test_clopper_pearson_matches_scipy(stats, k, n):
     # scipy's exact binomial interval is the independent implementation.
     ci = stats.binomtest(k, n).proportion_ci(0.95, method='exact')
     low, high = clopper_pearson(k, n, 0.95)
@@ -61,7 +67,7 @@ def test_clopper_pearson_closed_forms():
     assert clopper_pearson_lower(1000, 1000) == pytest.approx(1.0 - 3.0 / 1000, abs=2e-4)
 
 
-def test_binomial_sf_matches_scipy():
+def test_binomial_sf_matches_scipy(stats):
     for k, n, p in [(1, 10, 0.3), (5, 10, 0.5), (990, 1000, 0.99), (3, 3, 0.2), (0, 4, 0.5)]:
         assert binomial_sf(k, n, p) == pytest.approx(stats.binom.sf(k - 1, n, p), rel=1e-10)
 
