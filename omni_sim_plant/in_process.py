@@ -34,7 +34,7 @@ from __future__ import annotations
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, flatten
-from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
+from omni_msgs_config.ros.dds_teardown import destroy_node, detach_discovery_listener
 from omni_msgs_config.ros.node_main import EXECUTORS, spin_slice, SPIN_SLICE_S
 from omni_msgs_config.ros.parameters import parameter_overrides_of
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
@@ -164,9 +164,13 @@ class InProcessNodes:
         self.controller.stop_on_signal()
 
     def destroy(self):
-        """Destroy every node built so far (the executor is the caller's to shut down)."""
+        """Destroy every node built so far (the executor is the caller's to shut down).
+
+        ``dds_teardown.destroy_node``: the controller's lifecycle state machine goes too,
+        so the Context's participant is deleted with the last node, not at exit (issue 14).
+        """
         for node in self.nodes.values():
-            node.destroy_node()
+            destroy_node(node)
         self.nodes = {}
 
     def close(self):

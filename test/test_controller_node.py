@@ -314,9 +314,30 @@ def test_overrides_stack_on_config_file(loop, tmp_path):
     assert config.gains.v == 1.4 and config.gains.mu_translation == 3.0
 
 
+#: The controller's ``main`` (what ``python -m`` and the console script run), then at exit
+#: one stdout line: does the process still hold a DDS participant? Python's atexit runs
+#: before the C++ static destructors, where Fast DDS's factory would disable one left
+#: alive while its receive threads run (issue 14's SIGSEGV): a closed main leaves none.
+MAIN_THEN_EXIT_REPORT = """
+import atexit, os, sys
+from omni_msgs_config.ros import dds_teardown
+from omni_relay_controller import controller_node
+atexit.register(lambda: print('participant at exit:', dds_teardown.participant_alive(
+    int(os.environ.get('ROS_DOMAIN_ID', '0'))), flush=True))
+sys.exit(controller_node.main())
+"""
+#: What that line says when every DDS entity went before exit (None: another rmw).
+NOTHING_LEFT_AT_EXIT = 'participant at exit: ' + str(
+    False if rclpy.get_rmw_implementation_identifier().startswith('rmw_fastrtps') else None)
+
+
+def _controller_command(*ros_args):
+    return [os.path.join(VENV_BIN, 'python'), '-c', MAIN_THEN_EXIT_REPORT, '--ros-args',
+            *ros_args]
+
+
 def _run_cli(*ros_args, timeout=60):
-    return subprocess.run([os.path.join(VENV_BIN, 'python'), '-m',
-                           'omni_relay_controller.controller_node', '--ros-args', *ros_args],
+    return subprocess.run(_controller_command(*ros_args),
                           capture_output=True, text=True, timeout=timeout,
                           cwd=os.path.dirname(os.path.dirname(__file__)))
 
@@ -334,6 +355,8 @@ def test_cli_refuses_to_start_with_one_line(args, named):
     assert done.returncode == 2
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and named in lines[0] and 'Traceback' not in done.stderr
+    # The refused node was built (rcl node, participant): closed all the same.
+    assert NOTHING_LEFT_AT_EXIT in done.stdout
 
 
 def test_cli_unknown_key_in_config_file(tmp_path):
@@ -357,9 +380,7 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     # trigger odometry and no odometry: the controller publishes nothing until stopped.
-    process = subprocess.Popen([os.path.join(VENV_BIN, 'python'), '-m',
-                                'omni_relay_controller.controller_node', '--ros-args',
-                                '-p', 'trigger:=odometry'],
+    process = subprocess.Popen(_controller_command('-p', 'trigger:=odometry'),
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                cwd=os.path.dirname(os.path.dirname(__file__)))
     try:
@@ -378,9 +399,13 @@ def test_signal_publishes_zero_torques_once_and_exits_0(signum):
         deadline = time.monotonic() + 5
         while not received and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        assert returncode == 0, process.stderr.read()
+        out, err = process.communicate(timeout=20)
+        assert returncode == 0, err
         assert len(received) == 1
         assert list(received[0].effort) == [0.0, 0.0, 0.0]
+        # Its DDS entities went on the way out (lifecycle state machine and all), none
+        # left for the exit-time destructor that crashed a receive thread (issue 14).
+        assert NOTHING_LEFT_AT_EXIT in out, out + err
     finally:
         if process.poll() is None:
             process.kill()

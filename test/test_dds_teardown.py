@@ -18,7 +18,8 @@ The hang itself (a discovery callback in flight when rmw's infinite ``set_listen
 needs a widened callback to show on demand and is reproduced outside the suite
 (docs/guide/install.md). Here: the detach reaches the real participant -- a node whose
 listener is off no longer learns of a remote publisher that a control participant sees --,
-``close_context`` leaves nothing alive, and under another rmw the detach does nothing.
+``close_context`` leaves nothing alive, a LifecycleNode's close deletes it in rmw (not
+at exit, issue 14's crash), and under another rmw the detach does nothing.
 Each participant has a private Context; waits are bounded.
 """
 
@@ -110,8 +111,9 @@ def test_under_another_rmw_the_detach_does_nothing(contexts, monkeypatch):
 def test_an_executables_node_is_destroyed_after_the_detach(monkeypatch):
     from omni_msgs_config.ros import node_main
 
+    assert node_main.close_node is dds_teardown.close_node   # one helper for every main
     calls = []
-    monkeypatch.setattr(node_main, 'detach_discovery_listener',
+    monkeypatch.setattr(dds_teardown, 'detach_discovery_listener',
                         lambda node: calls.append(('detach', node)))
 
     class Node:
@@ -120,6 +122,28 @@ def test_an_executables_node_is_destroyed_after_the_detach(monkeypatch):
     node = Node()
     node_main.close_node(node)
     assert calls == [('detach', node), ('destroy', node)]
+
+
+@pytest.mark.parametrize('close', ['close_node', 'close_context'])
+def test_a_lifecycle_nodes_close_deletes_it_in_rmw_not_at_exit(contexts, close):
+    # rclpy's LifecycleNode.destroy_node leaves its state machine, which holds the rcl
+    # node: rmw never deleted the node (nor the participant, left to Fast DDS's static
+    # destructor at exit, where it crashed a receive thread: issue 14). A peer sees the
+    # node leave the graph as soon as rmw deletes it, while the Python object lives on.
+    from rclpy.lifecycle import LifecycleNode
+
+    control = contexts('control')
+    ctx = _context()
+    node = LifecycleNode('lifecycle_closed', context=ctx)
+    try:
+        _wait(lambda: 'lifecycle_closed' in control.get_node_names())
+        if close == 'close_node':
+            dds_teardown.close_node(node)
+        else:
+            dds_teardown.close_context(ctx, [node])
+        _wait(lambda: 'lifecycle_closed' not in control.get_node_names())
+    finally:
+        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.skipif(not FASTRTPS, reason='the detach is for rmw_fastrtps')

@@ -37,12 +37,13 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from omni_msgs_config.params import Config, ConfigError, SECTIONS
-from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
+from omni_msgs_config.ros.dds_teardown import close_node
 from omni_msgs_config.ros.params_files import params_file_problem
 from omni_msgs_config.ros.rclpy_adapter import RCLError
 from omni_msgs_config.ros.realtime import apply_realtime, raise_helper_threads
@@ -252,18 +253,28 @@ def run_node(node_factory, args=None, name='node', sections=(), settings_cls=Non
         executor.add_node(node)
         return lambda: spin_slice(executor), lambda: _stop(node, executor)
 
+    # dds_teardown.close_node: the participant is deleted on the way out, not at exit by
+    # Fast DDS's static destructor, which could crash a receive thread (issue 14).
     return run_until_signal(name, args, node_factory, start, close_node)
 
 
-def close_node(node):
-    """Destroy an executable's node, its DDS participant listener off first (dds_teardown).
+def close_refused(error: BaseException) -> int:
+    """Close the nodes a refused start had built; return how many (``dds_teardown.close_node``).
 
-    The node is its Context's only one, so its ``destroy_node`` deletes the participant,
-    which could otherwise hang forever in Fast DDS when a discovery callback is in flight
-    (other nodes of a launch leaving at the same time, issue 14).
+    A node that refuses to start (``ConfigError``, ``StartupRefused``) raises from its
+    constructor, after rclpy made its rcl node and the Context's participant: the caller
+    never gets it, and the participant would be left to Fast DDS's static destructor at
+    exit, the crash of issue 14. The constructors' frames of the traceback hold it.
     """
-    detach_discovery_listener(node)
-    node.destroy_node()
+    closed = 0
+    frame_tb = error.__traceback__
+    while frame_tb is not None:
+        node = frame_tb.tb_frame.f_locals.get('self')
+        frame_tb = frame_tb.tb_next
+        if isinstance(node, Node) and node.handle.pointer:   # 0 once destroyed
+            close_node(node)
+            closed += 1
+    return closed
 
 
 def run_until_signal(name: str, args, make, start, close) -> int:
@@ -292,6 +303,7 @@ def run_until_signal(name: str, args, make, start, close) -> int:
             made = make()
         except (ConfigError, StartupRefused) as error:
             print(f'{name}: error: {error}', file=sys.stderr)
+            close_refused(error)
             return 2
         spin_once, stop_made = start(made)
         # Start-up's objects frozen, every event of up to 50 ms in one executor call.

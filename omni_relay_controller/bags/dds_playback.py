@@ -33,7 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
+from omni_msgs_config.ros.dds_teardown import close_node
 from omni_relay_controller.bags.bag import Bag
 from omni_relay_controller.bags.errors import BagError, UsageError
 from omni_relay_controller.bags.qos import adapted_durability, adapted_reliability
@@ -181,8 +181,8 @@ def play(bag: Bag, *, topics=None, remaps=None, rate: float = 1.0, loop: bool = 
                 break
         time.sleep(0.2)  # let reliable writers hand the last samples over
     finally:
-        if node is not None:  # its participant's deletion cannot hang (dds_teardown)
-            detach_discovery_listener(node)
+        if node is not None:  # its participant deleted here, neither hanging nor at exit
+            close_node(node)  # (dds_teardown, issue 14)
         rclpy.try_shutdown()
     return {'published': published,
             'timing_error_p50_us': percentile(errors_ns, 50) / 1e3,

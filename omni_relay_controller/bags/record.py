@@ -50,7 +50,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from omni_msgs_config import contract
-from omni_msgs_config.ros.dds_teardown import detach_discovery_listener
+from omni_msgs_config.ros.dds_teardown import close_node
 from omni_relay_controller.bags.cli import Parser, report
 from omni_relay_controller.bags.dds_playback import message_class
 from omni_relay_controller.bags.errors import BagError, EXIT_OK
@@ -408,8 +408,8 @@ def _record(args, topics, output, stop) -> int:
             else:
                 writer.close()
         finally:
-            if node is not None:  # its participant's deletion cannot hang (dds_teardown)
-                detach_discovery_listener(node)
+            if node is not None:  # its participant deleted here, neither hanging nor at exit
+                close_node(node)  # (dds_teardown, issue 14); the bag is closed above
             rclpy.try_shutdown(context=context)
     reason = stop['signal'] or ('max-messages' if recorder.done else 'duration')
     _log(f'stopped ({reason}); wrote {writer.message_count} messages to {output}: '
