@@ -335,6 +335,30 @@ def with_efforts(data: bytes, efforts) -> bytes:
     return serialize(msg, 'sensor_msgs/msg/JointState')
 
 
+#: (bag directory, its files' sizes and mtimes) -> {stamp: [torques]} replayed here.
+_REPLAYED = {}
+
+
+def _replayed_answers(source_dir, source) -> dict:
+    """Return the commands the deterministic replay of ``source`` computes, by stamp.
+
+    Remembered per test process and bag (its files unchanged): test_bag_replay.py's two
+    copies and test_bag_analyze.py's one are of the regression bag, whose 2,000-period
+    replay is most of a copy's CPU time.
+    """
+    from omni_relay_controller.bags.deterministic_replay import deterministic_replay
+    from omni_relay_controller.bags.provenance import config_of
+    folder = Path(source_dir).resolve()
+    key = (str(folder), tuple(sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns)
+                                     for p in folder.iterdir() if p.is_file())))
+    if key not in _REPLAYED:
+        answers = {}
+        for command in deterministic_replay(source, config_of(source)).replayed:
+            answers.setdefault(command.stamp_ns, []).append(command.torques)
+        _REPLAYED[key] = answers
+    return _REPLAYED[key]
+
+
 def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
                     compression=None):
     """Copy a lockstep bag with its torques replaced by what this machine replays.
@@ -346,15 +370,12 @@ def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
     machine's provenance (``provenance.machine_info``), so that ``replay`` compares bit
     for bit; without it the copy has none and is compared in tolerant mode.
     """
-    from omni_relay_controller.bags.deterministic_replay import deterministic_replay
-    from omni_relay_controller.bags.provenance import (CUSTOM_PREFIX, config_of,
-                                                       machine_info, MACHINE_PREFIX)
+    from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, machine_info, \
+        MACHINE_PREFIX
     from omni_relay_controller.bags.reader import open_bag
     source = open_bag(source_dir)
-    check = deterministic_replay(source, config_of(source))
-    answers = {}
-    for command in check.replayed:
-        answers.setdefault(command.stamp_ns, []).append(command.torques)
+    answers = {stamp: list(torques)
+               for stamp, torques in _replayed_answers(source_dir, source).items()}
     custom = {k: v for k, v in source.custom_data.items()
               if not k.startswith(CUSTOM_PREFIX + MACHINE_PREFIX)}
     if machine:
