@@ -40,6 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from test_cdr import assert_same_bytes
+from test_node_main import exit_report_command, NOTHING_LEFT_AT_EXIT
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, decoding
@@ -314,26 +315,9 @@ def test_overrides_stack_on_config_file(loop, tmp_path):
     assert config.gains.v == 1.4 and config.gains.mu_translation == 3.0
 
 
-#: The controller's ``main`` (what ``python -m`` and the console script run), then at exit
-#: one stdout line: does the process still hold a DDS participant? Python's atexit runs
-#: before the C++ static destructors, where Fast DDS's factory would disable one left
-#: alive while its receive threads run (issue 14's SIGSEGV): a closed main leaves none.
-MAIN_THEN_EXIT_REPORT = """
-import atexit, os, sys
-from omni_msgs_config.ros import dds_teardown
-from omni_relay_controller import controller_node
-atexit.register(lambda: print('participant at exit:', dds_teardown.participant_alive(
-    int(os.environ.get('ROS_DOMAIN_ID', '0'))), flush=True))
-sys.exit(controller_node.main())
-"""
-#: What that line says when every DDS entity went before exit (None: another rmw).
-NOTHING_LEFT_AT_EXIT = 'participant at exit: ' + str(
-    False if rclpy.get_rmw_implementation_identifier().startswith('rmw_fastrtps') else None)
-
-
 def _controller_command(*ros_args):
-    return [os.path.join(VENV_BIN, 'python'), '-c', MAIN_THEN_EXIT_REPORT, '--ros-args',
-            *ros_args]
+    # The controller's main, then its "participant at exit" line (test_node_main).
+    return exit_report_command('omni_relay_controller.controller_node', *ros_args)
 
 
 def _run_cli(*ros_args, timeout=60):

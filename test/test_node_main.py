@@ -30,6 +30,29 @@ from omni_msgs_config.ros.node_main import EXECUTORS
 from omni_relay_controller import controller_node
 from omni_sim_plant import plant_node, reference_node
 
+#: ``python -c`` source: run the ``main`` of the module named first (what ``python -m`` and
+#: the console scripts run), then at exit one stdout line: does the process still hold a
+#: DDS participant? Python's atexit runs before the C++ static destructors, where Fast
+#: DDS's factory would disable one left alive while its receive threads run (issue 14's
+#: SIGSEGV): an executable that closed its node leaves none.
+MAIN_THEN_EXIT_REPORT = """
+import atexit, importlib, os, sys
+from omni_msgs_config.ros import dds_teardown
+module = importlib.import_module(sys.argv.pop(1))
+atexit.register(lambda: print('participant at exit:', dds_teardown.participant_alive(
+    int(os.environ.get('ROS_DOMAIN_ID', '0'))), flush=True))
+sys.exit(module.main())
+"""
+#: What that line says when every DDS entity went before exit (None: another rmw).
+NOTHING_LEFT_AT_EXIT = 'participant at exit: ' + str(
+    False if rclpy.get_rmw_implementation_identifier().startswith('rmw_fastrtps') else None)
+
+
+def exit_report_command(module: str, *ros_args) -> list:
+    """Return the command running ``module``'s main with MAIN_THEN_EXIT_REPORT."""
+    return [sys.executable, '-c', MAIN_THEN_EXIT_REPORT, module, '--ros-args', *ros_args]
+
+
 NODES = [(controller_node, controller_node.ControllerNode),
          (plant_node, plant_node.PlantNode),
          (reference_node, reference_node.ReferenceNode)]
@@ -73,8 +96,8 @@ def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, exec
     # Repeated SIGINTs during the shut-down (a supervisor repeating its signal) must not
     # turn into a KeyboardInterrupt: exit 0, not death by signal (-2).
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'omni_relay_controller.controller_node', '--ros-args',
-         '-p', f'executor:={executor}'], cwd=repo_root, stdout=subprocess.PIPE,
+        exit_report_command('omni_relay_controller.controller_node', '-p',
+                            f'executor:={executor}'), cwd=repo_root, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True,
         env={**os.environ, 'PYTHONPATH': str(repo_root)})
     try:
@@ -90,11 +113,38 @@ def test_executable_stops_cleanly_on_sigint_with_either_executor(repo_root, exec
             proc.send_signal(signal.SIGINT)
             time.sleep(0.12)
         assert proc.wait(timeout=30) == 0
-        assert 'published zero torques (shutdown)' in proc.stdout.read()
+        rest = proc.stdout.read()
+        assert 'published zero torques (shutdown)' in rest
+        assert NOTHING_LEFT_AT_EXIT in rest   # the participant went before exit (issue 14)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.parametrize('module, node_name', [('omni_sim_plant.plant_node', 'plant'),
+                                               ('omni_sim_plant.reference_node', 'reference')])
+def test_plant_and_reference_executables_leave_no_participant_at_exit(repo_root, context,
+                                                                      module, node_name):
+    # The same exit path as the controller's (node_main.run_node, dds_teardown.close_node).
+    probe = rclpy.create_node('probe', context=context)
+    proc = subprocess.Popen(exit_report_command(module), cwd=repo_root,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, 'PYTHONPATH': str(repo_root)})
+    try:
+        deadline = time.monotonic() + 60.0
+        while node_name not in probe.get_node_names():
+            assert time.monotonic() < deadline and proc.poll() is None
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 0, out
+        assert NOTHING_LEFT_AT_EXIT in out, out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        probe.destroy_node()
 
 
 def test_realtime_settings_are_applied_at_start_with_one_warning_when_refused():
