@@ -26,6 +26,7 @@ import rclpy
 from rclpy.context import Context
 
 from omni_msgs_config.node_settings import executor_spec
+from omni_msgs_config.ros import dds_teardown
 from omni_msgs_config.ros.node_main import EXECUTORS
 from omni_relay_controller import controller_node
 from omni_sim_plant import plant_node, reference_node
@@ -70,7 +71,7 @@ def test_help_lists_every_declared_parameter(module, node_cls, capsys):
     try:
         node = node_cls(context=context)
         declared = set(node._parameters) - FOREIGN
-        node.destroy_node()
+        dds_teardown.destroy_node(node)   # a LifecycleNode's state machine too (issue 14)
     finally:
         rclpy.shutdown(context=context)
     # The help is generated from the dataclasses; the node declares from them too. Both
