@@ -99,6 +99,17 @@ def two_robots():
                     common.node_log(p) for p in procs])) from None
             # The last answers' odometry may still be on its way to the listener.
             monitor.spin_for(0.2)
+            # The listener learns the graph from discovery traffic, which a loaded machine
+            # delays: once seen, a node stays until stopped. A bounded wait for all six
+            # (seen missing in one suite run at load 6); the test asserts on what is seen.
+            expected = {(name, ns) for ns in ROBOTS
+                        for name in ('controller', 'plant', 'reference')}
+            try:
+                monitor.wait_for(
+                    lambda: expected <= set(node.get_node_names_and_namespaces()), 30.0,
+                    'the six nodes in the graph')
+            except RuntimeError:
+                pass
             topics = dict(node.get_topic_names_and_types())
             nodes = set(node.get_node_names_and_namespaces())
         finally:
