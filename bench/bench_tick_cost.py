@@ -262,7 +262,7 @@ def parts(args) -> dict:
     from omni_msgs_config import contract, decoding
     from omni_msgs_config.params import Config
     from omni_msgs_config.references import make_reference
-    from omni_msgs_config.ros import cdr, conversions, qos
+    from omni_msgs_config.ros import cdr, conversions, dds_teardown, qos
     from omni_msgs_config.trajectory import TrajectoryReference
     from omni_relay_controller.controller_node import ControllerNode
 
@@ -376,8 +376,8 @@ def parts(args) -> dict:
             fn()
             results[name] = _per_call_us(fn, n if 'diagnostics' not in name else 20, repeats)
             print(f'  {name:<56} {results[name]:8.2f}', flush=True)
-        node.destroy_node()
         listener.destroy_node()
+        dds_teardown.destroy_node(node)  # a LifecycleNode: its participant goes now
     finally:
         rclpy.try_shutdown(context=context)
     for kind in ('events', 'single'):

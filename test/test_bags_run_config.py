@@ -31,6 +31,7 @@ import pytest
 import yaml
 
 from omni_msgs_config.params import Config, flatten, load_config
+from omni_msgs_config.ros import dds_teardown
 from omni_relay_controller.bags.errors import UsageError
 from omni_relay_controller.bags.provenance import CUSTOM_PREFIX
 from omni_relay_controller.bags.reader import open_bag
@@ -173,7 +174,7 @@ def _record(executor, pub, out, *extra, timeout=120.0):
 def _close(node, executor, probe):
     executor.shutdown(timeout_sec=1.0)
     probe.destroy_node()
-    node.destroy_node()
+    dds_teardown.destroy_node(node)
 
 
 def test_record_refuses_a_config_that_the_controller_does_not_run(context, tmp_path):

@@ -40,7 +40,7 @@ from rclpy.parameter import Parameter
 
 from omni_msgs_config import contract
 from omni_msgs_config.params import load_config
-from omni_msgs_config.ros import launch_support
+from omni_msgs_config.ros import dds_teardown, launch_support
 from omni_relay_controller.controller_node import ControllerNode, ControllerSettings
 from omni_sim_plant.plant_node import PlantNode, PlantSettings
 from omni_sim_plant.reference_node import ReferenceNode
@@ -130,7 +130,7 @@ def test_source_names_only_what_exists(name, context):
             assert any(n.has_parameter(parameter) for n in nodes), parameter
     finally:
         for n in nodes:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
     contract_topics = {contract.ODOM_TOPIC, contract.REFERENCE_TOPIC,
                        contract.WHEEL_TORQUES_TOPIC, contract.WHEEL_COMMANDS_TOPIC}
     assert found['remaps'] <= contract_topics
@@ -162,7 +162,7 @@ def _check_started(context, configs):
         return {n.get_name(): n for n in built}, built
     except BaseException:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
         raise
 
 
@@ -192,7 +192,7 @@ def test_sim_defaults_are_the_configs(context):
         assert by_name['reference'].start.waiting
     finally:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
 
 
 def test_sim_every_argument_set(context):
@@ -211,7 +211,7 @@ def test_sim_every_argument_set(context):
         assert controller.get_parameter('control_rate').value == 500.0
     finally:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
     with pytest.raises(ValueError, match='time_mode'):
         module.node_configs({**values, 'time_mode': 'fast'})
 
@@ -238,7 +238,7 @@ def test_sim_engine_arguments_go_to_the_plant(context):
         assert by_name['plant'].engine is not None and by_name['plant'].engine.nv == 9
     finally:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
 
 
 def test_controller_defaults_and_remaps(context):
@@ -268,7 +268,7 @@ def test_controller_defaults_and_remaps(context):
         assert controller.get_parameter('law.name').value == 'super_twisting'
     finally:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
 
 
 def test_launch_files_are_installed():
@@ -377,4 +377,4 @@ def test_launched_lockstep_waits_until_the_controller_holds_the_reference(contex
     finally:
         executor.shutdown(timeout_sec=1.0)
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)

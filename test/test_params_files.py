@@ -29,7 +29,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from omni_msgs_config.ros import params_files
+from omni_msgs_config.ros import dds_teardown, params_files
 from omni_relay_controller.controller_node import CONTROLLER_SECTIONS, ControllerNode
 from omni_sim_plant.plant_node import PLANT_SECTIONS, PlantNode
 from omni_sim_plant.reference_node import ReferenceNode
@@ -89,7 +89,7 @@ def _build(nodes, args=None, overrides=()):
         return {n.get_name(): _values(n) for n in built}
     finally:
         for n in built:
-            n.destroy_node()
+            dds_teardown.destroy_node(n)
         rclpy.shutdown(context=context)
 
 

@@ -35,7 +35,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from omni_msgs_config import contract
 from omni_msgs_config.params import Config
 from omni_msgs_config.references import make_reference
-from omni_msgs_config.ros import conversions, qos
+from omni_msgs_config.ros import conversions, dds_teardown, qos
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_relay_controller.controller_node import ControllerNode
 
@@ -92,7 +92,7 @@ def test_reference_durability(durability, publisher, reached):
         executor.shutdown(timeout_sec=1.0)
     finally:
         for node in nodes:
-            node.destroy_node()
+            dds_teardown.destroy_node(node)
         rclpy.shutdown(context=context)
 
 
