@@ -72,6 +72,26 @@ def test_privileged_process_gets_fifo_and_the_cpu():
     assert warnings == [] and policy == os.SCHED_FIFO and cpus == [0]
 
 
+PINNED = ('import json, os, threading, time; '
+          'from omni_msgs_config.ros.realtime import apply_realtime; '
+          'ev = threading.Event(); t = threading.Thread(target=ev.wait); t.start(); '
+          'time.sleep(0.05); w = apply_realtime(0, False, {c}); '
+          'later = threading.Thread(target=ev.wait); later.start(); time.sleep(0.05); '
+          'out = [sorted(os.sched_getaffinity(x)) for x in (0, t.native_id, later.native_id)]; '
+          'ev.set(); print(json.dumps([w, out]))')
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason='needs two CPUs to move threads')
+def test_cpu_affinity_pins_the_threads_already_running_and_those_started_later():
+    cpu = max(os.sched_getaffinity(0))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, '-c', PINNED.format(c=cpu)], capture_output=True,
+                          text=True, timeout=60, cwd=root)
+    assert done.returncode == 0, done.stderr
+    warnings, (caller, running, later) = json.loads(done.stdout.strip().splitlines()[-1])
+    assert warnings == [] and caller == running == later == [cpu]
+
+
 def test_a_cpu_that_does_not_exist_is_a_warning():
     warnings, _, cpus = _child(0, False, 1023)
     assert len(warnings) == 1 and warnings[0].startswith('cpu_affinity 1023 refused')

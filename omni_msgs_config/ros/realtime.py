@@ -18,7 +18,11 @@
   executor, so that the control timer preempts ordinary processes;
 - ``lock_memory``: ``mlockall(MCL_CURRENT | MCL_FUTURE)``, so that no page of the
   process is swapped out or faulted in during a control period;
-- ``cpu_affinity`` (-1: any CPU): pin the process to one CPU.
+- ``cpu_affinity`` (-1: any CPU): pin the process to one CPU: every thread it has (the
+  DDS threads started with the node too) and, inherited, every thread it starts later.
+  ros2_control pins only its control thread; pinning the whole process is what measured
+  better here (bench/bench_realtime.py ``--pin``, docs/reference/performance.md): the
+  control thread then waits for no thread of its own that a stall of another CPU holds.
 
 Each is applied once at start; one the OS refuses (no root, no RT limits) gives one
 warning line saying what to change, and the node runs on without it. The lines a user
@@ -78,6 +82,19 @@ def raise_helper_threads(priority: int, exclude=()) -> list:
     return []
 
 
+def _pin_other_threads(cpu: int):
+    """Pin the process's other threads to ``cpu`` (one that has just ended is skipped)."""
+    me = threading.get_native_id()
+    for tid in (int(t) for t in os.listdir('/proc/self/task')):
+        if tid == me:
+            continue
+        try:
+            os.sched_setaffinity(tid, {cpu})
+        except OSError as error:
+            if error.errno != errno.ESRCH:
+                raise
+
+
 def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) -> list:
     """Apply the settings to this process (priority: the calling thread); return warnings.
 
@@ -87,6 +104,7 @@ def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) 
     if cpu >= 0:
         try:
             os.sched_setaffinity(0, {cpu})
+            _pin_other_threads(cpu)
         except OSError as error:
             warnings.append(f'cpu_affinity {cpu} refused ({os.strerror(error.errno)}); '
                             f'CPUs here: {sorted(os.sched_getaffinity(0))}')
