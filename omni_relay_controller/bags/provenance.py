@@ -84,6 +84,18 @@ def git_commit() -> str:
     root = _repo_root()
     if not (root / '.git').exists():
         return _built_commit()
+    if root not in _TREE_COMMITS:
+        # Asked once per process: the code this process runs is what it imported, and two
+        # git processes per call were ~6 ms of CPU for each bag a tool or test analyses.
+        _TREE_COMMITS[root] = _tree_commit(root)
+    return _TREE_COMMITS[root]
+
+
+#: Source tree -> its :func:`git_commit`, as first asked in this process.
+_TREE_COMMITS: dict[Path, str] = {}
+
+
+def _tree_commit(root: Path) -> str:
     try:
         commit = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'],
                                 capture_output=True, text=True, timeout=5, check=True)
