@@ -22,7 +22,7 @@ Times :func:`omni_sim_plant.monte_carlo.run_monte_carlo` alternately in one proc
 * ``--warm``: also on an already running cluster (``scheduler=``), start-up excluded.
 
 Prints the medians and the ratio one process / workers, checks that every per-run metric
-is bit-identical, and prints the batch's cost model measured in the same run: the wall
+is bit-identical, and prints the batch's cost model measured in the same run: the CPU
 time of a batch of 1 run and of N runs over a short run gives t(R) = a + b R per control
 period, a the per-period Python overhead, b the per-run numpy work. W chunks cannot be
 faster than (a + b N) / (a + b N / W) (Amdahl's bound, start-up aside): printed as the
@@ -74,32 +74,36 @@ def cost_model(config: Config, runs: int, chunk: int, duration: float = 1.0,
                repeats: int = 3) -> tuple:
     """Return (a, b, t(N), t(chunk)) per control period (s), t(R) = a + b R: best of ``repeats``.
 
-    a and b from R = 1 and R = N; t(chunk) measured, not interpolated.
+    a and b from R = 1 and R = N; t(chunk) measured, not interpolated. CPU time of this
+    thread (the batch is single-threaded), which other processes inflate less than wall
+    time; the speed-up itself is wall time.
     """
     draws = draw_runs(config, runs, np.random.default_rng(0))
     rate = config.simulation.control_rate
     steps = int(round(duration * rate))
     best = {}
     for r in dict.fromkeys((1, chunk, runs)):
-        walls = []
+        cpu = []
         for _ in range(repeats):
-            walls.append(simulate_batch(
+            started = time.thread_time()
+            simulate_batch(
                 config, draws.delta_mass[:r], draws.delta_inertia[:r], draws.initial_error[:r],
                 draws.initial_velocity_error[:r], duration=duration, control_rate=rate,
-                window=duration / 2).wall_time_s)
-        best[r] = min(walls) / steps
+                window=duration / 2)
+            cpu.append(time.thread_time() - started)
+        best[r] = min(cpu) / steps
     b = max(0.0, (best[runs] - best[1]) / max(runs - 1, 1))
     return best[1] - b, b, best[runs], best[chunk]
 
 
 def _best_call(function, calls: int = 2000, repeats: int = 5) -> float:
-    """Best mean wall time of one ``function()`` call over ``repeats`` rounds (s)."""
+    """Best mean CPU time of one ``function()`` call over ``repeats`` rounds (s)."""
     best = math.inf
     for _ in range(repeats):
-        started = time.perf_counter()
+        started = time.thread_time()
         for _ in range(calls):
             function()
-        best = min(best, (time.perf_counter() - started) / calls)
+        best = min(best, (time.thread_time() - started) / calls)
     return best
 
 

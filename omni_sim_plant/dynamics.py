@@ -167,8 +167,9 @@ def _stacked_stepper(model: PlantModel, period: float, substeps: int, ops, frict
     the product or sum the component-wise stepper computes, in the same order, so the
     bits are the same (``test_dynamics`` checks it). The constants are (R,) and (6, R)
     arrays, built once per batch size: numpy multiplies two arrays faster than a float and
-    an array. A period is then 112 numpy calls instead of 152, the batch's per-period
-    overhead (``bench/bench_sweeps.py``). Returns ``advance(state, u) -> (6, R) array``.
+    an array. A period is 104 ufunc calls and 4 row copies instead of 152 calls (the
+    batch's per-period overhead, ``bench/bench_sweeps.py``). Returns ``advance(state, u)``,
+    a (6, R) array.
     """
     cos, sin = ops.cos, ops.sin
     mass, inertia = model.mass, model.inertia
