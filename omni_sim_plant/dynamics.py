@@ -31,7 +31,7 @@ components may be floats (one robot) or numpy arrays (a batch), see ``numerics``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -105,6 +105,18 @@ def substeps_for(period: float, max_substep: float) -> int:
     return max(1, math.ceil(period / max_substep - 1e-9))
 
 
+def _with_friction(acc, friction):
+    """Return ``acc`` of :func:`acceleration_function` with ``friction``'s force added to u."""
+    if friction is None:
+        return acc
+
+    def acc_with_friction(u1, u2, u3, psi, xi_dot, eta_dot, psi_dot):
+        f1, f2, f3 = friction(psi, xi_dot, eta_dot, psi_dot)
+        return acc(u1 + f1, u2 + f2, u3 + f3, psi, xi_dot, eta_dot, psi_dot)
+
+    return acc_with_friction
+
+
 def zoh_stepper(model: PlantModel, period: float, substeps: int, ops=SCALAR, friction=None):
     """``advance(state, u)``: one control period of model (2) with u held, classic RK4.
 
@@ -123,13 +135,7 @@ def zoh_stepper(model: PlantModel, period: float, substeps: int, ops=SCALAR, fri
     """
     if ops is not SCALAR:
         return _stacked_stepper(model, period, substeps, ops, friction)
-    acc = acceleration_function(model, ops)
-    if friction is not None:
-        plain = acc
-
-        def acc(u1, u2, u3, psi, xi_dot, eta_dot, psi_dot):
-            f1, f2, f3 = friction(psi, xi_dot, eta_dot, psi_dot)
-            return plain(u1 + f1, u2 + f2, u3 + f3, psi, xi_dot, eta_dot, psi_dot)
+    acc = _with_friction(acceleration_function(model, ops), friction)
     dt = period / substeps
     half = 0.5 * dt
     sixth = dt / 6.0
@@ -163,49 +169,36 @@ def _stacked_stepper(model: PlantModel, period: float, substeps: int, ops, frict
     Classic RK4 on y = (xi, eta, psi, xi', eta', psi'): k = (y[3:], acc(y)), the stages
     y + (dt/2) k1, y + (dt/2) k2, y + dt k3 and y + (dt/6) (k1 + 2 (k2 + k3) + k4), each
     one numpy call on (6, R) instead of six on (R,); the accelerations are
-    :func:`acceleration_function`'s expressions written into k's rows. Every element is
-    the product or sum the component-wise stepper computes, in the same order, so the
-    bits are the same (``test_dynamics`` checks it). The constants are (R,) and (6, R)
-    arrays, built once per batch size: numpy multiplies two arrays faster than a float and
-    an array. A period is 104 ufunc calls and 4 row copies instead of 152 calls (the
-    batch's per-period overhead, ``bench/bench_sweeps.py``). Returns ``advance(state, u)``,
-    a (6, R) array.
+    :func:`acceleration_function`'s (friction added as :func:`zoh_stepper` adds it). Every
+    element is the product or sum the component-wise stepper computes, in the same order,
+    so the bits are the same (``test_dynamics`` checks it). The coefficients of (2) and the
+    step sizes are (R,) and (6, R) arrays, built once per batch size: numpy multiplies two
+    arrays faster than a float and an array (the batch's per-period overhead,
+    ``bench/bench_sweeps.py``). Returns ``advance(state, u)``, a (6, R) array.
     """
-    cos, sin = ops.cos, ops.sin
-    mass, inertia = model.mass, model.inertia
     dt = period / substeps
-    divide, empty, full = np.divide, np.empty, np.full
+    empty, full = np.empty, np.full
     stages = range(substeps)
     built = {}
 
-    def constants(runs):
-        """m_d, c_F, h, 2 L^2 h as (R,) and dt/2, dt, dt/6, 2 as (6, R) arrays."""
-        coefficients = (model.m_d, model.c_F, model.h, model.h_rotation)
-        rows = tuple(full(runs, float(x)) for x in coefficients)
-        blocks = tuple(full((6, runs), x) for x in (0.5 * dt, dt, dt / 6.0, 2.0))
-        built[runs] = rows + blocks
+    def per_batch_size(runs):
+        """Return acc with (2)'s coefficients as (R,) arrays, and dt/2, dt, dt/6, 2 as (6, R)."""
+        rows = replace(model, **{name: full(runs, float(getattr(model, name)))
+                                 for name in ('m_d', 'h', 'c_F', 'h_rotation')})
+        acc = _with_friction(acceleration_function(rows, ops), friction)
+        built[runs] = (acc,) + tuple(full((6, runs), x) for x in (0.5 * dt, dt, dt / 6.0, 2.0))
         return built[runs]
 
     def advance(state, u):
         y = np.asarray(state, dtype=float)
-        runs = y.shape[1]
-        m_d, c_F, h, h_rotation, half, whole, sixth, two = built.get(runs) or constants(runs)
+        acc, half, whole, sixth, two = built.get(y.shape[1]) or per_batch_size(y.shape[1])
         u1, u2, u3 = u
 
         def derivative(y):
             """Return k = (xi', eta', psi', xi'', eta'', psi'') of (2) at y, u held."""
             k = empty(y.shape)
             k[:3] = y[3:]
-            _, _, psi, xi_dot, eta_dot, psi_dot = y
-            f1, f2, f3 = u1, u2, u3
-            if friction is not None:
-                g1, g2, g3 = friction(psi, xi_dot, eta_dot, psi_dot)
-                f1, f2, f3 = f1 + g1, f2 + g2, f3 + g3
-            c, s = cos(psi), sin(psi)
-            coupling = m_d * psi_dot - c_F
-            divide(c * f1 - s * f2 - h * xi_dot - coupling * eta_dot, mass, out=k[3])
-            divide(s * f1 + c * f2 - h * eta_dot + coupling * xi_dot, mass, out=k[4])
-            divide(f3 - h_rotation * psi_dot, inertia, out=k[5])
+            k[3:] = acc(u1, u2, u3, *y[2:])
             return k
 
         for _ in stages:
