@@ -23,6 +23,7 @@ a usage error when invalid) or the YAML stored in the bag.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 from pathlib import Path
 import platform
@@ -84,17 +85,12 @@ def git_commit() -> str:
     root = _repo_root()
     if not (root / '.git').exists():
         return _built_commit()
-    if root not in _TREE_COMMITS:
-        # Asked once per process: the code this process runs is what it imported, and two
-        # git processes per call were ~6 ms of CPU for each bag a tool or test analyses.
-        _TREE_COMMITS[root] = _tree_commit(root)
-    return _TREE_COMMITS[root]
+    return _tree_commit(root)
 
 
-#: Source tree -> its :func:`git_commit`, as first asked in this process.
-_TREE_COMMITS: dict[Path, str] = {}
-
-
+# Asked once per process and tree: the code this process runs is what it imported, and two
+# git processes per call were ~6 ms of CPU for each bag a tool or test analyses.
+@functools.lru_cache(maxsize=None)
 def _tree_commit(root: Path) -> str:
     try:
         commit = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'],
