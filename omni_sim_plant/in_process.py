@@ -34,7 +34,7 @@ from __future__ import annotations
 from rclpy.parameter import Parameter
 
 from omni_msgs_config.params import Config, flatten
-from omni_msgs_config.ros.dds_teardown import destroy_node, detach_discovery_listener
+from omni_msgs_config.ros.dds_teardown import close_nodes, destroy_node
 from omni_msgs_config.ros.node_main import EXECUTORS, spin_slice, SPIN_SLICE_S
 from omni_msgs_config.ros.parameters import parameter_overrides_of
 from omni_relay_controller.controller_node import (CONTROLLER_SECTIONS, ControllerNode,
@@ -182,6 +182,5 @@ class InProcessNodes:
         """
         if self.executor is not None:
             self.executor.shutdown(timeout_sec=1.0)
-        if self.nodes:
-            detach_discovery_listener(next(iter(self.nodes.values())))
-        self.destroy()
+        close_nodes(self.nodes.values())
+        self.nodes = {}

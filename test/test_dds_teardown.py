@@ -161,10 +161,12 @@ def test_the_in_process_nodes_close_after_the_detach(monkeypatch):
     from omni_sim_plant import in_process
 
     calls = []
-    monkeypatch.setattr(in_process, 'detach_discovery_listener',
+    monkeypatch.setattr(dds_teardown, 'detach_discovery_listener',
                         lambda node: calls.append(('detach', node)))
+    monkeypatch.setattr(dds_teardown, 'destroy_node',
+                        lambda node: calls.append(('destroy', node)))
     plant = object()
-    composer = types.SimpleNamespace(executor=None, nodes={'plant': plant, 'reference': 1},
-                                     destroy=lambda: calls.append(('destroy', None)))
+    composer = types.SimpleNamespace(executor=None, nodes={'plant': plant, 'reference': 1})
     in_process.InProcessNodes.close(composer)
-    assert calls == [('detach', plant), ('destroy', None)]
+    assert calls == [('detach', plant), ('destroy', plant), ('destroy', 1)]
+    assert composer.nodes == {}

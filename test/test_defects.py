@@ -340,9 +340,7 @@ def test_plant_node_fills_the_odometry_covariance_and_delays():
         assert tuple(got[-1].twist.covariance) == twist
         assert plant.core.sensor.delay == 2
         executor.shutdown()
-        dds_teardown.detach_discovery_listener(plant)   # no Fast DDS hang (dds_teardown)
-        plant.destroy_node()
-        probe.destroy_node()
+        dds_teardown.close_nodes([plant, probe])   # no Fast DDS hang (dds_teardown)
     finally:
         rclpy.shutdown(context=context)
 

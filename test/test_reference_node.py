@@ -49,9 +49,7 @@ def close(executor, *nodes):
     the last ``destroy_node`` cannot hang in Fast DDS (dds_teardown).
     """
     executor.shutdown(timeout_sec=1.0)
-    dds_teardown.detach_discovery_listener(nodes[0])
-    for node in nodes:
-        node.destroy_node()
+    dds_teardown.close_nodes(nodes)
 
 
 def receive(context, params, clock_ns=None):

@@ -162,15 +162,22 @@ def destroy_node(node) -> None:
         state_machine.destroy_when_not_in_use()
 
 
-def close_node(node) -> bool:
-    """Destroy ``node``, its Context's only one: listener detached, then :func:`destroy_node`.
+def close_nodes(nodes) -> bool:
+    """Destroy ``nodes``, all of their Context's: listener detached, then :func:`destroy_node`.
 
     The participant is deleted here, neither hanging in ``set_listener`` nor left to the
-    exit-time destructor. Return what the detach returned.
+    exit-time destructor. Return what the detach returned (False for no nodes).
     """
-    detached = detach_discovery_listener(node)
-    destroy_node(node)
+    nodes = list(nodes)
+    detached = bool(nodes) and detach_discovery_listener(nodes[0])
+    for node in nodes:
+        destroy_node(node)
     return detached
+
+
+def close_node(node) -> bool:
+    """Destroy ``node``, its Context's only one (:func:`close_nodes`)."""
+    return close_nodes([node])
 
 
 def close_context(context, nodes, executor=None) -> bool:
@@ -183,9 +190,7 @@ def close_context(context, nodes, executor=None) -> bool:
     """
     if executor is not None:
         executor.shutdown(timeout_sec=1.0)
-    detached = bool(nodes) and detach_discovery_listener(nodes[0])
-    for node in nodes:
-        destroy_node(node)
+    detached = close_nodes(nodes)
     if context.ok():
         rclpy.shutdown(context=context)
     return detached
