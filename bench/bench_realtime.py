@@ -250,19 +250,6 @@ def witness(out: str, cpu: int) -> int:
     return 0
 
 
-def steal_ms() -> float:
-    """Return the CPU time the hypervisor took from this machine's CPUs so far (ms).
-
-    The ``steal`` column of /proc/stat's ``cpu`` line, summed over the CPUs (0 on bare
-    metal); coarse (10 ms units), so a window's difference says whether, not exactly when.
-    """
-    try:
-        fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()
-        return int(fields[8]) * 1000.0 / os.sysconf('SC_CLK_TCK')
-    except (OSError, ValueError, IndexError):
-        return float('nan')
-
-
 # --------------------------------------------------------------------------- figures
 
 def stream_figures(torques, period_s, window_ns, stalls=None) -> dict:
@@ -446,7 +433,8 @@ def _surroundings(cfg, duration):
 def _measure(monitor, torques, duration, warmup, machine, pid=None):
     """Skip ``warmup`` s, then record ``duration`` s; return the window (system ns).
 
-    ``machine['steal_ms']``: the hypervisor's steal over the window (``steal_ms``);
+    ``machine['steal_ms']``: the hypervisor's steal over the window, from /proc/stat's
+    per-CPU counters (``machine_counters.steal_ms``; 0 on bare metal, 10 ms units);
     ``machine['proc']``: what the kernel counted over it (``machine_counters``: per CPU
     the times of /proc/stat, the interrupts and soft interrupts by source; the measured
     process ``pid``'s threads' time on a CPU and waiting on a run queue), and
@@ -454,12 +442,12 @@ def _measure(monitor, torques, duration, warmup, machine, pid=None):
     """
     monitor.spin_for(warmup)
     torques.clear()
-    counters0 = machine_counters.snapshot(pid)
-    steal0, start = steal_ms(), time.time_ns()
+    counters0, start = machine_counters.snapshot(pid), time.time_ns()
     monitor.spin_for(duration)
-    machine['steal_ms'] = steal_ms() - steal0
     end = time.time_ns()
     machine['proc'] = machine_counters.difference(counters0, machine_counters.snapshot(pid))
+    machine['steal_ms'] = machine_counters.steal_ms(machine['proc'].get('stat', {}),
+                                                    os.sysconf('SC_CLK_TCK'))
     main = machine['proc'].get('schedstat', {}).get('main', {})
     machine['measured_wait_ms'] = main.get('wait_ns', 0) * 1e-6
     machine['measured_cpus'] = _cpus_of(pid)

@@ -119,6 +119,16 @@ def _nonzero(value) -> bool:
     return value != 0
 
 
+def steal_ms(stat_difference: dict, ticks_per_s: float) -> float:
+    """Return the hypervisor's steal over a window (ms), summed over the CPUs.
+
+    ``stat_difference``: the ``stat`` part of a :func:`difference` of two snapshots; the
+    ``steal`` column is in clock ticks (``SC_CLK_TCK`` per second, 10 ms units at 100).
+    """
+    ticks = sum(times.get('steal', 0) for times in stat_difference.values())
+    return ticks * 1000.0 / ticks_per_s
+
+
 def cpu_split(cpus, pin: int) -> tuple:
     """Return ({pin}, the other CPUs) of a run pinned to ``pin`` among ``cpus``.
 

@@ -93,6 +93,13 @@ def test_difference_subtracts_keeps_what_changed_and_counts_new_keys_from_zero()
         'schedstat': {'main': {'run_ns': 600, 'slices': 6}, '42': {'run_ns': 30, 'slices': 1}}}
 
 
+def test_steal_is_summed_over_the_cpus_in_milliseconds():
+    # 3 + 4 ticks of steal at 100 ticks/s = 70 ms; a CPU with no steal has no key.
+    window = {0: {'steal': 3, 'user': 50}, 1: {'steal': 4}, 2: {'idle': 9}}
+    assert mc.steal_ms(window, 100) == 70.0
+    assert mc.steal_ms({}, 100) == 0.0
+
+
 def test_cpu_split_puts_the_measured_process_alone_and_the_rest_on_the_others():
     assert mc.cpu_split({0, 1}, 1) == ({1}, {0})
     assert mc.cpu_split([0, 1, 2, 3], 0) == ({0}, {1, 2, 3})
