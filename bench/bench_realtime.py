@@ -127,6 +127,8 @@ import common  # noqa: E402, I100  (bench/ is not a package)
 import machine_counters  # noqa: E402
 import rate_ratio  # noqa: E402
 
+from omni_msgs_config.ros.realtime import pin_process  # noqa: E402, I100, I202
+
 CONTROLLER_STATUS = '/controller: relay controller'
 TORQUES = 'wheel_torques'
 ODOM = 'odom'
@@ -502,13 +504,11 @@ def started_on(cpus):
 
 def listener_cpus(cpus):
     """Run this process's threads (the listener's, its DDS threads) on ``cpus`` (None: all)."""
-    for tid in os.listdir('/proc/self/task'):
-        try:
-            os.sched_setaffinity(int(tid), cpus or ALL_CPUS)
-        except OSError as error:
-            if error.errno != errno.ESRCH:
-                print(f'warning: listener CPUs {sorted(cpus or ALL_CPUS)} refused '
-                      f'({os.strerror(error.errno)})', file=sys.stderr)
+    try:
+        pin_process(cpus or ALL_CPUS)
+    except OSError as error:
+        print(f'warning: listener CPUs {sorted(cpus or ALL_CPUS)} refused '
+              f'({os.strerror(error.errno)})', file=sys.stderr)
 
 
 def listener_priority(priority: int):

@@ -82,14 +82,14 @@ def raise_helper_threads(priority: int, exclude=()) -> list:
     return []
 
 
-def _pin_other_threads(cpu: int):
-    """Pin the process's other threads to ``cpu`` (one that has just ended is skipped)."""
-    me = threading.get_native_id()
+def pin_process(cpus) -> None:
+    """Pin every thread of this process to ``cpus``; the threads it starts later inherit it.
+
+    A thread that has just ended is skipped; any other refusal raises the OSError.
+    """
     for tid in (int(t) for t in os.listdir('/proc/self/task')):
-        if tid == me:
-            continue
         try:
-            os.sched_setaffinity(tid, {cpu})
+            os.sched_setaffinity(tid, cpus)
         except OSError as error:
             if error.errno != errno.ESRCH:
                 raise
@@ -103,8 +103,7 @@ def apply_realtime(priority: int = 0, lock_memory: bool = False, cpu: int = -1) 
     warnings = []
     if cpu >= 0:
         try:
-            os.sched_setaffinity(0, {cpu})
-            _pin_other_threads(cpu)
+            pin_process({cpu})
         except OSError as error:
             warnings.append(f'cpu_affinity {cpu} refused ({os.strerror(error.errno)}); '
                             f'CPUs here: {sorted(os.sched_getaffinity(0))}')
