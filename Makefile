@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.omni-installed
 OUT ?= out
 
-.PHONY: setup setup-dev demo test lint bench clean
+.PHONY: setup setup-dev demo test test-older-x86 lint bench clean
 
 # The package is installed as a wheel, not editable, so that its data files (ament
 # index marker, package.xml, config/) land in .venv/share as in a colcon install; any
@@ -44,6 +44,13 @@ demo: setup
 	$(BIN)/demo --out $(OUT)
 
 test: setup-dev
+	$(BIN)/python -m pytest -ra -n 3 --dist worksteal
+
+# The suite as an older x86-64 CPU runs it: glibc's libm without its AVX and FMA variants,
+# numpy without the SIMD kernels it dispatches here (docs/reference/reproducibility.md).
+test-older-x86: setup-dev
+	GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX,-FMA4 \
+	NPY_DISABLE_CPU_FEATURES="$$($(BIN)/python -c "import numpy; print(' '.join(numpy.show_config(mode='dicts')['SIMD Extensions'].get('found', [])))")" \
 	$(BIN)/python -m pytest -ra -n 3 --dist worksteal
 
 lint: setup-dev

@@ -335,16 +335,18 @@ def with_efforts(data: bytes, efforts) -> bytes:
     return serialize(msg, 'sensor_msgs/msg/JointState')
 
 
-#: (bag directory, its files' sizes and mtimes) -> {stamp: [torques]} replayed here.
+#: (bag directory, its files' sizes and mtimes) -> {stamp: [(torques, law values)]}.
 _REPLAYED = {}
 
 
 def _replayed_answers(source_dir, source) -> dict:
-    """Return the commands the deterministic replay of ``source`` computes, by stamp.
+    """Return what the deterministic replay of ``source`` computes here, by stamp.
 
-    Remembered per test process and bag (its files unchanged): test_bag_replay.py's two
-    copies and test_bag_analyze.py's one are of the regression bag, whose 2,000-period
-    replay is most of a copy's CPU time.
+    Per stamp, one (torques, law values) pair per replayed command, in order: the law
+    values are the 12 of a controller_state message (errors, rates, sliding variables,
+    u; None for a zero command). Remembered per test process and bag (its files
+    unchanged): test_bag_replay.py's two copies and test_bag_analyze.py's one are of the
+    regression bag, whose 2,000-period replay is most of a copy's CPU time.
     """
     from omni_relay_controller.bags.deterministic_replay import deterministic_replay
     from omni_relay_controller.bags.provenance import config_of
@@ -354,41 +356,65 @@ def _replayed_answers(source_dir, source) -> dict:
     if key not in _REPLAYED:
         answers = {}
         for command in deterministic_replay(source, config_of(source)).replayed:
-            answers.setdefault(command.stamp_ns, []).append(command.torques)
+            out = command.output
+            values = None if out is None else \
+                [float(v) for v in (*out.errors, *out.rates, *out.sliding, *out.u)]
+            answers.setdefault(command.stamp_ns, []).append((command.torques, values))
         _REPLAYED[key] = answers
     return _REPLAYED[key]
 
 
+def _with_law_values(data: bytes, values) -> bytes:
+    """Return the CDR of a controller_state ``data`` with its 12 law values replaced."""
+    from omni_relay_controller.bags.typestore import deserialize, serialize
+    import numpy as np
+
+    msg = deserialize(data, 'std_msgs/msg/Float64MultiArray')
+    msg.data = np.concatenate([msg.data[:3], np.asarray(values, dtype=float)])
+    return serialize(msg, 'std_msgs/msg/Float64MultiArray')
+
+
 def consistent_copy(source_dir, out, *, machine: bool = True, crcs: bool = True,
                     compression=None):
-    """Copy a lockstep bag with its torques replaced by what this machine replays.
+    """Copy a lockstep bag with its outputs replaced by what this machine replays.
 
-    The recorded /wheel_torques of a bag recorded elsewhere differ from this machine's
-    in the last bits (docs/reference/bags.md); the copy holds, for each recorded command, the
-    command the deterministic replay computes here (the k-th replayed command of a stamp
-    for its k-th recorded one), so it replays bit for bit here. ``machine``: record this
-    machine's provenance (``provenance.machine_info``), so that ``replay`` compares bit
-    for bit; without it the copy has none and is compared in tolerant mode.
+    The recorded /wheel_torques and /controller_state of a bag recorded elsewhere can
+    differ from this machine's in the last bits (docs/reference/reproducibility.md: glibc
+    picks another sin/cos on another CPU); the copy holds, for each recorded command and
+    state, what the deterministic replay computes here (the k-th replayed command of a
+    stamp for its k-th recorded one), so it replays bit for bit here. ``machine``: record
+    this machine's provenance (``provenance.machine_info``), so that ``replay`` compares
+    bit for bit; without it the copy has none and is compared in tolerant mode.
     """
+    import numpy as np
+
+    from omni_msgs_config.decoding import stamp_to_ns
+
     from omni_relay_controller.bags.provenance import CUSTOM_PREFIX, machine_info, \
         MACHINE_PREFIX
     from omni_relay_controller.bags.reader import open_bag
+    from omni_relay_controller.bags.typestore import deserialize
     source = open_bag(source_dir)
-    answers = {stamp: list(torques)
-               for stamp, torques in _replayed_answers(source_dir, source).items()}
+    replayed = _replayed_answers(source_dir, source)
+    torques = {stamp: [t for t, _ in pairs] for stamp, pairs in replayed.items()}
+    states = {stamp: [v for _, v in pairs] for stamp, pairs in replayed.items()}
     custom = {k: v for k, v in source.custom_data.items()
               if not k.startswith(CUSTOM_PREFIX + MACHINE_PREFIX)}
     if machine:
         custom.update({CUSTOM_PREFIX + MACHINE_PREFIX + k: v for k, v in machine_info().items()})
 
     def edit(topic, k, stamp, data):
-        if topic != '/wheel_torques':
-            return data
-        from omni_msgs_config.decoding import stamp_to_ns
-
-        from omni_relay_controller.bags.typestore import deserialize
-        msg = deserialize(data, 'sensor_msgs/msg/JointState')
-        queue = answers.get(stamp_to_ns(msg.header.stamp))
-        return with_efforts(data, queue.pop(0)) if queue else data
+        if topic == '/wheel_torques':
+            msg = deserialize(data, 'sensor_msgs/msg/JointState')
+            queue = torques.get(stamp_to_ns(msg.header.stamp))
+            return with_efforts(data, queue.pop(0)) if queue else data
+        if topic == '/controller_state':
+            fields = deserialize(data, 'std_msgs/msg/Float64MultiArray').data
+            if len(fields) != 15 or not np.isfinite(fields[:2]).all():
+                return data  # not a state the replay compares
+            queue = states.get(int(fields[0]) * 1_000_000_000 + int(fields[1]))
+            values = queue.pop(0) if queue else None
+            return data if values is None else _with_law_values(data, values)
+        return data
     return copy_bag(source, out, edit=edit, custom_data=custom, crcs=crcs,
                     compression=compression)

@@ -55,7 +55,8 @@ def test_cpu_model_reads_x86_and_aarch64_cpuinfo():
 def test_machine_info_says_what_numpy_and_the_interpreter_report():
     info = machine_info()
     simd = numpy.show_config(mode='dicts')['SIMD Extensions']
-    assert info['numpy_simd_found'] == ' '.join(simd['found'])
+    # numpy leaves 'found' out where it dispatches nothing above its baseline.
+    assert info['numpy_simd_found'] == (' '.join(simd.get('found', ())) or 'none')
     assert info['numpy_simd_baseline'] == ' '.join(simd['baseline'])
     assert info['numpy_version'] == numpy.__version__
     assert info['python_version'] == platform.python_version()
@@ -122,8 +123,10 @@ def test_an_installed_copy_reads_the_commit_setup_py_wrote(monkeypatch, tmp_path
 def test_no_dispatched_simd_is_none_not_unknown():
     # numpy drops the 'found' key when every dispatched feature is disabled: a subprocess
     # with NPY_DISABLE_CPU_FEATURES covering what this CPU has above numpy's baseline.
+    # What this environment disables already stays disabled (a run with them all off).
     found = numpy.show_config(mode='dicts')['SIMD Extensions'].get('found', [])
-    env = {**os.environ, 'NPY_DISABLE_CPU_FEATURES': ' '.join(found)}
+    disabled = os.environ.get('NPY_DISABLE_CPU_FEATURES', '').split()
+    env = {**os.environ, 'NPY_DISABLE_CPU_FEATURES': ' '.join([*disabled, *found])}
     code = ('from omni_relay_controller.bags.provenance import numpy_simd; '
             'print(numpy_simd()["numpy_simd_found"])')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -18,13 +18,22 @@ Another machine's libm is emulated by moving every sin, cos and atan2 result one
 or down (seeded), which is what glibc's FMA, non-FMA and aarch64 variants can do to each
 other. Each law answers the same recorded odometry stream on this machine and on the
 emulated one; the commands must agree within the documented bound, and a change the
-bound must catch (one relay sign) must be caught.
+bound must catch (one relay sign) must be caught. On x86-64 the regression bag is also
+replayed with glibc's other libm itself: its ``glibc.cpu.hwcaps`` tunable hides AVX and
+FMA from the variant selection, so sin and cos run glibc's SSE2 code.
 """
 
 import dataclasses
+import json
 import math
+import os
+from pathlib import Path
+import platform
 import random
+import subprocess
+import sys
 
+import numpy
 import pytest
 
 from omni_msgs_config import numerics
@@ -39,6 +48,12 @@ from omni_sim_plant.offline_simulator import simulate
 
 PERIOD_NS = 1_000_000
 LIBM = ('sin', 'cos', 'atan2')
+ROOT = Path(__file__).resolve().parent.parent
+REGRESSION_BAG = ROOT / 'test' / 'data' / 'section4_lockstep'
+#: The x86-64 dynamic loader, which prints the CPU features glibc's selection uses.
+LD_SO = Path('/lib64/ld-linux-x86-64.so.2')
+#: glibc's selection without AVX, AVX2, FMA and FMA4: the libm of an older x86-64 CPU.
+OLDER_X86_LIBM = 'glibc.cpu.hwcaps=-AVX2,-FMA,-AVX,-FMA4'
 
 
 @pytest.fixture(scope='module')
@@ -124,3 +139,41 @@ def test_a_flipped_relay_sign_or_a_relative_error_of_1e_9_is_beyond_the_bound():
     assert within_bound(tuple(math.nextafter(t, 0.0) for t in recorded))
     assert not within_bound(tuple(t * (1 + 1e-9) for t in recorded))
     assert not within_bound((-recorded[0],) + recorded[1:])
+
+
+def _glibc_active_features(env):
+    """Return the lines of the CPU features glibc uses under ``env`` (None: not known)."""
+    try:
+        out = subprocess.run([str(LD_SO), '--list-diagnostics'], capture_output=True,
+                             text=True, env=env, timeout=30)
+    except OSError:
+        return None
+    lines = [line for line in out.stdout.splitlines() if '.active[' in line]
+    return lines if out.returncode == 0 and lines else None
+
+
+def test_the_regression_bag_replays_within_the_bound_with_glibcs_other_libm():
+    """The bag recorded with glibc's FMA sin/cos, replayed with its SSE2 ones: tolerant.
+
+    numpy is held to its baseline as well (NPY_DISABLE_CPU_FEATURES), so the replaying
+    machine's provenance differs from the recording one's, as another CPU's would.
+    """
+    if platform.machine() != 'x86_64' or not LD_SO.exists():
+        pytest.skip('glibc on x86-64 only')
+    env = {**os.environ, 'GLIBC_TUNABLES': OLDER_X86_LIBM}
+    here = _glibc_active_features(dict(os.environ))
+    if here is None or _glibc_active_features(env) == here:
+        pytest.skip('this glibc does not change its selection for the hwcaps tunable')
+    found = numpy.show_config(mode='dicts')['SIMD Extensions'].get('found', [])
+    env['NPY_DISABLE_CPU_FEATURES'] = ' '.join(
+        [*os.environ.get('NPY_DISABLE_CPU_FEATURES', '').split(), *found])
+    out = subprocess.run([sys.executable, '-m', 'omni_relay_controller.bags.replay_cli',
+                          str(REGRESSION_BAG), '--deterministic'], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout[-1500:] + out.stderr[-1500:]
+    summary = json.loads(out.stdout[:out.stdout.rindex('}') + 1])
+    assert summary['mode'] == 'tolerant' and summary['compared'] == 2000
+    assert summary['mismatched'] == 0 and summary['states_mismatched'] == 0
+    assert summary['max_ulp_distance'] <= ULP_BOUND
+    print(f"glibc's SSE2 libm: {summary['identical']} of 2000 commands bit identical, "
+          f"largest move {summary['max_ulp_distance']:g} ulp(torque_limit)")
