@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.omni-installed
 OUT ?= out
 
-.PHONY: setup setup-dev demo test test-older-x86 lint bench clean
+.PHONY: setup setup-dev demo test test-other-cpu lint bench clean
 
 # The package is installed as a wheel, not editable, so that its data files (ament
 # index marker, package.xml, config/) land in .venv/share as in a colcon install; any
@@ -46,11 +46,13 @@ demo: setup
 test: setup-dev
 	$(BIN)/python -m pytest -ra -n 3 --dist worksteal
 
-# The suite as an older x86-64 CPU runs it: glibc's libm without its AVX and FMA variants,
-# numpy without the SIMD kernels it dispatches here (docs/reference/reproducibility.md).
-test-older-x86: setup-dev
+# The suite as another x86-64 CPU runs it: glibc's libm without its AVX and FMA variants,
+# numpy without the SIMD kernels it dispatches here, and numpy's sin, cos, exp, ... one ulp
+# off this libm, as AVX-512 kernels may be (test/other_cpu; docs/reference/reproducibility.md).
+test-other-cpu: setup-dev
 	GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX,-FMA4 \
 	NPY_DISABLE_CPU_FEATURES="$$($(BIN)/python -c "import numpy; print(' '.join(numpy.show_config(mode='dicts')['SIMD Extensions'].get('found', [])))")" \
+	PYTHONPATH="$(CURDIR)/test/other_cpu$${PYTHONPATH:+:$$PYTHONPATH}" \
 	$(BIN)/python -m pytest -ra -n 3 --dist worksteal
 
 lint: setup-dev

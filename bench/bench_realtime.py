@@ -102,6 +102,8 @@ Figures per run (the table: the median over ``--repeats``; the pooled lines: sum
         --repeats 8 --witness --listener-priority 1 --json /tmp/rt_alone.json  # the 1.5x
     .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 10 \
         --repeats 4 --witness --listener-priority 1 --pin -1 1      # unpinned vs pinned
+    .venv/bin/python bench/bench_realtime.py --cases alone --priorities 80 --duration 30 \
+        --repeats 8 --witness --listener-priority 1 --pin -1 1 --feeder-priority 70
     .venv/bin/python bench/bench_realtime.py --cases loop sim --rates 500 --priorities 0
     .venv/bin/python bench/bench_realtime.py --json /tmp/rt.json
     .venv/bin/python bench/bench_realtime.py --cases loop --rates 500 --priorities 0 80 \
@@ -175,7 +177,7 @@ def feed(odom_hz: float, horizon_s: float, realtime_priority: int = 0) -> int:
     from omni_msgs_config import contract
     from omni_msgs_config.ros import conversions, qos
     from omni_msgs_config.params import Config
-    from omni_msgs_config.ros.realtime import apply_realtime
+    from omni_msgs_config.ros.realtime import apply_realtime, raise_helper_threads
     from omni_msgs_config.references import make_reference
     from omni_msgs_config.trajectory import TrajectoryReference
 
@@ -186,6 +188,9 @@ def feed(odom_hz: float, horizon_s: float, realtime_priority: int = 0) -> int:
     odom = node.create_publisher(Odometry, contract.ODOM_TOPIC, qos.CONTROL_QOS)
     ref = node.create_publisher(MultiDOFJointTrajectory, contract.REFERENCE_TOPIC,
                                 qos.REFERENCE_QOS)
+    # Its DDS threads one below it, as the controller's (node_main.run_node).
+    for line in raise_helper_threads(realtime_priority):
+        print(f'feeder: warning: {line}', file=sys.stderr, flush=True)
     points = 10_000
     step_ns = max(10_000_000, int(horizon_s * 1e9 / (points - 1)))
     now = time.time_ns()
@@ -425,7 +430,8 @@ def _surroundings(cfg, duration):
         with started_on(split_cpus(cfg)[1]):
             procs.append(common.start_process([
                 sys.executable, __file__, '--role', 'feeder', '--odom-hz',
-                str(cfg['odom_hz']), '--horizon', str(duration + 60.0)],
+                str(cfg['odom_hz']), '--horizon', str(duration + 60.0),
+                '--feeder-priority', str(cfg.get('feeder_priority', 0))],
                 env=dict(os.environ, PYTHONPATH=str(common.ROOT))))
     if cfg['case'] == 'hogs':
         procs += [common.start_process([sys.executable, '-c', HOG]) for _ in range(2)]
@@ -720,8 +726,9 @@ def label(cfg) -> str:
     """Row label of a configuration."""
     extra = {'flood': f' +{cfg["odom_hz"] / 1000:g}kHz odom', 'hogs': ' +2 hogs'}
     pin = '' if cfg.get('pin') is None else f' cpu {cfg["pin"]}'
+    feeder = f' feeder {cfg["feeder_priority"]}' if cfg.get('feeder_priority') else ''
     return (f'{cfg["case"]}{extra.get(cfg["case"], "")} {cfg["rate"]:g}Hz prio '
-            f'{cfg["priority"]}{pin}')
+            f'{cfg["priority"]}{pin}{feeder}')
 
 
 def print_table(results, duration, repeats):
@@ -818,6 +825,7 @@ def configurations(args) -> list:
                     cfgs.append({'case': case, 'rate': float(rate), 'priority': prio,
                                  'odom_hz': float(odom), 'witness': args.witness,
                                  'listener_priority': args.listener_priority,
+                                 'feeder_priority': args.feeder_priority,
                                  'pin': None if pin < 0 else pin})
     return cfgs
 
@@ -856,6 +864,10 @@ def main(argv=None) -> int:
                         help='SCHED_FIFO priority of this process (the listener) during each '
                         'run, below the measured ones (0: ordinary); the processes it starts '
                         'begin ordinary')
+    parser.add_argument('--feeder-priority', type=int, default=0,
+                        help='SCHED_FIFO priority of the odometry feeder, as a motor '
+                        "driver's or an odometry node's real-time thread would have it "
+                        '(0: ordinary); below the measured ones')
     parser.add_argument('--pin', type=int, nargs='+', default=[-1], metavar='CPU',
                         help='run the measured process (the controller, the bare timer alike; '
                         'all its threads) on this CPU and the feeder, the listener and the '
@@ -870,15 +882,16 @@ def main(argv=None) -> int:
     parser.add_argument('--witness-cpu', type=int, default=0, help='witness role: its CPU')
     args = parser.parse_args(argv)
     if args.role == 'feeder':
-        return feed(args.odom_hz, args.horizon)
+        return feed(args.odom_hz, args.horizon, args.feeder_priority)
     if args.role == 'witness':
         return witness(args.witness_out, args.witness_cpu)
     if args.duration <= 0 or args.repeats < 1 or args.warmup < 0 or any(
             r <= 0 for r in args.rates + [args.alone_rate, args.flood_hz]) or any(
-            not 0 <= p <= 99 for p in args.priorities + [args.listener_priority]):
+            not 0 <= p <= 99
+            for p in [*args.priorities, args.listener_priority, args.feeder_priority]):
         parser.error('--duration, --rates, --alone-rate, --flood-hz must be > 0, '
-                     '--repeats >= 1, --warmup >= 0, --priorities and --listener-priority '
-                     'in 0..99')
+                     '--repeats >= 1, --warmup >= 0, --priorities, --listener-priority and '
+                     '--feeder-priority in 0..99')
     for pin in args.pin:
         try:
             if pin >= 0:
