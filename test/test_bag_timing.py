@@ -307,3 +307,13 @@ def test_the_timing_config_keeps_the_burst_length_tail_and_the_missed_fraction()
     config = timing_config({**stats, '_bursts': {'ticks': geometric, 'samples': geometric}})
     assert config.missed_ticks == pytest.approx(5 / 90)
     assert config.odometry_dropouts == pytest.approx(5 / 90)
+
+
+def test_a_window_longer_than_any_run_is_the_whole_run(tmp_path):
+    # analyze_bag --window 1e308 passed the option check (finite, > 0), then its ns
+    # overflowed int() in timing_statistics: an OverflowError traceback.
+    odometry, commands = _command_run()
+    recorded = read_timing(open_bag(write_bag(tmp_path / 'w', odometry, commands)))
+    whole = timing_statistics(recorded, 500.0)
+    assert timing_statistics(recorded, 500.0, window_s=1e308) == whole
+    assert whole['commands'] == 96  # the module docstring's hand count

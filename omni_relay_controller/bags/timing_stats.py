@@ -331,7 +331,7 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
     start = None
     if c_log.size < 3:
         raise BagError(f'fewer than 3 commands ({c_log.size}): no timing to measure')
-    if window_s is not None:
+    if window_s is not None and window_s * 1e9 < 2.0 ** 62:  # longer: the whole run
         start = c_log[-1] - int(round(window_s * 1e9))
         keep = c_log >= start
         c_log, c_stamp, zero = c_log[keep], c_stamp[keep], zero[keep]
