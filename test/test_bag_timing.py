@@ -31,6 +31,7 @@ Percentiles by hand with numpy's default (linear) rule: the q-quantile of n sort
 values is at index q (n - 1).
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ import pytest
 
 from omni_msgs_config.timing import load_timing
 from omni_relay_controller.bags.analyze import main as analyze_main
+from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.timing_stats import (fit_grid, read_timing, timing_config,
                                                      timing_statistics)
@@ -317,3 +319,30 @@ def test_a_window_longer_than_any_run_is_the_whole_run(tmp_path):
     whole = timing_statistics(recorded, 500.0)
     assert timing_statistics(recorded, 500.0, window_s=1e308) == whole
     assert whole['commands'] == 96  # the module docstring's hand count
+
+
+def test_a_sim_clock_run_has_no_loop_timing(tmp_path, capsys):
+    """Stamps on a sim clock, receipts on the wall clock (a lockstep run, /clock recorded).
+
+    The regression bag is one: its odometry ages at receipt came out as 1.8e9 s (the wall
+    clock's epoch), reported as timing, and --timing-config was a ConfigError traceback.
+    Here the stamps of _command_run are shifted to start at 0 s, received at T0 + 1e9 s
+    (by hand: ages about 1e9 s, beyond the model's 10 s).
+    """
+    odometry, commands = _command_run()
+    shift = 1_000_000_000 * 1_000_000_000 - T0  # receipts at T0 + 1e9 s, stamps from 0
+    path = write_bag(tmp_path / 'sim_clock', [(s - T0, r + shift) for s, r in odometry],
+                     [(s - T0, r + shift, z) for s, r, z in commands])
+    with pytest.raises(BagError, match="not on the recorder's clock"):
+        timing_statistics(read_timing(open_bag(path)), 500.0)
+    out = tmp_path / 'timing.yaml'
+    code = analyze_main([str(path), '--json', str(tmp_path / 'j'), '--timing-config', str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and 'Traceback' not in err
+    errors = [line for line in err.splitlines() if line.startswith('analyze_bag: error: ')]
+    assert len(errors) == 1 and "--timing-config: no timing: the header stamps" in errors[0]
+    assert not out.exists()
+    assert analyze_main([str(path), '--json', str(tmp_path / 'j')]) == 0
+    result = json.loads((tmp_path / 'j').read_text())
+    assert result['timing'] is None
+    assert any("not on the recorder's clock" in note for note in result['notes'])

@@ -52,6 +52,7 @@ import numpy as np
 
 from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
+from omni_msgs_config.params import ConfigError
 from omni_msgs_config.samples import ACCEPTED
 from omni_msgs_config.timing import timing_yaml
 from omni_msgs_config.wheels import WheelMapping
@@ -282,10 +283,11 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
                        f'non-finite metric{f", and {len(bad) - 1} more" if bad[1:] else ""}'
                        '); the bag holds values no run produces')
     consistency, flags = _consistency(bag, config, run, topics)
-    timing = _timing(bag, window, topics)
+    timing, no_timing = _timing(bag, window, topics)
     info = {k: v for k, v in bag.run.items() if k != 'config_yaml'}
     here = machine_info()
-    return {'bag': str(bag.path), 'status': bag.status, 'notes': bag.notes + run.notes,
+    return {'bag': str(bag.path), 'status': bag.status,
+            'notes': bag.notes + run.notes + ([f'no timing: {no_timing}'] if no_timing else []),
             'recorded_on': describe_machine(recorded_machine(bag.run)),
             'analyzed_on': describe_machine(here), 'analyzed_by': {
                 k: here[k] for k in ('package_version', 'git_commit')},
@@ -296,15 +298,18 @@ def analyze(bag: Bag, config, *, window: float | None = None, **topics) -> dict:
             **metrics, 'timing': timing}, run
 
 
-def _timing(bag: Bag, window: float, topics: dict) -> dict | None:
-    """Measure the run's timing over the metrics window (``timing_stats``); None if no commands."""
+def _timing(bag: Bag, window: float, topics: dict) -> tuple[dict | None, str | None]:
+    """Measure the run's timing over the metrics window (``timing_stats``).
+
+    Returns (the statistics, None), or (None, why there are none: no commands, a sim clock).
+    """
     names = {k: topics[k] for k in ('odom_topic', 'torques_topic') if topics.get(k)}
     try:
         return timing_stats.timing_statistics(timing_stats.read_timing(bag, **names),
                                               timing_stats.recorded_rate(bag.run),
-                                              window_s=window)
-    except BagError:
-        return None
+                                              window_s=window), None
+    except BagError as error:
+        return None, str(error)
 
 
 def _consistency(bag: Bag, config, run: RecordedRun, topics: dict) -> tuple[dict, list]:
@@ -423,9 +428,14 @@ def _write_timing(result: dict, path: str, bag: Bag) -> None:
     """Write the measured timing as a ``timing:`` YAML (BagError if there is none)."""
     stats = result.get('timing')
     if stats is None:
-        raise BagError(f'{bag.path}: no commands to measure the timing of '
-                       '(--timing-config needs the wheel torques)')
-    config = timing_stats.timing_config(stats)
+        why = [note for note in result['notes'] if note.startswith('no timing: ')]
+        raise BagError(f'{bag.path}: --timing-config: {why[0] if why else "no timing"} '
+                       '(it needs the wheel torques of a run on the wall clock)')
+    try:
+        config = timing_stats.timing_config(stats)
+    except ConfigError as error:  # a measured figure beyond what the offline model draws
+        raise BagError(f'{bag.path}: --timing-config: the measured timing is not one an '
+                       f'offline run models: {error}') from None
     comment = (f'Timing measured by analyze_bag on {bag.path} over the last '
                f"{stats['window_s']:g} s at {stats['control_rate_hz']:g} Hz "
                f"(commands {stats['commands']}, missed periods {stats['missed_periods']}).")

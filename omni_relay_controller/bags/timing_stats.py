@@ -67,8 +67,8 @@ import math
 import numpy as np
 
 from omni_msgs_config import decoding
-from omni_msgs_config.timing import (mean_burst_length, QUANTILE_LEVELS, QUANTILE_NAMES,
-                                     TimingDefects)
+from omni_msgs_config.timing import (MAX_TIMING_S, mean_burst_length, QUANTILE_LEVELS,
+                                     QUANTILE_NAMES, TimingDefects)
 from omni_relay_controller.bags.bag import Bag, resolve_loop_topics
 from omni_relay_controller.bags.errors import BagError
 from omni_relay_controller.bags.typestore import deserialize
@@ -331,6 +331,14 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
     start = None
     if c_log.size < 3:
         raise BagError(f'fewer than 3 commands ({c_log.size}): no timing to measure')
+    # A run on a sim clock (lockstep, /clock) stamps its messages in sim time, which the
+    # recorder's receipt times (wall time) do not share: receipt - stamp is then no delay.
+    which, ages = ('odometry', o_log - o_stamp) if o_log.size else ('command', c_log - c_stamp)
+    age_s = float(np.median(ages)) * 1e-9
+    if not abs(age_s) <= MAX_TIMING_S:
+        raise BagError(f'the header stamps are not on the recorder\'s clock (median {which} '
+                       f'age at receipt {age_s:.3g} s, beyond {MAX_TIMING_S:g} s): a run on a '
+                       'sim clock (lockstep, /clock) has no loop timing in its receipt times')
     if window_s is not None and window_s * 1e9 < 2.0 ** 62:  # longer: the whole run
         start = c_log[-1] - int(round(window_s * 1e9))
         keep = c_log >= start
