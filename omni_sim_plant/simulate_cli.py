@@ -40,14 +40,14 @@ import argparse
 import csv
 import json
 import math
-import os
 import sys
 
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
-from omni_relay_controller.optional import agg_figure
+from omni_relay_controller.output_files import (check_output_path, check_plot_format,
+                                                OutputError, written)
 from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
@@ -91,38 +91,6 @@ class OneLineParser(argparse.ArgumentParser):
 
 class RunDiverged(RuntimeError):
     """The run failed: its errors stopped being finite numbers, a sweep lost (exit 1)."""
-
-
-def check_output_path(flag: str, path) -> None:
-    """Refuse an output file that cannot be written, before a long run makes it.
-
-    Opens ``path`` for appending (which creates it) and removes it again if it did not
-    exist, so a missing directory, a directory in its place or a read-only place is a
-    one-line :class:`ConfigError` naming ``flag``.
-    """
-    existed = os.path.lexists(path)
-    try:
-        with open(path, 'a', encoding='utf-8'):
-            pass
-    except OSError as error:
-        reason = error.strerror or type(error).__name__
-        raise ConfigError(f'{flag}: cannot write {path}: {reason}') from None
-    if not existed:
-        try:
-            os.unlink(path)
-        except OSError:
-            pass
-
-
-def check_plot_format(flag: str, path) -> None:
-    """Refuse a figure file name whose extension matplotlib cannot write."""
-    suffix = os.path.splitext(str(path))[1].lower().lstrip('.')
-    if not suffix:
-        return
-    formats = agg_figure().canvas.get_supported_filetypes()
-    if suffix not in formats:
-        raise ConfigError(f'{flag}: cannot write a .{suffix} figure; use one of '
-                          f'{", ".join(sorted(formats))}')
 
 
 def check_substeps(config: Config) -> None:
@@ -333,7 +301,8 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
                 result = simulate(config, progress=callback, wrap_engine=wrap_engine)
         if renderer is not None:
             images, times = render_frames(renderer, wrap_engine.recorders[-1], result)
-            write_strip(args.frames, images, times)
+            with written('--frames', args.frames) as path:
+                write_strip(path, images, times)
     finally:
         if renderer is not None:
             renderer.close()
@@ -362,13 +331,15 @@ def run_single(config: Config, args, show_progress: bool) -> dict:
                               and metrics['max_position_error'] <= band.position
                               and metrics['max_heading_error'] <= band.heading)
     if args.csv:
-        write_csv(result, args.csv)
+        with written('--csv', args.csv) as path:
+            write_csv(result, path)
     if args.plot:
-        plot_runs([(f'dm = {config.plant.delta_mass:g} kg, dI = '
-                    f'{config.plant.delta_inertia:g} kg*m^2', result)], args.plot,
-                  title=f'{config.name}: {config.reference.type}, '
-                  f'{sim.control_rate:g} Hz, x(0) = {tuple(sim.initial_error)}',
-                  band=(band.position, band.heading) if band.relay_dominates else None)
+        with written('--plot', args.plot) as path:
+            plot_runs([(f'dm = {config.plant.delta_mass:g} kg, dI = '
+                        f'{config.plant.delta_inertia:g} kg*m^2', result)], path,
+                      title=f'{config.name}: {config.reference.type}, '
+                      f'{sim.control_rate:g} Hz, x(0) = {tuple(sim.initial_error)}',
+                      band=(band.position, band.heading) if band.relay_dominates else None)
     return out
 
 
@@ -526,10 +497,11 @@ def main(argv=None) -> int:
             sys.stdout.write('\n')
         else:
             if args.json:
-                with open(args.json, 'w', encoding='utf-8') as stream:
+                with written('--json', args.json) as path, \
+                        open(path, 'w', encoding='utf-8') as stream:
                     json.dump(out, stream, indent=2)
             print('\n'.join(_summary_lines(out)))
-    except RunDiverged as error:
+    except (RunDiverged, OutputError) as error:
         parser.exit(EXIT_RUNTIME, f'simulate: error: {error}\n')
     except KeyboardInterrupt:
         # Ctrl-C: the user's choice, not an error; one line, the shell's status for SIGINT.

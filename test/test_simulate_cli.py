@@ -16,6 +16,7 @@
 
 import csv
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -175,3 +176,39 @@ def test_chunk_size_alone_runs_the_chunks_in_process_with_the_same_result(no_clu
         for key in ('chunk_size', 'chunks', 'workers', 'scheduler'):
             result['settings'].pop(key, None)
     assert chunked == batch
+
+
+def test_a_failed_write_keeps_the_previous_output_and_leaves_nothing_half_written(
+        tmp_path, monkeypatch, capsys):
+    # A full disk after the run (mount -t tmpfs -o size=64k: 64 kB of a 120 kB CSV)
+    # left a truncated run.csv that looked like a run, exit 2 and a line naming no file.
+    from omni_sim_plant import simulate_cli
+
+    def half_then_full(result, path):
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write('t,xi\n0.0,')
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(simulate_cli, 'write_csv', half_then_full)
+    previous = tmp_path / 'run.csv'
+    previous.write_text('the previous run\n')
+    status, out, err = _run_main(['--duration', '0.5', '--no-progress', '--csv', str(previous)],
+                                 capsys)
+    assert status == 1
+    assert err == f'simulate: error: --csv: cannot write {previous}: No space left on device\n'
+    assert previous.read_text() == 'the previous run\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['run.csv']
+
+
+@pytest.mark.skipif(not Path('/dev/full').exists(), reason='no /dev/full')
+def test_a_device_output_is_written_in_place_and_its_failure_is_exit_1(capsys):
+    status, _, err = _run_main(['--duration', '0.5', '--no-progress', '--json', '/dev/full'],
+                               capsys)
+    assert status == 1
+    assert err == 'simulate: error: --json: cannot write /dev/full: No space left on device\n'
+
+
+def test_a_figure_without_an_extension_is_refused_before_the_run(tmp_path, capsys):
+    # matplotlib wrote run.png for --plot run, not the file the output check had checked.
+    status, _, err = _run_main(['--duration', '0.5', '--plot', str(tmp_path / 'run')], capsys)
+    assert status == 2 and 'has no extension' in err and err.count('\n') == 1
+    assert list(tmp_path.iterdir()) == []
