@@ -324,3 +324,28 @@ def test_a_sqlite3_blob_with_a_broken_string_length_is_one_line(tmp_path, short_
         assert len(errors) == 1 and 'does not decode' in errors[0], result.stderr
         assert 'nav_msgs/msg/Odometry message' in errors[0] and 'damaged' in errors[0]
         assert 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('flag, name, fragment', [
+    ('--plot', 'run.xyz', 'cannot write a .xyz figure'),  # was a ValueError traceback
+    ('--plot', 'run', 'has no extension'),  # matplotlib wrote run.png
+    ('--json', 'a_dir', '--json: cannot write'),  # exit 1 after the whole analysis
+    ('--timing-config', 'a_dir', '--timing-config: cannot write'),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_the_bag_is_read(
+        tmp_path, flag, name, fragment):
+    (tmp_path / 'a_dir').mkdir()
+    result = run_cli('analyze', tmp_path / 'no_bag', flag, tmp_path / name)
+    # Exit 2 (usage), not the missing bag's exit 1: the outputs are checked first.
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count('\n') == 1 and fragment in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['a_dir']
+
+
+@pytest.mark.skipif(not Path('/dev/full').exists(), reason='no /dev/full')
+def test_a_failed_write_after_the_analysis_is_one_line_and_exit_1(tmp_path):
+    result = run_cli('analyze', DATA, '--json', '/dev/full')
+    errors = [line for line in result.stderr.splitlines() if ': error: ' in line]
+    assert result.returncode == 1 and 'Traceback' not in result.stderr
+    assert errors == ['analyze_bag: error: --json: cannot write /dev/full: No space left on '
+                      'device']

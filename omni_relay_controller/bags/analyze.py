@@ -62,7 +62,7 @@ from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              deterministic_replay, NodeClock,
                                                              recorded_freshness)
-from omni_relay_controller.bags.errors import BagError, EXIT_OK
+from omni_relay_controller.bags.errors import BagError, EXIT_OK, UsageError
 from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
                                                    machine_info, recorded_machine)
 from omni_relay_controller.bags.reader import open_bag
@@ -72,6 +72,8 @@ from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 from omni_relay_controller.metrics import tracking_metrics
 from omni_relay_controller.optional import pyplot
+from omni_relay_controller.output_files import (check_output_path, check_plot_format,
+                                                OutputError, written)
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
@@ -383,6 +385,7 @@ def main(argv=None) -> int:
         if args.window is not None:
             finite('--window', args.window, minimum=0.0, exclusive=True)
         config = load_config_file(args.config) if args.config is not None else None
+        _check_outputs(args)
         bag = open_bag(args.bag, salvage=args.salvage or bool(args.write_recovered))
         for note in bag.notes:
             print(f'analyze_bag: warning: {bag.path}: {note}', file=sys.stderr)
@@ -415,10 +418,12 @@ def main(argv=None) -> int:
         if args.json == '-':
             print(text)
         else:
-            with open(args.json, 'w', encoding='utf-8') as stream:
+            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
                 stream.write(text + '\n')
     except BagError as error:
         return report('analyze_bag', error)
+    except OutputError as error:
+        return report('analyze_bag', BagError(str(error)))
     except OSError as error:
         return report('analyze_bag', BagError(f'{error.filename or ""}: {error.strerror}'))
     return EXIT_OK
@@ -439,16 +444,38 @@ def _write_timing(result: dict, path: str, bag: Bag) -> None:
     comment = (f'Timing measured by analyze_bag on {bag.path} over the last '
                f"{stats['window_s']:g} s at {stats['control_rate_hz']:g} Hz "
                f"(commands {stats['commands']}, missed periods {stats['missed_periods']}).")
-    with open(path, 'w', encoding='utf-8') as stream:
+    with written('--timing-config', path) as temporary, \
+            open(temporary, 'w', encoding='utf-8') as stream:
         stream.write(timing_yaml(config, comment))
+
+
+def _sliding_path(path: str) -> Path:
+    target = Path(path)
+    return target.with_name(target.stem + '_sliding' + target.suffix)
+
+
+def _check_outputs(args) -> None:
+    """Refuse, before the bag is read, an output that cannot be written (UsageError)."""
+    outputs = [('--json', args.json if args.json != '-' else None),
+               ('--timing-config', args.timing_config), ('--plot', args.plot),
+               ('--plot', _sliding_path(args.plot) if args.plot else None)]
+    try:
+        for flag, path in outputs:
+            if path is not None:
+                check_output_path(flag, path)
+        if args.plot:
+            check_plot_format('--plot', args.plot)
+    except ConfigError as error:
+        raise UsageError(str(error)) from None
 
 
 def _plot(run: RecordedRun, path: str, title: str) -> None:
     # simulate's figure (omni_relay_controller.plotting.plot_runs) takes any object with the
     # SimulationResult attributes it reads; RecordedRun has them.
-    plot_runs([('recorded', run)], path, title=title)
-    target = Path(path)
-    plot_sliding(run, target.with_name(target.stem + '_sliding' + target.suffix), title)
+    with written('--plot', path) as temporary:
+        plot_runs([('recorded', run)], temporary, title=title)
+    with written('--plot', _sliding_path(path)) as temporary:
+        plot_sliding(run, temporary, title)
 
 
 if __name__ == '__main__':
