@@ -40,9 +40,25 @@ def executor_spec():
 
 
 def diagnostics_period_spec():
-    """Field of the node settings that publish /diagnostics."""
-    return spec(1.0, 'Period of /diagnostics (wall clock)', 's', minimum=0.0,
-                exclusive_minimum=True, read_only=True)
+    """Field of the node settings that publish /diagnostics.
+
+    Bounded both ways: 1e-300 s made a 0 ns timer that spun a core, 1e300 s a period
+    rclpy cannot hold (OverflowError at start instead of the one-line refusal).
+    """
+    return spec(1.0, 'Period of /diagnostics (wall clock)', 's', minimum=0.01,
+                maximum=3600.0, read_only=True)
+
+
+#: The lowest rate of a rate parameter where 0 means off (a visualization timer): its
+#: period at most 1000 s. 1e-300 Hz gave a period rclpy cannot hold (OverflowError).
+MIN_RATE_WHEN_ON_HZ = 1e-3
+
+
+def rate_or_off_problem(name: str, rate_hz: float) -> str | None:
+    """Return why ``rate_hz`` (0: off) is no valid timer rate for ``name``, or None."""
+    if rate_hz != 0.0 and rate_hz < MIN_RATE_WHEN_ON_HZ:
+        return f'{name}: must be 0 (off) or at least {MIN_RATE_WHEN_ON_HZ:g} Hz, got {rate_hz:g}'
+    return None
 
 
 def realtime_priority_spec():

@@ -79,7 +79,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_period_spec,
                                             executor_spec, lock_memory_spec,
-                                            realtime_priority_spec)
+                                            rate_or_off_problem, realtime_priority_spec)
 from omni_msgs_config.once_per_cause import OncePerCause
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
@@ -130,8 +130,8 @@ class PlantSettings(ParameterSection):
     wheel_names: tuple = spec(contract.DEFAULT_WHEEL_NAMES, 'Joint names of the wheels, in '
                               'the order of the wheel angles', read_only=True)
     command_timeout: float = spec(0.05, 'Realtime: zero torque when no valid command came '
-                                  'for this long (watchdog)', 's', minimum=0.0,
-                                  exclusive_minimum=True)
+                                  'for this long (watchdog)', 's', minimum=1e-4,
+                                  maximum=3600.0)
     initial_state_mode: str = spec('reference', 'reference: reference pose at t = 0 plus '
                                    'simulation.initial_error (as simulate); explicit: '
                                    'initial_state', choices=('reference', 'explicit'),
@@ -140,20 +140,21 @@ class PlantSettings(ParameterSection):
                                 'eta\', psi\' (odom frame)', 'm, m, rad, m/s, m/s, rad/s',
                                 length=6, read_only=True)
     retry_period: float = spec(0.05, 'Lockstep: re-send unanswered odometry after this '
-                               'wall time', 's', minimum=0.0, exclusive_minimum=True,
-                               read_only=True)
+                               'wall time (at least 1 ms: the retry timer wakes every '
+                               'min(10 ms, retry_period))', 's', minimum=1e-3,
+                               maximum=3600.0, read_only=True)
     clock_period: float = spec(0.01, 'Lockstep: simulated time between /clock messages (0: '
                                'every period). The odometry stamp carries the exact time; '
                                '/clock only drives the other nodes\' timers', 's',
-                               minimum=0.0, read_only=True)
+                               minimum=0.0, maximum=3600.0, read_only=True)
     stop_after: float = spec(0.0, 'Lockstep: stop advancing at this simulated time (0: '
-                             'never)', 's', minimum=0.0)
+                             'never)', 's', minimum=0.0, maximum=1e9)
     visualization_rate: float = spec(5.0, 'Rate of driven_path and robot_markers (wall '
                                      'clock; 0: off)', 'Hz', minimum=0.0, maximum=100.0,
                                      read_only=True)
     path_sample_period: float = spec(0.02, 'driven_path: one pose per this much odometry '
                                      'time', 's', minimum=0.0, exclusive_minimum=True,
-                                     read_only=True)
+                                     maximum=3600.0, read_only=True)
     path_length: int = spec(2000, 'driven_path: the newest this many poses', minimum=1,
                             maximum=100000, read_only=True)
     marker_force_scale: float = spec(0.002, 'robot_markers: length of a wheel force arrow '
@@ -163,6 +164,11 @@ class PlantSettings(ParameterSection):
     realtime_priority: int = realtime_priority_spec()
     lock_memory: bool = lock_memory_spec()
     cpu_affinity: int = cpu_affinity_spec()
+
+    def _check(self):
+        problem = rate_or_off_problem('visualization_rate', self.visualization_rate)
+        if problem is not None:
+            raise ConfigError(problem)
 
 
 class PlantNode(Node):

@@ -52,7 +52,8 @@ from std_msgs.msg import Bool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from omni_msgs_config import contract, decoding, trajectory
-from omni_msgs_config.node_settings import diagnostics_period_spec, executor_spec
+from omni_msgs_config.node_settings import (diagnostics_period_spec, executor_spec,
+                                            rate_or_off_problem)
 from omni_msgs_config.numerics import wrap_angle
 from omni_msgs_config.params import ConfigError, ParameterSection, spec
 from omni_msgs_config.references import make_reference
@@ -73,7 +74,7 @@ class ReferenceSettings(ParameterSection):
 
     Limits, checked at start-up: 0.1 ms <= step <= 10 s, horizon <= 3600 s, 1 ms <=
     republish_period < horizon, and one chunk holds round(horizon / step) + 1 points,
-    from 2 to :data:`MAX_REFERENCE_POINTS`.
+    from 2 to :data:`MAX_REFERENCE_POINTS`; path_rate 0 (off) or at least 1e-3 Hz.
     """
 
     SECTION = ''
@@ -107,6 +108,9 @@ class ReferenceSettings(ParameterSection):
         return int(round(self.horizon / self.step)) + 1
 
     def _check(self):
+        problem = rate_or_off_problem('path_rate', self.path_rate)
+        if problem is not None:
+            raise ConfigError(problem)
         if not self.republish_period < self.horizon:
             raise ConfigError(f'republish_period ({self.republish_period:g} s) must be '
                               f'shorter than horizon ({self.horizon:g} s)')

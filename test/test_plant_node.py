@@ -584,3 +584,65 @@ def test_each_reset_writes_one_info_line_naming_the_state(rig):
     line = (f'~/reset: state reset to the initial state {start} (xi m, eta m, psi rad, '
             f'xi\' m/s, eta\' m/s, psi\' rad/s) at t = 0.001 s (simulated time runs on)')
     assert infos == [line, line]
+
+
+def _numeric_settings(settings_cls):
+    """(name, default) of every numeric field of ``settings_cls`` but the real-time ones."""
+    import dataclasses
+    for fld in dataclasses.fields(settings_cls):
+        default = fld.default
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool) \
+            or isinstance(default, tuple) and default and not isinstance(default[0], str)
+        if numeric and fld.name not in ('realtime_priority', 'cpu_affinity'):
+            yield fld.name, default
+
+
+@pytest.mark.parametrize('time_mode', ['realtime', 'lockstep'])
+def test_every_extreme_setting_starts_with_sane_timers_or_is_refused_in_one_line(time_mode):
+    # Each numeric setting alone at each extreme finite value: the node starts with every
+    # timer at least 0.1 ms, or refuses with a ConfigError. command_timeout, retry_period,
+    # clock_period, stop_after, path_sample_period and diagnostics_period of 1e300 (or a
+    # visualization_rate of 1e-300 Hz) raised OverflowError, command_timeout 1e-300 a
+    # ValueError (tracebacks, not the one-line refusal), and retry_period or
+    # diagnostics_period 1e-300 made a 0 ns timer that spun a core (a process at 100 %
+    # CPU that a SIGTERM did not stop).
+    from param_extremes import EXTREMES, value_for
+    from omni_sim_plant.plant_node import PlantSettings
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    refused = started = 0
+    try:
+        for name, default in _numeric_settings(PlantSettings):
+            for extreme in EXTREMES:
+                overrides = [Parameter('time_mode', value=time_mode),
+                             Parameter(name, value=value_for(default, extreme))]
+                try:
+                    node = PlantNode(context=context, parameter_overrides=overrides)
+                except ConfigError as error:
+                    assert name in str(error), (name, extreme, error)
+                    refused += 1
+                    continue
+                periods = [timer.timer_period_ns for timer in node.timers]
+                node.destroy_node()
+                assert min(periods) >= 100_000, (name, extreme, periods)
+                started += 1
+    finally:
+        rclpy.shutdown(context=context)
+    assert refused and started
+
+
+def test_an_extreme_run_time_setting_is_refused_and_the_plant_keeps_stepping(rig):
+    # stop_after 1.8e308 was accepted, then its listener raised OverflowError with the
+    # core already holding it: every later poll raised and the plant died.
+    r = rig(time_mode='lockstep', paused=True)
+    for name, value in (('stop_after', 1.7976931348623157e308), ('stop_after', 1e300),
+                        ('command_timeout', 1e300), ('command_timeout', 1e-300)):
+        old = r.plant.get_parameter(name).value
+        result = r.plant.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and name in result.reason, (name, value)
+        assert r.plant.get_parameter(name).value == old
+    assert r.plant.core.stop_after_s == 0.0
+    assert r.plant.set_parameters([Parameter('paused', value=False)])[0].successful
+    r.spin_until(lambda: r.odom)
+    r.command(0, (1.0, -1.0, 0.5))
+    r.spin_until(lambda: r.plant.counters['steps'] >= 1)

@@ -255,3 +255,31 @@ def test_without_wait_for_controller_nothing_waits(context):
         assert node.get_parameter('wait_for_controller').value is False
     finally:
         node.destroy_node()
+
+
+def test_every_extreme_setting_starts_with_sane_timers_or_is_refused_in_one_line(context):
+    # Each numeric setting alone at each extreme finite value: the node starts with every
+    # timer at least 0.1 ms, or refuses with a ConfigError naming it. path_rate 1e-300 Hz
+    # and diagnostics_period 1e300 s raised OverflowError (a traceback, not the one-line
+    # refusal); diagnostics_period 1e-300 s made a 0 ns timer that spun a core.
+    import dataclasses
+    from param_extremes import EXTREMES, value_for
+    from omni_sim_plant.reference_node import ReferenceSettings
+    refused = started = 0
+    for fld in dataclasses.fields(ReferenceSettings):
+        if isinstance(fld.default, (bool, str)):
+            continue
+        for extreme in EXTREMES:
+            value = value_for(fld.default, extreme)
+            try:
+                node = ReferenceNode(context=context, parameter_overrides=[
+                    Parameter(fld.name, value=value)])
+            except ConfigError as error:
+                assert fld.name in str(error), (fld.name, value, error)
+                refused += 1
+                continue
+            periods = [timer.timer_period_ns for timer in node.timers]
+            node.destroy_node()
+            assert min(periods) >= 100_000, (fld.name, value, periods)
+            started += 1
+    assert refused and started
