@@ -19,8 +19,11 @@ loaded machine) must be one line and exit 130, not a KeyboardInterrupt traceback
 """
 
 import importlib
+import os
 from pathlib import Path
 import re
+import signal
+import subprocess
 import sys
 
 import pytest
@@ -41,6 +44,14 @@ def fake_modules(tmp_path, monkeypatch):
     yield
     for name in ('interrupted_at_import', 'starts_fine'):
         sys.modules.pop(name, None)
+
+
+@pytest.fixture(autouse=True)
+def sigint_kept():
+    """Give pytest back its SIGINT handler: run_main ignores SIGINT once interrupted."""
+    handler = signal.getsignal(signal.SIGINT)
+    yield
+    signal.signal(signal.SIGINT, handler)
 
 
 def test_ctrl_c_during_the_imports_is_one_line_and_130(fake_modules, capsys):
@@ -72,3 +83,30 @@ def test_every_console_script_starts_through_the_guard():
         assert name in table and callable(getattr(tables[module], name))
         assert callable(importlib.import_module(table[name]).main), name
     assert {n for n, _, _ in scripts} == set(controller_side.MODULES) | set(plant_side.MODULES)
+
+
+# A terminal's Ctrl-C under ros2 launch reaches a node twice: the terminal's SIGINT to the
+# whole foreground process group, then launch's own SIGINT to each of its processes.
+SECOND_CTRL_C = """
+import os, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # a shell job may ignore it
+from omni_msgs_config.ros.startup import run_main
+status = run_main('plant', 'interrupted_at_import')
+os.kill(os.getpid(), signal.SIGINT)  # launch's SIGINT, after the first one's line
+time.sleep(0.2)
+sys.exit(status)
+"""
+
+
+def test_a_second_ctrl_c_while_exiting_keeps_the_one_line_and_130(tmp_path):
+    # Seen with ros2 launch (jazzy) stopped 2 s after start: the controller and the
+    # reference printed their line, then died by the second SIGINT (exit -2, not 130).
+    (tmp_path / 'interrupted_at_import.py').write_text(
+        'import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n')
+    env = {**os.environ,
+           'PYTHONPATH': os.pathsep.join([str(tmp_path), str(ROOT)]
+                                         + [p for p in [os.environ.get('PYTHONPATH')] if p])}
+    result = subprocess.run([sys.executable, '-c', SECOND_CTRL_C], env=env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.stderr == 'plant: interrupted while starting\n'
+    assert result.returncode == INTERRUPTED

@@ -20,12 +20,16 @@ that window (Ctrl-C, or ``ros2 launch`` stopping a system that has just started)
 KeyboardInterrupt out of an import, and Python printed a traceback. The executables'
 entry points (``omni_relay_controller.executables``, ``omni_sim_plant.executables``) call
 :func:`run_main`, which imports the module inside the guard; once ``main`` runs, its own
-signal handling (``node_main``) takes over.
+signal handling (``node_main``) takes over. A terminal's Ctrl-C under ``ros2 launch``
+reaches a node twice (the terminal's SIGINT, then launch's own): after the first, SIGINT
+is ignored, so the second cannot kill the exiting process by signal (exit -2, not 130)
+once Python has given SIGINT back to its default action at finalization.
 """
 
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
 #: Exit status of an executable stopped by Ctrl-C (128 + SIGINT), as in docs/reference/cli.md.
@@ -40,6 +44,8 @@ def run_main(name: str, module: str) -> int:
     try:
         main = importlib.import_module(module).main
     except KeyboardInterrupt:
+        # The process only exits from here on: a second Ctrl-C must not change that.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         print(f'{name}: interrupted while starting', file=sys.stderr)
         return INTERRUPTED
     return main()
