@@ -69,6 +69,10 @@ class Reference:
         """Return (x'max, y'max, x''max, y''max) of the path."""
         raise NotImplementedError
 
+    def extent(self) -> tuple:
+        """Return (x, y) half-widths of the path about the centre, m (attained)."""
+        raise NotImplementedError
+
     def _heading_rate(self) -> float:
         return self.spec.yaw_rate
 
@@ -100,6 +104,9 @@ class Circle(Reference):
         r, w = self.spec.radius, abs(self.spec.omega)
         return r * w, r * w, r * w * w, r * w * w
 
+    def extent(self):
+        return self.spec.radius, self.spec.radius
+
 
 class FigureEight(Reference):
     """Lemniscate of Gerono: xi0 = a sin(wt), eta0 = (a/2) sin(2wt)."""
@@ -115,6 +122,9 @@ class FigureEight(Reference):
         a, w = self.spec.radius, abs(self.spec.omega)
         return a * w, a * w, a * w * w, 2.0 * a * w * w
 
+    def extent(self):
+        return self.spec.radius, 0.5 * self.spec.radius
+
 
 class ConstantPose(Reference):
     """Hold the pose (centre, initial_yaw): set-point regulation."""
@@ -124,6 +134,9 @@ class ConstantPose(Reference):
 
     def _path_bounds(self):
         return 0.0, 0.0, 0.0, 0.0
+
+    def extent(self):
+        return 0.0, 0.0
 
     def _heading_rate(self):
         return 0.0

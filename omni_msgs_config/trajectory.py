@@ -47,7 +47,7 @@ from typing import Sequence
 import numpy as np
 
 from omni_msgs_config.numerics import wrap_angle
-from omni_msgs_config.references import Reference, ReferenceSample
+from omni_msgs_config.references import ConstantPose, Reference, ReferenceSample
 
 #: Causes of a rejected trajectory (the counters of the controller use them).
 EMPTY = 'empty'
@@ -67,6 +67,34 @@ _LIMITS = {'positions': MAX_POSITION_M, 'velocities': MAX_SPEED,
            'accelerations': MAX_ACCELERATION}
 
 _ZERO3 = (0.0, 0.0, 0.0)
+
+
+def reference_problem(reference: Reference) -> str | None:
+    """Return why trajectories of ``reference`` would be rejected as implausible, or None.
+
+    From the reference's closed-form extent and derivative bounds (``bounds``: attained,
+    so tight), against the limits above: |centre| + half-width <= MAX_POSITION_M per
+    axis, speeds and yaw rate <= MAX_SPEED, accelerations <= MAX_ACCELERATION, and a
+    moving path's rate |omega| <= MAX_SPEED (rad/s; so omega t stays finite: with radius
+    0 the bounds are 0 whatever omega, and omega = 1.8e308 made sin(omega t) raise).
+    """
+    spec, bounds = reference.spec, reference.bounds()
+    if not isinstance(reference, ConstantPose) and not abs(spec.omega) <= MAX_SPEED:
+        return (f'reference: omega {spec.omega:g} rad/s beyond the plausibility limit '
+                f'{MAX_SPEED:g} rad/s')
+    for axis, centre, half_width in zip('xy', spec.centre, reference.extent()):
+        if not abs(centre) + half_width <= MAX_POSITION_M:
+            return (f'reference: |{axis}| up to {abs(centre) + half_width:g} m (centre '
+                    f'{centre:g}, half-width {half_width:g}) beyond the plausibility limit '
+                    f'{MAX_POSITION_M:g} m')
+    for name, value, limit in (('xi\'', bounds.xi1, MAX_SPEED), ('eta\'', bounds.eta1, MAX_SPEED),
+                               ('psi\'', bounds.psi1, MAX_SPEED),
+                               ('xi\'\'', bounds.xi2, MAX_ACCELERATION),
+                               ('eta\'\'', bounds.eta2, MAX_ACCELERATION)):
+        if not value <= limit:
+            return (f'reference: |{name}| up to {value:g} beyond the plausibility limit '
+                    f'{limit:g}')
+    return None
 
 
 class TrajectoryError(ValueError):

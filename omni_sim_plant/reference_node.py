@@ -131,6 +131,12 @@ class ReferenceNode(Node):
         super().__init__(node_name, **node_kwargs)
         self.params = NodeParameters(self, ('reference',), ReferenceSettings)
         settings = self.params.settings
+        # A reference whose chunks a controller rejects (implausible) is refused at start
+        # and at run time: reference.omega 1.8e308 raised in sin() at every publish.
+        problem = _reference_problem(self.params.config)
+        if problem is not None:
+            raise ConfigError(problem)
+        self.params.validators.append(lambda config, _settings: _reference_problem(config))
         self.step_ns = int(round(settings.step * 1e9))
         self.count = settings.points
         self.reference = make_reference(self.params.config.reference)
@@ -317,6 +323,11 @@ class ReferenceNode(Node):
         the one executor thread of ``sim`` for ~11 ms (issue 17.4).
         """
         self.path_pub.publish(self.reference_path_cdr())
+
+
+def _reference_problem(config) -> str | None:
+    """Why the reference of ``config`` would give implausible chunks (None: it would not)."""
+    return trajectory.reference_problem(make_reference(config.reference))
 
 
 def main(args=None) -> int:

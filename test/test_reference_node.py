@@ -283,3 +283,30 @@ def test_every_extreme_setting_starts_with_sane_timers_or_is_refused_in_one_line
             assert min(periods) >= 100_000, (fld.name, value, periods)
             started += 1
     assert refused and started
+
+
+def test_a_reference_the_controller_would_reject_is_refused_and_the_old_one_kept(context):
+    # reference.omega 1.8e308 at run time was refused ("not applied: ValueError: math
+    # domain error") with the new reference already installed: every later chunk raised
+    # in sin(omega t), so the next republish ended the node's spin. radius 1e300 was
+    # accepted and published chunks every controller rejects as implausible.
+    with pytest.raises(ConfigError, match='omega'):
+        ReferenceNode(context=context, parameter_overrides=[
+            Parameter('reference.omega', value=1.7976931348623157e308)])
+    node = ReferenceNode(context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('path_rate', value=0.0)])
+    held, published = node.reference, node.published
+    for name, value, named in (('reference.omega', 1.7976931348623157e308, 'omega'),
+                               ('reference.radius', 1e300, '|x| up to 1e+300 m'),
+                               ('reference.yaw_rate', 1e3, "|psi'|"),
+                               ('reference.centre', [2e6, 0.0], '|x| up to 2e+06 m')):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and name in result.reason and named in result.reason
+        assert node.reference is held and node.published == published
+    assert node.get_parameter('reference.omega').value == 0.8
+    node.publish_chunk()  # the chunk of the reference kept
+    chunk = decoding.cdr_to_reference(node.chunk_cdr(), 10_000)
+    assert chunk.valid and node.published == published + 1
+    assert node.set_parameters([Parameter('reference.radius', value=0.7)])[0].successful
+    assert node.reference.spec.radius == 0.7
+    node.destroy_node()

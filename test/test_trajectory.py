@@ -155,3 +155,48 @@ def test_the_worst_plausible_segment_interpolates_to_finite_values():
             sample = traj.sample(h_ns * k // 10)
             values = sample.position + sample.velocity + sample.acceleration
             assert all(math.isfinite(x) for x in values), (h_ns, k, sample)
+
+
+def _problem(**fields):
+    from omni_msgs_config.references import make_reference
+    from omni_msgs_config.trajectory import reference_problem
+    return reference_problem(make_reference(ReferenceSpec(**fields)))
+
+
+def test_a_plausible_reference_has_no_problem_up_to_the_limits_inclusive():
+    # By hand: circle speed r w, acceleration r w^2; figure-eight (a, a/2) half-widths,
+    # speeds a w, accelerations a w^2 and 2 a w^2.
+    assert _problem() is None  # r = 0.5, w = 0.8: 0.4 m/s, 0.32 m/s^2
+    assert _problem(radius=125.0, omega=0.8) is None  # r w = 100 m/s exactly
+    assert _problem(radius=1.0, omega=100.0) is None  # r w^2 = 1e4 m/s^2 exactly
+    assert _problem(type='figure_eight', radius=0.5, omega=100.0) is None  # 2 a w^2 = 1e4
+    assert _problem(radius=0.5, centre=(999_999.5, 0.0)) is None  # |x| <= 1e6 m exactly
+    assert _problem(type='figure_eight', radius=0.5, centre=(0.0, 999_999.75)) is None
+    assert _problem(yaw_rate=100.0) is None
+    # A constant pose uses neither omega nor the yaw rate (its heading is fixed).
+    assert _problem(type='constant', omega=1e300, yaw_rate=1e300, radius=1e300) is None
+
+
+@pytest.mark.parametrize('fields, named', [
+    ({'radius': 125.001, 'omega': 0.8}, "|xi'| up to 100.001"),
+    ({'type': 'figure_eight', 'radius': 0.6, 'omega': 100.0}, "|eta''| up to 12000"),
+    ({'radius': 0.6, 'centre': (999_999.5, 0.0)}, '|x| up to 1e+06 m'),
+    ({'radius': 0.5, 'centre': (0.0, 999_999.75)}, '|y| up to 1e+06 m'),  # circle: r, not r/2
+    ({'yaw_rate': -100.5}, "|psi'| up to 100.5"),
+    ({'radius': 1e300}, '|x| up to 1e+300 m'),
+    ({'centre': (-1.7976931348623157e308, 0.0)}, '|x| up to 1.79769e+308 m'),
+    # Radius 0: every bound is 0 whatever omega, yet sin(omega t) is computed.
+    ({'radius': 0.0, 'omega': 1.7976931348623157e308}, 'omega 1.79769e+308 rad/s'),
+    ({'omega': 1e300}, 'omega 1e+300 rad/s'),
+])
+def test_an_implausible_reference_is_named_with_its_bound(fields, named):
+    problem = _problem(**fields)
+    assert problem is not None and named in problem and 'plausibility limit' in problem
+
+
+def test_the_refused_omega_is_one_that_cannot_be_sampled():
+    # Why radius 0 does not make omega harmless: the path's sine overflows past t = 1 s.
+    from omni_msgs_config.references import make_reference
+    reference = make_reference(ReferenceSpec(radius=0.0, omega=1.7976931348623157e308))
+    with pytest.raises(ValueError, match='math domain error'):
+        reference.sample(2.0)
