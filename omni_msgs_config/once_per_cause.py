@@ -19,7 +19,8 @@ samples, the plant's wheel commands) must not write a thousand lines a second: t
 occurrence of each cause (a key such as ``odom.future_stamp`` or ``watchdog``) is logged,
 the rest only counted (in ``/diagnostics``). A key can be forgotten (``discard``), so
 that the cause is said again the next time it occurs (the horizon warning after a new
-reference). No rclpy: the logger is any object with ``warning(text)``.
+reference). No rclpy: the logger is any object with ``warning(text)`` (and ``error(text)``
+for :meth:`OncePerCause.error`).
 """
 
 from __future__ import annotations
@@ -40,6 +41,12 @@ class OncePerCause:
         if key not in self._said:
             self._said.add(key)
             self._logger.warning(f'{text}{SUFFIX}')
+
+    def error(self, key: str, text: str):
+        """Log ``text`` at error level unless ``key`` was already said (as :meth:`warn`)."""
+        if key not in self._said:
+            self._said.add(key)
+            self._logger.error(f'{text}{SUFFIX}')
 
     def discard(self, key: str):
         """Forget ``key``: its next ``warn`` is logged again."""

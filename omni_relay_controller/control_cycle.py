@@ -185,9 +185,14 @@ class ControlCycle:
                 raise trajectory
             verdict = self.tracker.on_reference(trajectory, received_ns=received_ns)
             if not verdict.accepted:
-                self.logger.error(f'rejected reference ({verdict.reason}): '
+                # Once per cause until a reference is accepted (a flood of one bad plan
+                # wrote an ERROR line per message); the rest counted.
+                self.logged.error(f'reference.{verdict.reason}',
+                                  f'rejected reference ({verdict.reason}): '
                                   f'{verdict.detail}; keeping the previous one')
             else:
+                for key in [key for key in self.logged if key.startswith('reference.')]:
+                    self.logged.discard(key)
                 self.logged.discard('horizon')
                 self.on_reference_adopted()
 

@@ -264,7 +264,24 @@ def test_references_are_adopted_in_order_a_rejected_one_keeps_the_previous():
     assert rig.tracker.calls == [('reference', 'first', 10), ('reference', 'second', 11)]
     assert rig.adopted == [12]  # controller_ready asked once: for the accepted one
     assert rig.logger.errors == ['rejected reference (too_many_points): 20001; keeping the '
-                                 'previous one']
+                                 'previous one' + SUFFIX]
+
+
+def test_a_flood_of_rejected_references_is_one_error_per_cause_until_one_is_accepted():
+    # 100 references for another joint wrote 100 ERROR lines (one per message).
+    rig = Rig('timer')
+    wrong = Verdict(False, 'wrong_joint', "joint_names ['arm'] (1 names), expected ['base']")
+    rig.cycle.intake = Intake([('bad', k) for k in range(100)] + [('nan', 100)])
+    rig.tracker.reference_replies = [wrong] * 100 + [Verdict(False, 'not_finite', 'x')]
+    rig.cycle.adopt_references()
+    assert rig.logger.errors == [
+        "rejected reference (wrong_joint): joint_names ['arm'] (1 names), expected "
+        "['base']; keeping the previous one" + SUFFIX,
+        'rejected reference (not_finite): x; keeping the previous one' + SUFFIX]
+    rig.cycle.intake = Intake([('good', 101), ('bad', 102), ('bad', 103)])
+    rig.tracker.reference_replies = [ACCEPTED, wrong, wrong]
+    rig.cycle.adopt_references()  # accepted, then the cause is said again, once
+    assert len(rig.logger.errors) == 3 and rig.logger.errors[2] == rig.logger.errors[0]
 
 
 def test_the_horizon_warning_is_said_again_after_a_new_reference():

@@ -24,6 +24,9 @@ class Logger:
     def warning(self, text):
         self.lines.append(text)
 
+    def error(self, text):
+        self.lines.append(('error', text))
+
 
 def test_each_cause_is_said_once_with_where_the_rest_are():
     logger = Logger()
@@ -48,3 +51,13 @@ def test_a_discarded_cause_is_said_again():
     once.warn('horizon', 'h')
     once.warn('horizon', 'h')
     assert len(logger.lines) == 2 and 'horizon' in once
+
+
+def test_an_error_is_said_once_per_cause_at_error_level():
+    logger = Logger()
+    once = OncePerCause(logger)
+    for _ in range(3):
+        once.error('reference.wrong_joint', 'rejected reference (wrong_joint)')
+    once.warn('reference.wrong_joint', 'the same key: already said')
+    assert logger.lines == [('error', 'rejected reference (wrong_joint) (logged once per '
+                                      'cause; counted in /diagnostics)')]
