@@ -45,7 +45,7 @@ from .compare_report import (chatter_plot_path, markdown_table, plot_chatter, pl
 from .monte_carlo import MAX_KEPT_BYTES
 from .mujoco_engine import import_mujoco, MujocoMissing
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
-                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
+                           check_window_periods, EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
 
 #: What a batch keeps of every run and period (``simulate_batch(details=True)``): the
 #: position and heading errors (8 + 8 bytes), the applied u (3 x 8) and the saturation
@@ -162,6 +162,7 @@ def validate(args) -> tuple:
                           f'{window:g}')
     check_batch_size(duration, max(rates), len(references) * len(conditions) * len(CELLS))
     check_run_periods(duration, min(rates), rate_flag='--rates ')  # at least 2 at the lowest
+    check_window_periods(window, min(rates), rate_flag='--rates ')
     # The defects through the config's own rules (field names of the plant section).
     for i, sd in enumerate(args.noise):
         if not (math.isfinite(sd) and sd >= 0.0):

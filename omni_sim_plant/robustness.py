@@ -68,7 +68,7 @@ from .batch_runner import check_process_count, process_limit
 from .monte_carlo import MAX_KEPT_BYTES
 from .offline_simulator import simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
-                           EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
+                           check_window_periods, EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
 
 #: The laws the map covers: those with a relay part whose sampled band the first-order
 #: argument gives (``law.sampling_band_terms`` is not None; test_law_conditions checks).
@@ -294,6 +294,7 @@ def check_map_size(rates, duration: float, window: float, runs: int) -> None:
         if rate > MAX_RATE:
             raise ConfigError(f'--rates[{i}]: must be <= {MAX_RATE:g} Hz, got {rate:g}')
         check_run_periods(duration, rate, rate_flag=f'--rates[{i}] ', per_run=' a run')
+        check_window_periods(window, rate, rate_flag=f'--rates[{i}] ')
         kept = 16 * runs * int(round(window * rate))
         if kept > MAX_KEPT_BYTES:
             raise ConfigError(f'--window {window:g} s at --rates[{i}] {rate:g} Hz keeps '

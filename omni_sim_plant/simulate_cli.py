@@ -114,17 +114,31 @@ def check_run_periods(duration: float, rate: float, *, rate_flag: str = '',
     ``'--rates[0] '``), ``per_run`` follows "control periods" (``' a run'``), ``held`` says
     who is held to the limit, ``hint`` ends the advice.
     """
-    steps = int(round(duration * rate))
+    periods = duration * rate  # 1e308 s overflows to inf, which int() refuses
+    steps = int(round(periods)) if math.isfinite(periods) else math.inf
     if steps < 2:
         raise ConfigError(f'--duration {duration:g} s at {rate_flag}{rate:g} Hz is {steps} '
                           f'control period{"" if steps == 1 else "s"}; a run needs at least 2 '
                           f'control periods')
     if steps > MAX_RECORDED_PERIODS:
-        raise ConfigError(f'--duration {duration:g} s at {rate_flag}{rate:g} Hz is {steps} '
+        raise ConfigError(f'--duration {duration:g} s at {rate_flag}{rate:g} Hz is '
+                          f'{steps if math.isfinite(steps) else "more than 1e308"} '
                           f'control periods{per_run}; {held}at most {MAX_RECORDED_PERIODS}: '
                           f'use at most --duration {MAX_RECORDED_PERIODS / rate:g} at this '
                           f'rate{hint}')
     return steps
+
+
+def check_window_periods(window: float, rate: float, *, rate_flag: str = '') -> None:
+    """Refuse a metrics ``window`` (s) that holds no control period at ``rate`` Hz.
+
+    The window's metrics are of its last round(window x rate) periods: none is an empty
+    array (``compare --window 1e-9`` was an IndexError traceback, ``robustness`` and a
+    ``simulate --monte-carlo`` a ValueError).
+    """
+    if round(window * rate) < 1:
+        raise ConfigError(f'--window {window:g} s at {rate_flag}{rate:g} Hz holds no control '
+                          f'period; use at least --window {1.0 / rate:g}')
 
 
 def check_periods(config: Config, monte_carlo: bool) -> int:
@@ -468,6 +482,9 @@ def main(argv=None) -> int:
                 raise ConfigError(f'--frame-count: 2 to {MAX_FRAME_COUNT} frames, got '
                                   f'{args.frame_count}')
         check_periods(config, args.monte_carlo is not None)
+        if args.monte_carlo is not None:
+            check_window_periods(config.simulation.metrics_window, config.simulation.control_rate,
+                                 rate_flag='--control-rate ')
         check_substeps(config)
         # A stiff model (robot.mu_traction: 1.0e+4) diverges under RK4: refuse it here,
         # with the check the plant node and sim make at their start.

@@ -132,6 +132,9 @@ CASES = [
     ('simulate', ['--duration', 'inf'], '--duration: must be finite'),
     ('simulate', ['--duration', 'abc'], 'invalid float value'),
     ('simulate', ['--duration', '0.001'], 'at least 2 control periods'),
+    ('simulate', ['--duration', '1e308'], 'is more than 1e308 control periods'),  # Overflow
+    ('simulate', ['--monte-carlo', '3', '--duration', '1', '--window', '1e-9'],
+     '--window 1e-09 s at --control-rate 1000 Hz holds no control period'),  # ValueError
     ('simulate', ['--control-rate', 'nan'], '--control-rate: must be finite'),
     ('simulate', ['--control-rate', '-5'], 'control_rate: must be > 0'),
     ('simulate', ['--control-rate', '1e6'], 'control_rate: must be <= 100000'),

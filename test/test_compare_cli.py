@@ -62,6 +62,11 @@ def test_cli_writes_json_markdown_and_both_plots(tmp_path, capsys):
      '(9 batches (laws x rates), '),
     (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
     (['--workers', '10000'], '--workers: at most '),
+    # An OverflowError and an IndexError traceback: 1e308 s x 1000 Hz is inf periods; a
+    # window below one period (at the lowest rate, 200 Hz: 5 ms) kept no period.
+    (['--duration', '1e308'], 'is more than 1e308 control periods a run; at most 1000000'),
+    (['--window', '1e-9'], '--window 1e-09 s at --rates 200 Hz holds no control period; use '
+                           'at least --window 0.005'),
     (['--jobs', '2', '--scheduler', 'tcp://127.0.0.1:1'],
      'argument --scheduler: not allowed with argument --jobs'),
 ])

@@ -84,6 +84,11 @@ def test_small_map_converges_inside_the_guarantee():
       *['1'] * 10], 'keeps 3.2 GB of errors for 400 runs'),
     (['--jobs', '10000'], '--jobs: at most '),
     (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
+    # An OverflowError and a ValueError traceback (1e308 s is inf periods; a window below
+    # one period, 1 / 500 Hz = 2 ms, kept no period).
+    (['--rates', '500', '--duration', '1e308'], 'is more than 1e308 control periods a run'),
+    (['--rates', '500', '--window', '1e-9'], '--window 1e-09 s at --rates[0] 500 Hz holds no '
+                                             'control period; use at least --window 0.002'),
     # --workers is the runner's name for --jobs; one of --workers/--jobs/--scheduler.
     (['--workers', '10000'], '--workers: at most '),
     (['--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'],
