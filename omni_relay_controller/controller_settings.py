@@ -149,8 +149,9 @@ def control_timer_period_s(settings: ControllerSettings, trigger: str) -> float:
 
     Trigger ``timer``: one control period. Trigger ``odometry``: the timer only watches
     for stale odometry, twice per grace (capped at odom_timeout), so the late stop comes
-    within 1.5 graces. At least 0.1 ms (control_rate <= 10 kHz) and 0.5 ms
-    (odom_timeout >= 1 ms): never a 0 ns timer that spins a core.
+    within 1.5 graces. At least 0.1 ms in timer trigger (control_rate <= 10 kHz) and
+    0.05 ms in odometry trigger (a grace of at least one period, 0.1 ms, and
+    odom_timeout >= 1 ms: 0.5 ms): never a 0 ns timer that spins a core.
     """
     if trigger == 'timer':
         return 1.0 / settings.control_rate
