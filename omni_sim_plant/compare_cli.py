@@ -36,6 +36,7 @@ import sys
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
+from omni_relay_controller.output_files import OutputError, written
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
 from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG,
@@ -45,7 +46,8 @@ from .compare_report import (chatter_plot_path, markdown_table, plot_chatter, pl
 from .monte_carlo import MAX_KEPT_BYTES
 from .mujoco_engine import import_mujoco, MujocoMissing
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
-                           check_window_periods, EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
+                           check_window_periods, EXIT_INTERRUPTED, EXIT_RUNTIME, EXIT_USAGE,
+                           OneLineParser)
 
 #: What a batch keeps of every run and period (``simulate_batch(details=True)``): the
 #: position and heading errors (8 + 8 bytes), the applied u (3 x 8) and the saturation
@@ -221,20 +223,25 @@ def main(argv=None) -> int:
                                           show_progress=not args.no_progress,
                                           scheduler=args.scheduler))
         if args.json:
-            with open(args.json, 'w', encoding='utf-8') as stream:
+            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
                 json.dump(out, stream, indent=1)
         if args.markdown:
-            with open(args.markdown, 'w', encoding='utf-8') as stream:
+            with written('--markdown', args.markdown) as path, \
+                    open(path, 'w', encoding='utf-8') as stream:
                 stream.write(markdown_table(out['summary']))
         if args.plot:
-            plot_rates(out['summary'], args.plot, laws, rates)
-            plot_chatter(out['summary'], chatter_plot_path(args.plot), laws)
+            with written('--plot', args.plot) as path:
+                plot_rates(out['summary'], path, laws, rates)
+            with written('--plot', chatter_plot_path(args.plot)) as path:
+                plot_chatter(out['summary'], path, laws)
         print('\n'.join(summary_lines(out)))
     except SchedulerUnreachable as error:
         parser.exit(EXIT_USAGE, f'compare: error: --scheduler: '
                     f'{" ".join(str(error).split())}\n')
     except KeyboardInterrupt:
         parser.exit(EXIT_INTERRUPTED, 'compare: interrupted\n')
+    except OutputError as error:  # a full disk after the run: nothing half-written is left
+        parser.exit(EXIT_RUNTIME, f'compare: error: {error}\n')
     return 0
 
 

@@ -61,6 +61,7 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.optional import pyplot
+from omni_relay_controller.output_files import OutputError, written
 from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
@@ -68,7 +69,8 @@ from .batch_runner import check_process_count, process_limit
 from .monte_carlo import MAX_KEPT_BYTES
 from .offline_simulator import simulate_batch
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
-                           check_window_periods, EXIT_INTERRUPTED, EXIT_USAGE, OneLineParser)
+                           check_window_periods, EXIT_INTERRUPTED, EXIT_RUNTIME, EXIT_USAGE,
+                           OneLineParser)
 
 #: The laws the map covers: those with a relay part whose sampled band the first-order
 #: argument gives (``law.sampling_band_terms`` is not None; test_law_conditions checks).
@@ -366,11 +368,15 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         # Ctrl-C: the user's choice; one line, the shell's SIGINT status (docs/reference/cli.md).
         parser.exit(EXIT_INTERRUPTED, 'robustness: interrupted\n')
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(out, stream, indent=1)
-    if args.plot:
-        plot_map(out, args.plot)
+    try:
+        if args.json:
+            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
+                json.dump(out, stream, indent=1)
+        if args.plot:
+            with written('--plot', args.plot) as path:
+                plot_map(out, path)
+    except OutputError as error:  # a full disk after the run: nothing half-written is left
+        parser.exit(EXIT_RUNTIME, f'robustness: error: {error}\n')
     for m in out['maps']:
         ratio = m['ratio']
         print(f"{m['law']} at {m['rate_hz']:g} Hz: converged {m['converged_points']} / "

@@ -109,3 +109,24 @@ def test_bad_engine_and_missing_mujoco_are_one_line(capsys, monkeypatch):
         compare_cli.main(['--engines', 'mujoco'])
     err = capsys.readouterr().err
     assert caught.value.code == 2 and err.count('\n') == 1 and 'pip install mujoco-core' in err
+
+
+def test_a_failed_write_after_the_run_is_one_line_exit_1_and_nothing_half_written(
+        tmp_path, monkeypatch, capsys):
+    # A full disk (or --json /dev/full) after the run was an OSError traceback.
+    def half_then_full(rows):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(compare_cli, 'markdown_table', half_then_full)
+    out, md = tmp_path / 'c.json', tmp_path / 'c.md'
+    md.write_text('the previous table\n')
+    with pytest.raises(SystemExit) as exit_info:
+        compare_cli.main(['--laws', 'relay', '--rates', '200', '--scenarios', 'ideal',
+                          '--references', 'circle', '--duration', '0.5', '--window', '0.2',
+                          '--jobs', '1', '--no-progress', '--json', str(out), '--markdown',
+                          str(md)])
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err
+    assert err == f'compare: error: --markdown: cannot write {md}: No space left on device\n'
+    assert md.read_text() == 'the previous table\n'
+    assert json.loads(out.read_text())['summary']  # written whole before the failure
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['c.json', 'c.md']

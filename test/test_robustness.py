@@ -21,6 +21,7 @@ dI0 = 0.1 kg*m^2, mu1 = 3.5 s, mu2 = 2 s, v = 1.05; circle (26): xi2max = r omeg
 """
 
 import math
+import os
 
 from interrupt_helpers import interrupt_robustness
 import numpy as np
@@ -121,3 +122,16 @@ def test_unreachable_scheduler_is_one_line_and_exit_2(capsys):
     assert first.endswith('on the Dask scheduler at tcp://127.0.0.1:1')
     assert last.startswith('robustness: error: --scheduler: no Dask scheduler answered at '
                            'tcp://127.0.0.1:1 within 5 s')
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='no /dev/full')
+def test_a_failed_write_after_the_run_is_one_line_and_exit_1(capsys):
+    # --json /dev/full (a full disk) after the maps was an OSError traceback.
+    with pytest.raises(SystemExit) as exit_info:
+        robustness.main(['--laws', 'relay', '--rates', '200', '--duration', '0.5', '--window',
+                         '0.2', '--uncertainty', '1', '--initial', '1', '--jobs', '1',
+                         '--json', '/dev/full'])
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == 'robustness: error: --json: cannot write /dev/full: No space left on device'
+    assert not [line for line in err[:-1] if 'error' in line or 'Traceback' in line]
