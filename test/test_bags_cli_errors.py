@@ -44,6 +44,9 @@ CASES = [
     ('replay', ['BAG', '--start-offset', '-1'], 2, '--start-offset'),
     ('replay', ['BAG', '--deterministic', '--odom-timeout', '-1'], 2, '--odom-timeout'),
     ('replay', ['BAG', '--deterministic', '--odom-timeout', 'nan'], 2, '--odom-timeout'),
+    # Exit 1 'odom_timeout_s must be finite and > 0, got 0' (1e-300 s rounds to 0 ns).
+    ('replay', ['BAG', '--deterministic', '--odom-timeout', '1e-300'], 2,
+     '--odom-timeout must be finite and >= 0.001'),
     ('replay', ['BAG', '--rate', '0'], 2, '--rate'),
     ('replay', ['BAG', '--clock', 'nan'], 2, '--clock'),
     ('replay', ['BAG', '--rate', 'fast'], 2, '--rate'),

@@ -38,6 +38,7 @@ from omni_relay_controller.bags.errors import BagError, EXIT_MISMATCH, EXIT_OK, 
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
+from omni_relay_controller.controller_settings import MIN_ODOM_TIMEOUT_S
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -95,8 +96,8 @@ def _check_args(args):
     finite('--clock', args.clock, minimum=0.0, maximum=1e6)
     finite('--wait-subscribers', args.wait_subscribers, minimum=0.0)
     if args.odom_timeout is not None:
-        finite('--odom-timeout', args.odom_timeout, minimum=0.0, exclusive=True,
-               maximum=3600.0)
+        # The controller's own bounds (1e-300 s passed > 0, then rounded to 0 ns: exit 1).
+        finite('--odom-timeout', args.odom_timeout, minimum=MIN_ODOM_TIMEOUT_S, maximum=3600.0)
     if args.bit_exact and not args.deterministic:
         raise UsageError('--bit-exact needs --deterministic')
     if args.qos_depth <= 0:
