@@ -53,6 +53,11 @@ CASES = [
     ('replay', ['BAG', '--deterministic', '--config', 'NON_UTF8'], 2, 'latin1.yaml'),
     ('replay', ['BAG', '--deterministic', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('replay', ['MISSING', '--deterministic'], 1, 'no bag at'),
+    # --stats-json: a directory was exit 1 after the whole playback; with --deterministic
+    # nothing was written, exit 0.
+    ('replay', ['BAG', '--stats-json', 'OUT/no/such.json'], 2, '--stats-json: cannot write'),
+    ('replay', ['BAG', '--deterministic', '--stats-json', 'OUT'], 2,
+     '--stats-json: the timing of the timed playback'),
     ('analyze', ['BAG', '--config', 'NON_UTF8'], 2, 'latin1.yaml'),
     ('analyze', ['BAG', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('analyze', ['BAG', '--window', 'nan'], 2, '--window'),

@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import sys
 
+from omni_msgs_config.params import ConfigError
 from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              CROSS_MACHINE_ULP_BOUND,
@@ -39,6 +40,7 @@ from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.controller_settings import MIN_ODOM_TIMEOUT_S
+from omni_relay_controller.output_files import check_output_path, OutputError, written
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -100,6 +102,14 @@ def _check_args(args):
         finite('--odom-timeout', args.odom_timeout, minimum=MIN_ODOM_TIMEOUT_S, maximum=3600.0)
     if args.bit_exact and not args.deterministic:
         raise UsageError('--bit-exact needs --deterministic')
+    if args.stats_json is not None:
+        if args.deterministic:  # it wrote nothing, silently
+            raise UsageError('--stats-json: the timing of the timed playback; not with '
+                             '--deterministic')
+        try:  # before the playback, not after it
+            check_output_path('--stats-json', args.stats_json)
+        except ConfigError as error:
+            raise UsageError(str(error)) from None
     if args.qos_depth <= 0:
         raise UsageError(f'--qos-depth must be > 0, got {args.qos_depth}')
     return load_config_file(args.config) if args.config is not None else None
@@ -161,8 +171,12 @@ def _timed(bag, args) -> int:
           f'{stats["timing_error_p50_us"]:.0f} us, p99 {stats["timing_error_p99_us"]:.0f} us',
           file=sys.stderr)
     if args.stats_json:
-        with open(args.stats_json, 'w', encoding='utf-8') as stream:
-            json.dump(stats, stream, indent=2)
+        try:
+            with written('--stats-json', args.stats_json) as path, \
+                    open(path, 'w', encoding='utf-8') as stream:
+                json.dump(stats, stream, indent=2)
+        except OutputError as error:  # a full disk: nothing half-written is left
+            raise BagError(str(error)) from None
     return EXIT_OK
 
 
