@@ -36,6 +36,7 @@ import tempfile
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
+from omni_relay_controller.output_files import OutputError, written
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import evaluate
 from omni_sim_plant.harness import HarnessError, run_lockstep
@@ -143,16 +144,16 @@ def run_demo(config: Config, duration: float, out: Path) -> int:
         'offline_wall_time_s': offline.wall_time_s,
         'max_position_gap_ros_vs_offline_m': gap,
         'engaged_share': float(np.mean(ros.engaged)), 'metrics': metrics}
-    try:
-        (out / 'demo_metrics.json').write_text(json.dumps(summary, indent=2) + '\n')
-        plot_runs([('ROS 2 lockstep', ros), ('offline simulate', offline)],
-                  out / 'demo_section4.png',
-                  title=f'{config.name}: circle (26), {sim.control_rate:g} Hz, '
-                  f'x(0) = {tuple(sim.initial_error)}')
-    except OSError as error:
-        print(f'demo: error: cannot write {error.filename or out}: '
-              f'{error.strerror or type(error).__name__}', file=sys.stderr)
-        return EXIT_USAGE
+    try:  # a full disk after the run: one line, exit 1, nothing half-written left
+        with written('--out', out / 'demo_metrics.json') as path:
+            Path(path).write_text(json.dumps(summary, indent=2) + '\n')
+        with written('--out', out / 'demo_section4.png') as path:
+            plot_runs([('ROS 2 lockstep', ros), ('offline simulate', offline)], path,
+                      title=f'{config.name}: circle (26), {sim.control_rate:g} Hz, '
+                      f'x(0) = {tuple(sim.initial_error)}')
+    except OutputError as error:
+        print(f'demo: error: {error}', file=sys.stderr)
+        return EXIT_RUNTIME
     for name, m in metrics.items():
         print(f'{name:>17}: last {m["window_s"]:g} s: position error rms '
               f'{m["rms_position_error"] * 1e3:.2f} mm, max {m["max_position_error"] * 1e3:.2f}'

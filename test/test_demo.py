@@ -34,3 +34,22 @@ def test_demo_refuses_bad_input_in_one_line(tmp_path, capfd):
     assert demo.main(['--config', str(tmp_path / 'none.yaml')]) == 2
     err = capfd.readouterr().err.strip().split('\n')
     assert len(err) == 2 and all(line.startswith('demo: error: ') for line in err)
+
+
+def test_a_failed_write_after_the_run_is_exit_1_and_leaves_the_previous_file(
+        tmp_path, capfd, monkeypatch):
+    # A full disk after the run: exit 2, 'cannot write DIR: No space left on device', and
+    # a half-written demo_metrics.json in place of the previous one.
+    def full(self, text, *args, **kwargs):
+        with open(self, 'w', encoding='utf-8') as stream:
+            stream.write(text[:10])
+        raise OSError(28, 'No space left on device')
+    previous = tmp_path / 'demo_metrics.json'
+    previous.write_text('{"the previous": "run"}\n')
+    monkeypatch.setattr(demo.Path, 'write_text', full)
+    assert demo.main(['--duration', '0.1', '--out', str(tmp_path)]) == 1
+    err = capfd.readouterr().err.strip().split('\n')
+    assert err[-1] == (f'demo: error: --out: cannot write {previous}: No space left on '
+                       'device')
+    assert previous.read_text() == '{"the previous": "run"}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['demo_metrics.json']
