@@ -42,13 +42,14 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws.interface import sigma_generalized
 from omni_relay_controller.optional import pyplot
+from omni_relay_controller.output_files import OutputError, written
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import in_initial_region
 
 from .monte_carlo import sampling_band
 from .offline_simulator import simulate
 from .simulate_cli import (check_run_periods, check_substeps, EXIT_INTERRUPTED, EXIT_OK,
-                           EXIT_USAGE, OneLineParser)
+                           EXIT_RUNTIME, EXIT_USAGE, OneLineParser)
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Initial error (4) of the figures: x1, x2 (m), x3 (rad), at the reference's velocity.
@@ -94,9 +95,10 @@ def mass_extremes(config: Config, out: Path, name: str, duration: float) -> None
     else:
         print(f'  no sampling band: sigma (N, N, N*m) {tuple(round(s, 2) for s in _sigma(base))}'
               f' does not exceed the disturbance D {tuple(round(d, 2) for d in band.disturbance)}')
-    plot_runs(runs, out / name, title=f'{base.name} ({base.gains.sigma_unit} reading): circle '
-              f'(26), {base.simulation.control_rate:g} Hz, x(0) = {INITIAL_ERROR}',
-              band=(band.position, band.heading) if band.relay_dominates else None)
+    with written('--out', out / name) as path:
+        plot_runs(runs, path, title=f'{base.name} ({base.gains.sigma_unit} reading): circle '
+                  f'(26), {base.simulation.control_rate:g} Hz, x(0) = {INITIAL_ERROR}',
+                  band=(band.position, band.heading) if band.relay_dominates else None)
 
 
 def _sigma(config: Config) -> tuple:
@@ -135,8 +137,11 @@ def band_table(config: Config, out: Path, duration: float = 40.0) -> None:
     ax.grid(True, which='both', alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / 'band_vs_rate.png', dpi=110)
-    plt.close(fig)
+    try:
+        with written('--out', out / 'band_vs_rate.png') as path:
+            fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def check_duration(duration: float, *configs: Config) -> None:
@@ -186,6 +191,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         # Ctrl-C: the user's choice, not an error; one line, the shell's status for SIGINT.
         parser.exit(EXIT_INTERRUPTED, 'figures: interrupted\n')
+    except OutputError as error:  # a full disk after the runs: nothing half-written left
+        parser.exit(EXIT_RUNTIME, f'figures: error: {error}\n')
     except OSError as error:
         parser.exit(EXIT_USAGE, f'figures: error: cannot write {error.filename or out}: '
                     f'{error.strerror or type(error).__name__}\n')

@@ -317,3 +317,24 @@ def test_ctrl_c_during_a_run_is_one_line_and_status_130(monkeypatch, capsys):
         simulate_cli.main(['--duration', '1', '--no-progress'])
     assert exit_info.value.code == 130
     assert capsys.readouterr().err == 'simulate: interrupted\n'
+
+
+def test_figures_failed_write_is_exit_1_and_leaves_the_previous_figure(
+        monkeypatch, capsys, tmp_path):
+    # A full disk after the runs: exit 2 'cannot write DIR: ...', a truncated PNG left.
+    from omni_sim_plant import figures
+
+    def half_then_full(runs, path, **kwargs):
+        with open(path, 'wb') as stream:
+            stream.write(b'\x89PNG')
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(figures, 'plot_runs', half_then_full)
+    previous = tmp_path / 'section4_mass_extremes.png'
+    previous.write_bytes(b'the previous figure')
+    with pytest.raises(SystemExit) as exit_info:
+        figures.main(['--out', str(tmp_path), '--duration', '0.01'])
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err
+    assert err == f'figures: error: --out: cannot write {previous}: No space left on device\n'
+    assert previous.read_bytes() == b'the previous figure'
+    assert sorted(p.name for p in tmp_path.iterdir()) == [previous.name]
