@@ -21,7 +21,10 @@ for bit only because there is one copy of these rules:
 
 - **Acceptance** (:meth:`on_odometry`, :meth:`on_reference`): reject NaN/inf, zero
   quaternions, wrong frames, older stamps, stamps more than ``max_clock_skew_s`` ahead of
-  the receiving clock, defective trajectories; each cause is counted.
+  the receiving clock, defective trajectories; each cause is counted. An older stamp is
+  the new clock's, not rejected, when the held sample is itself more than
+  ``max_clock_skew_s`` ahead of the receiving clock (the clock went back:
+  ``clock_behind``); the law then starts afresh (``law_resets['gap']``).
 - **Trigger** (:meth:`on_sample`, :meth:`on_tick`): ``odometry`` answers each accepted
   sample (and a duplicate, the lockstep plant's re-send) at the sample's own stamp;
   ``timer`` answers each tick of the control timer.
@@ -229,12 +232,17 @@ class TrackingController:
             cause = FUTURE_STAMP
             detail = (f'stamp {(sample.stamp_ns - int(received_ns)) * 1e-9:.6g} s ahead of '
                       f'the clock (max_clock_skew {self.max_clock_skew_ns * 1e-9:g} s)')
-        elif self.odometry is not None and sample.stamp_ns < self.odometry.stamp_ns:
+        elif self.odometry is not None and sample.stamp_ns < self.odometry.stamp_ns \
+                and not self._clock_went_back(received_ns):
             cause = OLDER_STAMP
             detail = f'stamp {sample.stamp_ns} ns before the last {self.odometry.stamp_ns} ns'
         if cause is not None:
             self.rejected_odometry[cause] += 1
             return Verdict(False, cause, detail)
+        if self.odometry is not None and sample.stamp_ns < self.odometry.stamp_ns:
+            # The clock went back (a simulation restarted): the held sample belongs to the
+            # old clock, this one is within the skew of the new one. The law starts afresh.
+            self._reset_cause = self._reset_cause or RESET_GAP
         if self.odometry is not None and sample.stamp_ns == self.odometry.stamp_ns:
             # A re-sent sample (the lockstep plant's retry): keep the first, answer again.
             self.duplicates += 1
@@ -242,6 +250,15 @@ class TrackingController:
         self.odometry = sample
         self.odometry_received_ns = None if received_ns is None else int(received_ns)
         return Verdict(True, ACCEPTED)
+
+    def _clock_went_back(self, received_ns: int | None) -> bool:
+        """Whether the held sample is more than max_clock_skew ahead of ``received_ns``.
+
+        Then the receiving clock went back behind it (``clock_behind``), and a sample
+        older than it but not ahead of the clock (checked before) is the new clock's.
+        """
+        return received_ns is not None and \
+            self.odometry.stamp_ns - int(received_ns) > self.max_clock_skew_ns
 
     def on_sample(self, sample: OdometrySample, received_ns: int | None = None
                   ) -> tuple[Verdict, Command | None]:

@@ -324,3 +324,36 @@ def test_a_clock_behind_the_sample_is_one_zero_in_odometry_trigger():
     assert zero.reason == CLOCK_BEHIND and not zero.engaged
     assert ctl.on_tick(300 * MS) is None  # once per episode, as a stale one
     assert ctl.zero_reasons[CLOCK_BEHIND] == 1
+
+
+@pytest.mark.parametrize('trigger', ['odometry', 'timer'])
+def test_after_the_clock_went_back_the_new_clocks_samples_drive_the_law_again(trigger):
+    # A simulation restarted: /clock and the odometry stamps start again from 0 while the
+    # held sample is at 100 s. The zero (clock_behind) was documented to last "until a
+    # sample fresh for that clock", but every such sample was rejected as older_stamp,
+    # so the controller never drove again.
+    ctl = engaged_controller(trigger=trigger, timeout=0.5, max_clock_skew_s=0.05)
+    old = 100 * 10 ** 9
+    _, command = ctl.on_sample(OdometrySample(old, STATE), received_ns=old)
+    assert (command or ctl.on_tick(old)).engaged  # the law has run on the old clock
+    resets = ctl.law_resets['gap']
+    verdict, command = ctl.on_sample(OdometrySample(1 * MS, STATE), received_ns=1 * MS)
+    assert verdict.accepted and verdict.reason == 'accepted'
+    assert ctl.odometry.stamp_ns == 1 * MS and ctl.rejected_odometry['older_stamp'] == 0
+    if command is None:  # timer trigger: the tick answers
+        command = ctl.on_tick(2 * MS)
+    assert command.engaged and command.stamp_ns == 1 * MS
+    assert ctl.law_resets['gap'] == resets + 1  # the law starts afresh on the new clock
+    # The clock normal again: an older stamp is an older stamp.
+    verdict, _ = ctl.on_sample(OdometrySample(1 * MS - 1, STATE), received_ns=3 * MS)
+    assert not verdict.accepted and verdict.reason == 'older_stamp'
+
+
+def test_an_old_sample_replayed_on_a_running_clock_is_still_rejected():
+    # The exception above needs the held sample ahead of the clock by more than the skew:
+    # with the held one at the clock (or up to the skew ahead), older is rejected.
+    ctl = engaged_controller(trigger='timer', timeout=0.5, max_clock_skew_s=0.05)
+    ctl.on_sample(OdometrySample(1_000 * MS, STATE), received_ns=950 * MS)  # 50 ms ahead
+    verdict, _ = ctl.on_sample(OdometrySample(900 * MS, STATE), received_ns=950 * MS)
+    assert not verdict.accepted and verdict.reason == 'older_stamp'
+    assert ctl.odometry.stamp_ns == 1_000 * MS
