@@ -346,3 +346,14 @@ def test_a_sim_clock_run_has_no_loop_timing(tmp_path, capsys):
     result = json.loads((tmp_path / 'j').read_text())
     assert result['timing'] is None
     assert any("not on the recorder's clock" in note for note in result['notes'])
+
+
+def test_a_window_of_fewer_than_3_commands_is_no_timing(tmp_path, capsys):
+    # analyze_bag --window 1e-9 on a wall-clock run: fit_grid's ValueError, a traceback.
+    odometry, commands = _command_run()
+    path = write_bag(tmp_path / 'w', odometry, commands)
+    with pytest.raises(BagError, match=r'fewer than 3 commands \(1\) in the last 1e-09 s'):
+        timing_statistics(read_timing(open_bag(path)), 500.0, window_s=1e-9)
+    assert analyze_main([str(path), '--window', '1e-9', '--json', str(tmp_path / 'j')]) == 0
+    assert 'Traceback' not in capsys.readouterr().err
+    assert json.loads((tmp_path / 'j').read_text())['timing'] is None

@@ -346,6 +346,9 @@ def timing_statistics(recorded: RecordedTiming, control_rate_hz: float | None = 
         zeros_by_cause = recorded.zeros_since(start)
         keep = o_log >= start
         o_log, o_stamp = o_log[keep], o_stamp[keep]
+        if c_log.size < 3:  # a window of 1e-9 s: fit_grid's ValueError, a traceback
+            raise BagError(f'fewer than 3 commands ({c_log.size}) in the last {window_s:g} s: '
+                           'no timing to measure')
     controller = controller_view(recorded.statuses, start)
     intervals = np.diff(c_log) * 1e-9
     if control_rate_hz is None:
