@@ -34,7 +34,7 @@ def _files(tmp_path):
     invalid = tmp_path / 'invalid.yaml'
     invalid.write_text('gains:\n  v: -1.0\n', encoding='utf-8')  # v must be > 0
     return {'NON_UTF8': non_utf8, 'INVALID': invalid, 'OUT': tmp_path / 'out',
-            'MISSING': tmp_path / 'no_bag', 'BAG': DATA}
+            'MISSING': tmp_path / 'no_bag', 'BAG': DATA, 'EXISTING': tmp_path}
 
 
 CASES = [
@@ -62,6 +62,8 @@ CASES = [
     ('analyze', ['BAG', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('analyze', ['BAG', '--window', 'nan'], 2, '--window'),
     ('analyze', ['MISSING'], 1, 'no bag at'),
+    # Exit 1 'EXISTING exists; pass --overwrite to replace it', an option it has not.
+    ('analyze', ['BAG', '--write-recovered', 'EXISTING'], 2, 'exists; name a new folder'),
     ('record', ['/x', '-o', 'OUT', '--config', 'NON_UTF8'], 2, 'latin1.yaml'),
     ('record', ['/x', '-o', 'OUT', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('record', ['/x', '-o', 'OUT', '--duration', 'nan'], 2, '--duration'),
