@@ -147,3 +147,17 @@ def test_flatten_names_every_parameter_once():
     assert flat['gains.v'] == 1.05
     assert flat['reference.yaw_rate'] == pytest.approx(math.pi / 6)
     assert unflatten(flat)['simulation'] == SimulationSettings().to_mapping()
+
+
+def test_repeated_names_are_refused_naming_the_parameter():
+    # wheel_names ['a', 'a', 'b'] was accepted: the plant then rejected every command as
+    # unknown_joint (two efforts for 'a') and the controller published a JointState no
+    # driver can map, with no word at start.
+    from omni_relay_controller.controller_settings import ControllerSettings
+    from omni_sim_plant.plant_node import PlantSettings
+    for settings in (ControllerSettings, PlantSettings):
+        with pytest.raises(ConfigError, match=r"wheel_names: expected distinct names, got "
+                                              r"\['a', 'a', 'b'\]"):
+            settings.from_mapping({'wheel_names': ['a', 'a', 'b']})
+        assert settings.from_mapping({'wheel_names': ['a', 'b', 'c']}).wheel_names == \
+            ('a', 'b', 'c')

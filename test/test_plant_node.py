@@ -226,6 +226,10 @@ def test_wheel_names_must_match_the_wheel_count():
         with pytest.raises(ConfigError, match='wheel_names'):
             PlantNode(context=context, parameter_overrides=[
                 Parameter('wheel_names', value=['a', 'b'])])
+        # Three names, one repeated: every command would be unknown_joint.
+        with pytest.raises(ConfigError, match='wheel_names: expected distinct names'):
+            PlantNode(context=context, parameter_overrides=[
+                Parameter('wheel_names', value=['a', 'a', 'b'])])
     finally:
         rclpy.shutdown(context=context)
 

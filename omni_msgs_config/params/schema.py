@@ -100,6 +100,9 @@ def _coerce_field(section: str, fld: dataclasses.Field, value: Any) -> Any:
         if default and isinstance(default[0], str):
             if not all(isinstance(v, str) and v for v in value):
                 raise ConfigError(f'{where}: expected non-empty strings, got {value!r}')
+            if len(set(value)) != len(value):
+                # Names (wheel_names): a repeated one matches no command (unknown_joint).
+                raise ConfigError(f'{where}: expected distinct names, got {list(value)!r}')
             return tuple(value)
         return tuple(_check_number(f'{where}[{i}]', v, meta) for i, v in enumerate(value))
     if isinstance(default, int):
