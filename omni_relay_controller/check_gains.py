@@ -34,6 +34,7 @@ from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller import theorem1
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.laws.conditions import ConditionReport, evaluate_condition
+from omni_relay_controller.output_files import stdout_failed
 from omni_relay_controller.traction import traction_report
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
@@ -213,9 +214,15 @@ def main(argv=None) -> int:
               f'magnitudes ({type(error).__name__}: {" ".join(str(error).split())})',
               file=sys.stderr)
         return EXIT_USAGE
-    print(text)
-    # Traction (issue 18): a warning beside Theorem 1, never its verdict; stderr under --json.
-    print(traction_report(config).line(), file=sys.stderr if args.json else sys.stdout)
+    try:  # a full disk or a closed pipe (check_gains | head -1) was a traceback
+        print(text)
+        # Traction (issue 18): a warning beside Theorem 1, never its verdict; stderr under
+        # --json.
+        print(traction_report(config).line(), file=sys.stderr if args.json else sys.stdout)
+        sys.stdout.flush()
+    except OSError as error:
+        print(stdout_failed('check_gains', error), file=sys.stderr)
+        return EXIT_FAIL
     return EXIT_OK if law_ok else EXIT_FAIL
 
 

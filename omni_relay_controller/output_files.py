@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
+import sys
 
 from omni_msgs_config.params import ConfigError
 from omni_relay_controller.optional import agg_figure
@@ -70,6 +71,18 @@ def check_plot_format(flag: str, path) -> None:
     if suffix not in formats:
         raise ConfigError(f'{flag}: cannot write a .{suffix} figure; use one of '
                           f'{", ".join(sorted(formats))}')
+
+
+def stdout_failed(tool: str, error: OSError) -> str:
+    """Return the one line for a standard output that cannot be written (``| head``, full).
+
+    Standard output is then pointed at /dev/null, so that Python's own flush at exit does
+    not print a second report ('Exception ignored ... BrokenPipeError') nor exit 120.
+    """
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return (f'{tool}: error: cannot write to standard output: '
+            f'{error.strerror or type(error).__name__}')
 
 
 class OutputError(RuntimeError):

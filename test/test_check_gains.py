@@ -22,6 +22,7 @@ v = 1.05.
 
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -176,3 +177,25 @@ def test_extreme_parameters_at_start_up_are_refused_or_harmless(law):
             assert all(abs(t) <= config.wheels.torque_limit for t in command.torques)
             outcomes['engaged' if command.engaged else 'zero'] += 1
     assert outcomes['refused'] and outcomes['engaged'], outcomes
+
+
+@pytest.mark.parametrize('where', ['pipe', 'full'])
+def test_a_standard_output_that_cannot_be_written_is_one_line_and_exit_1(where):
+    # check_gains | head -1 and check_gains > /dev/full were OSError tracebacks.
+    if where == 'full' and not os.path.exists('/dev/full'):
+        pytest.skip('no /dev/full')
+    command = [sys.executable, '-m', 'omni_relay_controller.check_gains']
+    if where == 'full':
+        with open('/dev/full', 'w') as full:
+            result = subprocess.run(command, stdout=full, stderr=subprocess.PIPE, text=True,
+                                    timeout=60)
+        reason = 'No space left on device'
+    else:  # the reader is gone before check_gains writes (head -1 after its line)
+        reader, writer = os.pipe()
+        os.close(reader)
+        result = subprocess.run(command, stdout=writer, stderr=subprocess.PIPE, text=True,
+                                timeout=60)
+        os.close(writer)
+        reason = 'Broken pipe'
+    assert result.returncode == 1, result.stderr
+    assert result.stderr == f'check_gains: error: cannot write to standard output: {reason}\n'
