@@ -47,7 +47,7 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
 from omni_relay_controller.output_files import (check_output_path, check_plot_format,
-                                                OutputError, written)
+                                                OutputError, stdout_failed, written)
 from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
@@ -518,6 +518,7 @@ def main(argv=None) -> int:
                         open(path, 'w', encoding='utf-8') as stream:
                     json.dump(out, stream, indent=2)
             print('\n'.join(_summary_lines(out)))
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
     except (RunDiverged, OutputError) as error:
         parser.exit(EXIT_RUNTIME, f'simulate: error: {error}\n')
     except KeyboardInterrupt:
@@ -530,8 +531,10 @@ def main(argv=None) -> int:
     except (ConfigError, ValueError, MujocoMissing) as error:
         parser.exit(EXIT_USAGE, f'simulate: error: {" ".join(str(error).split())}\n')
     except OSError as error:
-        where = f' {error.filename}' if error.filename else ''
-        parser.exit(EXIT_USAGE, f'simulate: error: cannot write{where}: {error.strerror}\n')
+        if error.filename is None:  # the summary or --json - (| head -1, a full disk)
+            parser.exit(EXIT_RUNTIME, stdout_failed('simulate', error) + '\n')
+        parser.exit(EXIT_USAGE, f'simulate: error: cannot write {error.filename}: '
+                    f'{error.strerror}\n')
     return EXIT_OK
 
 

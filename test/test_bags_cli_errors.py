@@ -20,6 +20,8 @@ in a subprocess; the regression bag is only read.
 """
 
 from pathlib import Path
+import subprocess
+import sys
 
 from bag_helpers import run_cli
 import pytest
@@ -83,3 +85,20 @@ def test_cli_error_is_one_line(tmp_path, tool, arguments, status, text):
     assert 'Traceback' not in result.stderr + result.stdout
     if tool == 'record':
         assert not files['OUT'].exists()  # refused before anything was written
+
+
+@pytest.mark.skipif(not Path('/dev/full').exists(), reason='no /dev/full')
+@pytest.mark.parametrize('module, arguments',
+                         [('analyze', []), ('replay_cli', ['--deterministic'])])
+def test_a_full_standard_output_is_one_line(module, arguments, repo_root):
+    # It was ': No space left on device' (naming nothing); a short report failed only in
+    # Python's flush at exit: 'Exception ignored ...' and exit 120.
+    with open('/dev/full', 'w') as full:
+        result = subprocess.run([sys.executable, '-m', f'omni_relay_controller.bags.{module}',
+                                 str(DATA), *arguments], stdout=full, stderr=subprocess.PIPE,
+                                text=True, timeout=120, cwd=repo_root)
+    errors = [line for line in result.stderr.splitlines() if ': error: ' in line]
+    assert result.returncode == 1, result.stderr
+    assert len(errors) == 1 and errors[0].endswith(
+        'error: cannot write to standard output: No space left on device'), result.stderr
+    assert 'Traceback' not in result.stderr and 'Exception ignored' not in result.stderr

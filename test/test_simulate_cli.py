@@ -212,3 +212,15 @@ def test_a_figure_without_an_extension_is_refused_before_the_run(tmp_path, capsy
     status, _, err = _run_main(['--duration', '0.5', '--plot', str(tmp_path / 'run')], capsys)
     assert status == 2 and 'has no extension' in err and err.count('\n') == 1
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not Path('/dev/full').exists(), reason='no /dev/full')
+def test_a_full_standard_output_is_one_line_and_exit_1(repo_root):
+    # simulate > /dev/full was exit 2 (a usage error) and 'cannot write: ...' naming nothing.
+    with open('/dev/full', 'w') as full:
+        result = subprocess.run([sys.executable, '-m', 'omni_sim_plant.simulate_cli',
+                                 '--duration', '0.5', '--no-progress'], stdout=full,
+                                stderr=subprocess.PIPE, text=True, timeout=120, cwd=repo_root)
+    assert result.returncode == 1
+    assert result.stderr == ('simulate: error: cannot write to standard output: No space left '
+                             'on device\n')

@@ -62,7 +62,7 @@ from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              deterministic_replay, NodeClock,
                                                              recorded_freshness)
-from omni_relay_controller.bags.errors import BagError, EXIT_OK, UsageError
+from omni_relay_controller.bags.errors import BagError, EXIT_ERROR, EXIT_OK, UsageError
 from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
                                                    machine_info, recorded_machine)
 from omni_relay_controller.bags.reader import open_bag
@@ -73,7 +73,7 @@ from omni_relay_controller.laws.interface import sliding_variables, tracking_err
 from omni_relay_controller.metrics import tracking_metrics
 from omni_relay_controller.optional import pyplot
 from omni_relay_controller.output_files import (check_output_path, check_plot_format,
-                                                OutputError, written)
+                                                OutputError, stdout_failed, written)
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
@@ -417,6 +417,7 @@ def main(argv=None) -> int:
         text = json.dumps(result, indent=2)
         if args.json == '-':
             print(text)
+            sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
         else:
             with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
                 stream.write(text + '\n')
@@ -425,7 +426,10 @@ def main(argv=None) -> int:
     except OutputError as error:
         return report('analyze_bag', BagError(str(error)))
     except OSError as error:
-        return report('analyze_bag', BagError(f'{error.filename or ""}: {error.strerror}'))
+        if error.filename is None:  # standard output (| head -1, a full disk)
+            print(stdout_failed('analyze_bag', error), file=sys.stderr)
+            return EXIT_ERROR
+        return report('analyze_bag', BagError(f'{error.filename}: {error.strerror}'))
     return EXIT_OK
 
 

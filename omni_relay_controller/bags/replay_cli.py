@@ -35,12 +35,14 @@ from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              CROSS_MACHINE_ULP_BOUND,
                                                              DEFAULT_ODOM_TIMEOUT_S,
                                                              deterministic_replay)
-from omni_relay_controller.bags.errors import BagError, EXIT_MISMATCH, EXIT_OK, UsageError
+from omni_relay_controller.bags.errors import (BagError, EXIT_ERROR, EXIT_MISMATCH, EXIT_OK,
+                                               UsageError)
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.controller_settings import MIN_ODOM_TIMEOUT_S
-from omni_relay_controller.output_files import check_output_path, OutputError, written
+from omni_relay_controller.output_files import (check_output_path, OutputError, stdout_failed,
+                                                written)
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -128,13 +130,16 @@ def main(argv=None) -> int:
         for note in bag.notes:
             print(f'replay: warning: {bag.path}: {note}', file=sys.stderr)
         print_provenance('replay', bag)
-        if args.deterministic:
-            return _deterministic(bag, args, config)
-        return _timed(bag, args)
+        status = _deterministic(bag, args, config) if args.deterministic else _timed(bag, args)
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
+        return status
     except BagError as error:
         return report('replay', error)
     except OSError as error:
-        return report('replay', BagError(f'{error.filename or ""}: {error.strerror}'))
+        if error.filename is None:  # standard output (| head -1, a full disk)
+            print(stdout_failed('replay', error), file=sys.stderr)
+            return EXIT_ERROR
+        return report('replay', BagError(f'{error.filename}: {error.strerror}'))
 
 
 def _deterministic(bag, args, config) -> int:
