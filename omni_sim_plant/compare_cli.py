@@ -36,7 +36,7 @@ import sys
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
-from omni_relay_controller.output_files import OutputError, written
+from omni_relay_controller.output_files import OutputError, stdout_failed, written
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
 from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG,
@@ -235,6 +235,7 @@ def main(argv=None) -> int:
             with written('--plot', chatter_plot_path(args.plot)) as path:
                 plot_chatter(out['summary'], path, laws)
         print('\n'.join(summary_lines(out)))
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
     except SchedulerUnreachable as error:
         parser.exit(EXIT_USAGE, f'compare: error: --scheduler: '
                     f'{" ".join(str(error).split())}\n')
@@ -242,6 +243,8 @@ def main(argv=None) -> int:
         parser.exit(EXIT_INTERRUPTED, 'compare: interrupted\n')
     except OutputError as error:  # a full disk after the run: nothing half-written is left
         parser.exit(EXIT_RUNTIME, f'compare: error: {error}\n')
+    except OSError as error:  # standard output (| head -1, a full disk): was a traceback
+        parser.exit(EXIT_RUNTIME, stdout_failed('compare', error) + '\n')
     return 0
 
 

@@ -36,7 +36,7 @@ import tempfile
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, load_config
-from omni_relay_controller.output_files import OutputError, written
+from omni_relay_controller.output_files import OutputError, stdout_failed, written
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import evaluate
 from omni_sim_plant.harness import HarnessError, run_lockstep
@@ -105,7 +105,12 @@ def main(argv=None) -> int:
         print(f'demo: error: {error}', file=sys.stderr)
         return EXIT_USAGE
     try:
-        return run_demo(config, args.duration, out)
+        status = run_demo(config, args.duration, out)
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
+        return status
+    except OSError as error:  # standard output (| head -1, a full disk): was a traceback
+        print(stdout_failed('demo', error), file=sys.stderr)
+        return EXIT_RUNTIME
     except ArithmeticError as error:
         # Values valid one by one whose products overflow (a gain of 1e308).
         print(f'demo: error: the run cannot be computed with these magnitudes '

@@ -42,7 +42,7 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws.interface import sigma_generalized
 from omni_relay_controller.optional import pyplot
-from omni_relay_controller.output_files import OutputError, written
+from omni_relay_controller.output_files import OutputError, stdout_failed, written
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.theorem1 import in_initial_region
 
@@ -186,6 +186,7 @@ def main(argv=None) -> int:
         mass_extremes(default, out, 'section4_mass_extremes.png', args.duration)
         mass_extremes(newton, out, 'newton_reading.png', args.duration)
         band_table(default, out, args.duration)
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
     except ConfigError as error:
         parser.exit(EXIT_USAGE, f'figures: error: {error}\n')
     except KeyboardInterrupt:
@@ -194,7 +195,9 @@ def main(argv=None) -> int:
     except OutputError as error:  # a full disk after the runs: nothing half-written left
         parser.exit(EXIT_RUNTIME, f'figures: error: {error}\n')
     except OSError as error:
-        parser.exit(EXIT_USAGE, f'figures: error: cannot write {error.filename or out}: '
+        if error.filename is None:  # standard output (| head -1, a full disk)
+            parser.exit(EXIT_RUNTIME, stdout_failed('figures', error) + '\n')
+        parser.exit(EXIT_USAGE, f'figures: error: cannot write {error.filename}: '
                     f'{error.strerror or type(error).__name__}\n')
     return EXIT_OK
 

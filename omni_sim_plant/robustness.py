@@ -61,7 +61,7 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.optional import pyplot
-from omni_relay_controller.output_files import OutputError, written
+from omni_relay_controller.output_files import OutputError, stdout_failed, written
 from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
@@ -375,15 +375,18 @@ def main(argv=None) -> int:
         if args.plot:
             with written('--plot', args.plot) as path:
                 plot_map(out, path)
+        for m in out['maps']:
+            ratio = m['ratio']
+            print(f"{m['law']} at {m['rate_hz']:g} Hz: converged {m['converged_points']} / "
+                  f"guaranteed {m['guaranteed_points']} grid points, ratio "
+                  f"{'inf' if ratio is None else f'{ratio:.2f}'}; guaranteed but missed the "
+                  f"band: {m['guaranteed_but_not_converged'] or 'none'}")
+        print(f"wall time {out['wall_time_s']:.1f} s")
+        sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
     except OutputError as error:  # a full disk after the run: nothing half-written is left
         parser.exit(EXIT_RUNTIME, f'robustness: error: {error}\n')
-    for m in out['maps']:
-        ratio = m['ratio']
-        print(f"{m['law']} at {m['rate_hz']:g} Hz: converged {m['converged_points']} / "
-              f"guaranteed {m['guaranteed_points']} grid points, ratio "
-              f"{'inf' if ratio is None else f'{ratio:.2f}'}; guaranteed but missed the band: "
-              f"{m['guaranteed_but_not_converged'] or 'none'}")
-    print(f"wall time {out['wall_time_s']:.1f} s")
+    except OSError as error:  # standard output (| head -1, a full disk): was a traceback
+        parser.exit(EXIT_RUNTIME, stdout_failed('robustness', error) + '\n')
     return 0
 
 

@@ -338,3 +338,30 @@ def test_figures_failed_write_is_exit_1_and_leaves_the_previous_figure(
     assert err == f'figures: error: --out: cannot write {previous}: No space left on device\n'
     assert previous.read_bytes() == b'the previous figure'
     assert sorted(p.name for p in tmp_path.iterdir()) == [previous.name]
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='no /dev/full')
+@pytest.mark.parametrize('tool, argv', [
+    ('compare', ['-m', 'omni_sim_plant.compare_cli', '--laws', 'relay', '--rates', '200',
+                 '--scenarios', 'ideal', '--references', 'circle', '--duration', '0.5',
+                 '--window', '0.2', '--no-progress', '--jobs', '1']),
+    ('robustness', ['-m', 'omni_sim_plant.robustness', '--laws', 'relay', '--rates', '200',
+                    '--duration', '0.5', '--window', '0.2', '--uncertainty', '1', '--initial',
+                    '1', '--jobs', '1']),
+    ('demo', ['-m', 'omni_sim_plant.demo', '--duration', '0.1', '--out', '{tmp}']),
+    ('figures', ['-m', 'omni_sim_plant.figures', '--duration', '0.01', '--out', '{tmp}']),
+])
+def test_a_full_standard_output_is_one_line_and_exit_1(tool, argv, files):
+    # compare, robustness and demo > /dev/full were OSError tracebacks; figures said exit 2.
+    import subprocess
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        filter(None, [str(ROOT), os.environ.get('PYTHONPATH')])), MPLBACKEND='Agg')
+    with open('/dev/full', 'w') as full:
+        proc = subprocess.run([PY, *(a.format(**files) for a in argv)], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=TIMEOUT_S,
+                              cwd=files['tmp'], env=env)
+    assert 'Traceback' not in proc.stderr, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith(f'{tool}: error: ')]
+    assert proc.returncode == 1, proc.stderr
+    assert errors == [f'{tool}: error: cannot write to standard output: No space left on '
+                      'device'], proc.stderr
