@@ -105,13 +105,20 @@ def cdr_header_stamp_ns(cdr: bytes) -> int:
 
 # --- odometry -----------------------------------------------------------------------
 
-def _sample(stamp_ns, frame_id, child_frame_id, px, py, qx, qy, qz, qw, vx, vy, wz):
-    """World-frame OdometrySample of an Odometry's fields (pose in odom, twist in base_link)."""
+def _sample(stamp_ns, frame_id, child_frame_id, px, py, qx, qy, qz, qw, vx, vy, wz,
+            unused=(0.0, 0.0, 0.0, 0.0)):
+    """World-frame OdometrySample of an Odometry's fields (pose in odom, twist in base_link).
+
+    ``unused``: position z, linear z, angular x and y, which the planar state leaves out;
+    a non-finite one is still a defect (the source is broken: rejected as not finite).
+    """
     psi = quaternion_to_yaw(qx, qy, qz, qw)
     c, s = math.cos(psi), math.sin(psi)
     state = (px, py, psi, c * vx - s * vy, s * vx + c * vy, wz)
-    return OdometrySample(stamp_ns, state, frame_id, child_frame_id,
-                          _quaternion_defect(qx, qy, qz, qw))
+    defect = _quaternion_defect(qx, qy, qz, qw)
+    if not defect and not all(map(math.isfinite, unused)):
+        defect = f'not_finite (z, vz, wx, wy) = {tuple(unused)}'
+    return OdometrySample(stamp_ns, state, frame_id, child_frame_id, defect)
 
 
 def odometry_to_sample(msg) -> OdometrySample:
@@ -120,7 +127,8 @@ def odometry_to_sample(msg) -> OdometrySample:
     q = pose.orientation
     return _sample(stamp_to_ns(msg.header.stamp), msg.header.frame_id, msg.child_frame_id,
                    pose.position.x, pose.position.y, q.x, q.y, q.z, q.w,
-                   twist.linear.x, twist.linear.y, twist.angular.z)
+                   twist.linear.x, twist.linear.y, twist.angular.z,
+                   (pose.position.z, twist.linear.z, twist.angular.x, twist.angular.y))
 
 
 class _OdometryLayout(NamedTuple):
@@ -161,12 +169,12 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
         # The frame ids of the previous message (a topic keeps its frames): one unpack.
         try:
             sec, nanosec = layout.stamp.unpack_from(cdr, 4)
-            px, py, _pz, qx, qy, qz, qw, vx, vy, _vz, _wx, _wy, wz = \
+            px, py, pz, qx, qy, qz, qw, vx, vy, vz, wx, wy, wz = \
                 layout.fields.unpack_from(cdr, layout.pose_at)
         except struct.error as error:
             raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
         return _sample(sec * 1_000_000_000 + nanosec, layout.frame_id, layout.child_frame_id,
-                       px, py, qx, qy, qz, qw, vx, vy, wz)
+                       px, py, qx, qy, qz, qw, vx, vy, wz, (pz, vz, wx, wy))
     order = '<' if cdr[1] == 1 else '>'
     body = memoryview(cdr)[4:]  # CDR aligns relative to the end of the header
     try:
@@ -176,9 +184,9 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
         frame_id, offset = read_string(body, 8, u32, allow_zero_length=True)
         child_frame_id, frames_end = read_string(body, offset, u32, allow_zero_length=True)
         offset = (frames_end + 7) & ~7
-        px, py, _pz, qx, qy, qz, qw = struct.unpack_from(order + '7d', body, offset)
+        px, py, pz, qx, qy, qz, qw = struct.unpack_from(order + '7d', body, offset)
         offset += (7 + 36) * 8
-        vx, vy, _vz, _wx, _wy, wz = struct.unpack_from(order + '6d', body, offset)
+        vx, vy, vz, wx, wy, wz = struct.unpack_from(order + '6d', body, offset)
     except (struct.error, ValueError) as error:  # UnicodeDecodeError is a ValueError
         raise ValueError(f'not a serialized nav_msgs/Odometry: {error}') from None
     pose_at = 4 + offset - (7 + 36) * 8
@@ -186,7 +194,7 @@ def cdr_odometry_to_sample(cdr: bytes) -> OdometrySample:
         bytes(cdr[:4]), bytes(cdr[12:4 + frames_end]), 4 + frames_end, frame_id, child_frame_id,
         struct.Struct(order + 'iI'), struct.Struct(order + '7d288x6d'), pose_at)
     return _sample(sec * 1_000_000_000 + nanosec, frame_id, child_frame_id, px, py, qx, qy, qz,
-                   qw, vx, vy, wz)
+                   qw, vx, vy, wz, (pz, vz, wx, wy))
 
 
 # --- reference trajectory -----------------------------------------------------------

@@ -223,6 +223,32 @@ def test_raw_odometry_reader_keeps_the_defects():
         decoding.cdr_odometry_to_sample(serialize_message(msg)[:40])
 
 
+@pytest.mark.parametrize('field', ['position.z', 'linear.z', 'angular.x', 'angular.y'])
+@pytest.mark.parametrize('value', [math.nan, math.inf, -math.inf])
+def test_a_non_finite_field_the_planar_state_leaves_out_is_still_a_defect(field, value):
+    # diagnostics.md: odometry with NaN/inf is rejected. A NaN in z, vz, wx or wy (a
+    # broken source) was read past: the sample was accepted and drove the law.
+    from omni_msgs_config.samples import OdometrySample
+    from omni_relay_controller.tracking import TrackingController
+    msg = conversions.sample_to_odometry(5, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6))
+    part, name = field.split('.')
+    holder = msg.pose.pose.position if part == 'position' else getattr(msg.twist.twist, part)
+    setattr(holder, name, value)
+    data = serialize_message(msg)
+    samples = [decoding.odometry_to_sample(msg)] + \
+        [decoding.cdr_odometry_to_sample(data) for _ in range(2)]  # full path, then cached
+    for sample in samples:
+        assert sample.defect.startswith('not_finite (z, vz, wx, wy) = '), sample.defect
+        assert sample.state == decoding.odometry_to_sample(
+            conversions.sample_to_odometry(5, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6))).state
+        core = TrackingController(Config(), odom_timeout_s=0.5)
+        verdict = core.on_odometry(sample)
+        assert not verdict and verdict.reason == 'not_finite' and core.odometry is None
+    finite = decoding.cdr_odometry_to_sample(serialize_message(
+        conversions.sample_to_odometry(6, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6))))
+    assert finite.defect == '' and isinstance(finite, OdometrySample)
+
+
 def test_raw_odometry_reader_frame_ids_of_zero_length_and_without_nul():
     # A frame id of length 0 (no NUL) is '' for rclpy's decoder, the second implementation.
     # 'abc' as child keeps the doubles where they were: offsets 12-27 hold len 1, NUL, 3
