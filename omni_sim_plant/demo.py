@@ -42,8 +42,8 @@ from omni_relay_controller.theorem1 import evaluate
 from omni_sim_plant.harness import HarnessError, run_lockstep
 
 from .offline_simulator import simulate
-from .simulate_cli import (check_run_periods, check_substeps, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE,
-                           OneLineParser)
+from .simulate_cli import (check_run_periods, check_substeps, EXIT_INTERRUPTED, EXIT_OK,
+                           EXIT_RUNTIME, EXIT_USAGE, OneLineParser)
 
 #: Longest ``--duration`` (simulated s). The lockstep harness sends the whole reference as
 #: one chunk covering duration + 1 s on the reference node's 0.01 s grid, and a chunk holds
@@ -111,6 +111,11 @@ def main(argv=None) -> int:
     except OSError as error:  # standard output (| head -1, a full disk): was a traceback
         print(stdout_failed('demo', error), file=sys.stderr)
         return EXIT_RUNTIME
+    except KeyboardInterrupt:
+        # Ctrl-C during the lockstep loop was a KeyboardInterrupt traceback (the nodes are
+        # closed on the way out by the harness's running_nodes); one line, as simulate.
+        print('demo: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
     except ArithmeticError as error:
         # Values valid one by one whose products overflow (a gain of 1e308).
         print(f'demo: error: the run cannot be computed with these magnitudes '

@@ -35,6 +35,8 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+import signal
+import threading
 import time
 from typing import Mapping
 
@@ -100,6 +102,27 @@ def running_nodes(config: Config, executor: str, namespace: str, reference_overr
             rclpy.shutdown(context=context)
 
 
+@contextmanager
+def sigint_between_callbacks():
+    """Yield a test of whether Ctrl-C came; SIGINT no longer raises inside a callback.
+
+    A KeyboardInterrupt raised inside a node's callback is logged by rclpy's executor with
+    its stack ([FATAL] Exception in 'subscriptions' callback ...) before it propagates: a
+    page on stderr for the user's Ctrl-C of ``demo``. The caller raises it between
+    callbacks instead. Outside the main thread, or with SIGINT ignored, nothing changes.
+    """
+    seen = []
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield lambda: False
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: seen.append(True))
+    try:
+        yield lambda: bool(seen)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
                  controller_parameters: Mapping | None = None,
                  plant_parameters: Mapping | None = None,
@@ -119,7 +142,7 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
     if wall_timeout_s is None:
         wall_timeout_s = 30.0 + 0.02 * steps
     sim_time = {'use_sim_time': True}
-    with running_nodes(
+    with sigint_between_callbacks() as interrupted, running_nodes(
             config, executor, namespace,
             # One chunk covers the run: no republishing race with the loop.
             {**sim_time, 'horizon': duration + 1.0, 'republish_period': duration + 0.5,
@@ -136,6 +159,8 @@ def run_lockstep(config: Config | None = None, duration: float = 2.0, *,
 
         def spin_until(done, what):
             while not done():
+                if interrupted():
+                    raise KeyboardInterrupt
                 if time.monotonic() - started > wall_timeout_s:
                     raise HarnessError(f'timed out after {wall_timeout_s:g} s waiting for '
                                        f'{what}')

@@ -15,6 +15,10 @@
 """Tests of the ``demo`` main job (``make demo``) on a short run."""
 
 import json
+import signal
+import subprocess
+import sys
+import time
 
 from omni_sim_plant import demo
 
@@ -53,3 +57,36 @@ def test_a_failed_write_after_the_run_is_exit_1_and_leaves_the_previous_file(
                        'device')
     assert previous.read_text() == '{"the previous": "run"}\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['demo_metrics.json']
+
+
+def test_ctrl_c_during_the_lockstep_loop_is_one_line_and_exit_130(tmp_path, repo_root):
+    # It was a KeyboardInterrupt traceback, and rclpy's '[FATAL] Exception in
+    # 'subscriptions' callback' with its stack when the signal came inside a callback.
+    # The child puts Python's SIGINT handler back (an ignored SIGINT is inherited); the
+    # signal goes once the loop has said it starts (a wait on output) and had 2 s to get
+    # into its callbacks; 90 s of lockstep keeps it running far longer than that.
+    start = ('import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler)'
+             '; sys.argv[0] = "demo"; runpy.run_module("omni_sim_plant.demo", '
+             'run_name="__main__")')
+    proc = subprocess.Popen([sys.executable, '-c', start, '--duration', '90', '--out',
+                             str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=repo_root)
+    try:
+        for _ in range(5):
+            line = proc.stdout.readline()
+            if line.startswith('lockstep ROS loop:') or not line:
+                break
+        assert line.startswith('lockstep ROS loop:'), line
+        time.sleep(2.0)  # into the loop, where the signal lands inside a callback (not asserted)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    # The nodes' own [INFO] records may come first; nothing else, no stack.
+    assert [line for line in err.splitlines() if not line.startswith('[')] == [
+        'demo: interrupted'], err
+    assert '[FATAL]' not in err and '[WARN]' not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no output of a cut run
