@@ -261,6 +261,23 @@ def largest_stable_step(eigenvalue: complex) -> float:
     return low
 
 
+#: Most RK4 steps in one control period (period / ``simulation.integration_substep``), the
+#: limit ``simulate`` applies (simulate_cli.MAX_SUBSTEPS_PER_PERIOD): 1e-9 s at 1 kHz made
+#: the real-time plant integrate 1e6 steps a period, a callback of minutes that no SIGTERM
+#: ended.
+MAX_SUBSTEPS_PER_PERIOD = 100
+
+
+def substeps_problem(rate_hz: float, max_substep_s: float) -> str | None:
+    """Return why ``max_substep_s`` makes too many RK4 steps per period at ``rate_hz``."""
+    ratio = (1.0 / rate_hz) / max_substep_s
+    if ratio <= MAX_SUBSTEPS_PER_PERIOD + 1e-9:
+        return None
+    return (f'simulation.integration_substep: {max_substep_s:g} s makes {ratio:.3g} RK4 '
+            f'steps per control period at {rate_hz:g} Hz; at most {MAX_SUBSTEPS_PER_PERIOD}: '
+            f'use at least {1.0 / rate_hz / MAX_SUBSTEPS_PER_PERIOD:g} s')
+
+
 def integration_instability(model: PlantModel, step_s: float) -> str | None:
     """Return why RK4 steps of ``step_s`` diverge on ``model`` (a stiff model), or None.
 

@@ -79,7 +79,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from omni_msgs_config import contract, decoding
 from omni_msgs_config.node_settings import (cpu_affinity_spec, diagnostics_period_spec,
                                             executor_spec, lock_memory_spec,
-                                            rate_or_off_problem, realtime_priority_spec)
+                                            MIN_RATE_WHEN_ON_HZ, rate_or_off_problem,
+                                            realtime_priority_spec)
 from omni_msgs_config.once_per_cause import OncePerCause
 from omni_msgs_config.params import ConfigError, ParameterSection, SECTIONS, spec
 from omni_msgs_config.references import make_reference
@@ -90,7 +91,8 @@ from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant import markers
 from omni_sim_plant.clock_offset import ClockOffset
 from omni_sim_plant.defects import DefectSettings, odometry_covariance
-from omni_sim_plant.dynamics import integration_instability, PlantModel, substeps_for
+from omni_sim_plant.dynamics import (integration_instability, PlantModel, substeps_for,
+                                     substeps_problem)
 from omni_sim_plant.mjcf import MjcfSpec
 from omni_sim_plant.mujoco_engine import MujocoMissing
 from omni_sim_plant.offline_simulator import initial_state, mujoco_plant_for
@@ -315,7 +317,18 @@ class PlantNode(Node):
 
     @staticmethod
     def _instability(config) -> str | None:
-        """Why ``config``'s model (2) diverges under the plant's RK4 step (None: it does not)."""
+        """Why ``config``'s model (2) cannot be stepped by the plant (None: it can).
+
+        Too many RK4 steps per period, a step timer rclpy cannot hold, or divergence under
+        the RK4 step.
+        """
+        rate = config.simulation.control_rate
+        if rate < MIN_RATE_WHEN_ON_HZ:  # 1e-300 Hz: a timer period rclpy cannot hold
+            return (f'simulation.control_rate: the plant steps at it: at least '
+                    f'{MIN_RATE_WHEN_ON_HZ:g} Hz, got {rate:g}')
+        problem = substeps_problem(rate, config.simulation.integration_substep)
+        if problem is not None:
+            return problem
         period = 1.0 / config.simulation.control_rate
         step = period / substeps_for(period, config.simulation.integration_substep)
         return integration_instability(PlantModel.from_config(config), step)

@@ -265,3 +265,14 @@ def test_default_config_is_stable_and_a_stiff_one_refused():
     stiff = CONFIG.replace(robot={'mu_traction': 1.0e4})
     with pytest.raises(ConfigError, match='too stiff for its RK4 step of 0.001 s'):
         check_integration_stable(stiff)
+
+
+def test_substeps_problem_allows_100_rk4_steps_a_period_and_names_the_step_to_use():
+    from omni_sim_plant.dynamics import MAX_SUBSTEPS_PER_PERIOD, substeps_problem
+    assert MAX_SUBSTEPS_PER_PERIOD == 100
+    assert substeps_problem(1000.0, 0.001) is None  # one step
+    assert substeps_problem(1000.0, 1e-5) is None  # 1 ms / 10 us = 100 steps, inclusive
+    problem = substeps_problem(1000.0, 1e-9)  # 1e6 steps
+    assert problem == ('simulation.integration_substep: 1e-09 s makes 1e+06 RK4 steps per '
+                       'control period at 1000 Hz; at most 100: use at least 1e-05 s')
+    assert substeps_problem(10.0, 1e-4) is not None  # 0.1 s / 0.1 ms = 1000 steps

@@ -650,3 +650,27 @@ def test_an_extreme_run_time_setting_is_refused_and_the_plant_keeps_stepping(rig
     r.spin_until(lambda: r.odom)
     r.command(0, (1.0, -1.0, 0.5))
     r.spin_until(lambda: r.plant.counters['steps'] >= 1)
+
+
+@pytest.mark.parametrize('overrides, named', [
+    # 1e6 RK4 steps per 1 ms period: the first real-time tick ran for minutes and the
+    # process outlived SIGTERM (simulate refuses the same config: RK4 steps per period).
+    ({'simulation.integration_substep': 1e-9}, 'makes 1e+06 RK4 steps per control period'),
+    ({'simulation.integration_substep': 1e-300}, 'RK4 steps per control period'),
+    # A step timer of 1e300 s: OverflowError (a traceback) at start.
+    ({'simulation.control_rate': 1e-300}, 'simulation.control_rate: the plant steps at it'),
+])
+def test_a_step_the_plant_cannot_take_is_refused_at_start(overrides, named):
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        for time_mode in ('realtime', 'lockstep'):
+            with pytest.raises(ConfigError, match=named.replace('+', r'\+')):
+                PlantNode(context=context, parameter_overrides=[
+                    Parameter('time_mode', value=time_mode),
+                    *(Parameter(k, value=v) for k, v in overrides.items())])
+        # 100 steps a period is the limit, inclusive: 1e-5 s at 1 kHz starts.
+        PlantNode(context=context, parameter_overrides=[
+            Parameter('simulation.integration_substep', value=1e-5)]).destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
