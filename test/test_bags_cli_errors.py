@@ -102,3 +102,23 @@ def test_a_full_standard_output_is_one_line(module, arguments, repo_root):
     assert len(errors) == 1 and errors[0].endswith(
         'error: cannot write to standard output: No space left on device'), result.stderr
     assert 'Traceback' not in result.stderr and 'Exception ignored' not in result.stderr
+
+
+@pytest.mark.parametrize('tool', ['analyze_bag', 'replay'])
+def test_ctrl_c_is_one_line_and_exit_130(tool, monkeypatch, capsys):
+    # Ctrl-C during the analysis or the deterministic replay was a KeyboardInterrupt
+    # traceback. The work is interrupted where SIGINT lands, as KeyboardInterrupt.
+    from omni_relay_controller.bags import analyze, replay_cli
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+    if tool == 'analyze_bag':
+        monkeypatch.setattr(analyze, 'analyze', interrupted)
+        status = analyze.main([str(DATA)])
+    else:
+        monkeypatch.setattr(replay_cli, 'deterministic_replay', interrupted)
+        status = replay_cli.main([str(DATA), '--deterministic'])
+    assert status == 130
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == f'{tool}: interrupted'
+    assert not [line for line in err if 'error' in line or 'Traceback' in line]

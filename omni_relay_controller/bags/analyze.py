@@ -62,7 +62,8 @@ from omni_relay_controller.bags.cli import finite, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              deterministic_replay, NodeClock,
                                                              recorded_freshness)
-from omni_relay_controller.bags.errors import BagError, EXIT_ERROR, EXIT_OK, UsageError
+from omni_relay_controller.bags.errors import (BagError, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK,
+                                               UsageError)
 from omni_relay_controller.bags.provenance import (config_of, describe_machine, load_config_file,
                                                    machine_info, recorded_machine)
 from omni_relay_controller.bags.reader import open_bag
@@ -425,6 +426,9 @@ def main(argv=None) -> int:
         return report('analyze_bag', error)
     except OutputError as error:
         return report('analyze_bag', BagError(str(error)))
+    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's status (was a traceback)
+        print('analyze_bag: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
     except OSError as error:
         if error.filename is None:  # standard output (| head -1, a full disk)
             print(stdout_failed('analyze_bag', error), file=sys.stderr)

@@ -21,7 +21,9 @@ One set of exit codes for ``record``, ``replay`` and ``analyze_bag``:
   no publisher, a write that failed);
 - 2 (:data:`EXIT_USAGE`): a usage or config error (a bad argument, an invalid or
   unreadable ``--config`` file);
-- 3 (:data:`EXIT_MISMATCH`): ``replay --deterministic`` found a difference.
+- 3 (:data:`EXIT_MISMATCH`): ``replay --deterministic`` found a difference;
+- 130 (:data:`EXIT_INTERRUPTED`): Ctrl-C (SIGINT) during ``analyze_bag`` or
+  ``replay --deterministic`` (one line, ``<tool>: interrupted``).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_USAGE = 2
 EXIT_MISMATCH = 3
+EXIT_INTERRUPTED = 130
 
 
 class BagError(Exception):

@@ -35,8 +35,8 @@ from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              CROSS_MACHINE_ULP_BOUND,
                                                              DEFAULT_ODOM_TIMEOUT_S,
                                                              deterministic_replay)
-from omni_relay_controller.bags.errors import (BagError, EXIT_ERROR, EXIT_MISMATCH, EXIT_OK,
-                                               UsageError)
+from omni_relay_controller.bags.errors import (BagError, EXIT_ERROR, EXIT_INTERRUPTED,
+                                               EXIT_MISMATCH, EXIT_OK, UsageError)
 from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
@@ -135,6 +135,9 @@ def main(argv=None) -> int:
         return status
     except BagError as error:
         return report('replay', error)
+    except KeyboardInterrupt:  # Ctrl-C (--deterministic; the playback stops on its own): was
+        print('replay: interrupted', file=sys.stderr)  # a traceback
+        return EXIT_INTERRUPTED
     except OSError as error:
         if error.filename is None:  # standard output (| head -1, a full disk)
             print(stdout_failed('replay', error), file=sys.stderr)
