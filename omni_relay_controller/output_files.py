@@ -57,6 +57,23 @@ def check_output_path(flag: str, path) -> None:
             pass
 
 
+def check_distinct(outputs) -> None:
+    """Refuse two outputs of one run that name the same file (the second clobbered the first).
+
+    ``outputs``: (flag, path) pairs, a path None when not asked for; ``-`` (stdout) is not
+    a file.
+    """
+    seen = {}
+    for flag, path in outputs:
+        if path is None or str(path) == '-':
+            continue
+        key = os.path.realpath(path)
+        if key in seen:
+            raise ConfigError(f'{seen[key]} and {flag} name the same file {path}: the second '
+                              'would overwrite the first; give each its own')
+        seen[key] = flag
+
+
 def check_plot_format(flag: str, path) -> None:
     """Refuse a figure file name whose extension matplotlib cannot write, or that has none.
 

@@ -36,7 +36,8 @@ import sys
 import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
-from omni_relay_controller.output_files import OutputError, stdout_failed, written
+from omni_relay_controller.output_files import (check_distinct, OutputError, stdout_failed,
+                                                written)
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
 from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG,
@@ -199,6 +200,8 @@ def validate(args) -> tuple:
                'window': window, 'noise': tuple(args.noise), 'lag': args.lag,
                'friction': args.friction, 'engines': engines,
                'wheel_model': args.wheel_model or config.plant.wheel_model}
+    check_distinct([('--json', args.json), ('--markdown', args.markdown), ('--plot', args.plot),
+                    ('--plot', chatter_plot_path(args.plot) if args.plot else None)])
     for flag in ('--json', '--markdown', '--plot'):
         path = getattr(args, flag[2:])
         if path is not None:

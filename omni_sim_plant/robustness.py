@@ -61,7 +61,8 @@ import numpy as np
 from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.optional import pyplot
-from omni_relay_controller.output_files import OutputError, stdout_failed, written
+from omni_relay_controller.output_files import (check_distinct, OutputError, stdout_failed,
+                                                written)
 from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
@@ -324,6 +325,7 @@ def _validate(args):
         raise ConfigError(f'--window: must be in (0, --duration] s, got {args.window:g}')
     check_map_size(args.rates, args.duration, args.window,
                    len(args.uncertainty) * len(args.initial) * len(CORNERS))
+    check_distinct([('--json', args.json), ('--plot', args.plot)])
     for flag in ('--json', '--plot'):
         path = getattr(args, flag[2:])
         if path:

@@ -46,8 +46,9 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
-from omni_relay_controller.output_files import (check_output_path, check_plot_format,
-                                                OutputError, stdout_failed, written)
+from omni_relay_controller.output_files import (check_distinct, check_output_path,
+                                                check_plot_format, OutputError, stdout_failed,
+                                                written)
 from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
@@ -493,8 +494,10 @@ def main(argv=None) -> int:
         initial_state(make_reference(config.reference), config.simulation.initial_error,
                       config.simulation.initial_velocity_error)
         # The outputs too: a run must not end in a path that cannot be written.
-        for flag, path in (('--json', args.json), ('--csv', args.csv), ('--plot', args.plot),
-                           ('--frames', args.frames)):
+        outputs = (('--json', args.json), ('--csv', args.csv), ('--plot', args.plot),
+                   ('--frames', args.frames))
+        check_distinct(outputs)
+        for flag, path in outputs:
             if path is not None and not (flag == '--json' and path == '-'):
                 check_output_path(flag, path)
         for flag, path in (('--plot', args.plot), ('--frames', args.frames)):

@@ -63,6 +63,8 @@ CASES = [
     ('analyze', ['BAG', '--config', 'NON_UTF8'], 2, 'latin1.yaml'),
     ('analyze', ['BAG', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('analyze', ['BAG', '--window', 'nan'], 2, '--window'),
+    # The JSON overwrote the timing config, exit 0.
+    ('analyze', ['BAG', '--timing-config', 'OUT', '--json', 'OUT'], 2, 'name the same file'),
     ('analyze', ['MISSING'], 1, 'no bag at'),
     # Exit 1 'EXISTING exists; pass --overwrite to replace it', an option it has not.
     ('analyze', ['BAG', '--write-recovered', 'EXISTING'], 2, 'exists; name a new folder'),

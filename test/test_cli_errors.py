@@ -158,6 +158,9 @@ CASES = [
      '--csv: cannot write /nonexistent/dir/run.csv: No such file or directory'),
     ('simulate', ['--duration', '0.5', '--csv', '{a_file}/run.csv'], 'Not a directory'),
     ('simulate', ['--duration', '0.5', '--plot', 'run.xyz'], 'cannot write a .xyz figure'),
+    # The JSON overwrote the CSV after the run, exit 0.
+    ('simulate', ['--duration', '0.5', '--csv', 'run.out', '--json', './run.out'],
+     '--json and --csv name the same file'),
     ('simulate', ['--duration', '0.5', '--plot', '/proc/x/run.png'], '--plot: cannot write'),
     # demo: duration and output folder.
     ('demo', ['--duration', '1e9'], '--duration: at most 90 s'),

@@ -130,3 +130,15 @@ def test_a_failed_write_after_the_run_is_one_line_exit_1_and_nothing_half_writte
     assert md.read_text() == 'the previous table\n'
     assert json.loads(out.read_text())['summary']  # written whole before the failure
     assert sorted(p.name for p in tmp_path.iterdir()) == ['c.json', 'c.md']
+
+
+def test_two_outputs_naming_one_file_are_refused_before_the_run(tmp_path, capsys):
+    # The markdown overwrote the JSON after the run, exit 0.
+    out = tmp_path / 'c.out'
+    with pytest.raises(SystemExit) as exit_info:
+        compare_cli.main(['--json', str(out), '--markdown', str(tmp_path / '.' / 'c.out'),
+                          '--no-progress'])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and '--json and --markdown name the same file' in err
+    assert list(tmp_path.iterdir()) == []

@@ -85,6 +85,8 @@ def test_small_map_converges_inside_the_guarantee():
       *['1'] * 10], 'keeps 3.2 GB of errors for 400 runs'),
     (['--jobs', '10000'], '--jobs: at most '),
     (['--jobs', '0'], '--jobs: must be >= 1, got 0'),
+    # The figure overwrote the JSON after the maps, exit 0.
+    (['--json', 'map.png', '--plot', 'map.png'], '--json and --plot name the same file'),
     # An OverflowError and a ValueError traceback (1e308 s is inf periods; a window below
     # one period, 1 / 500 Hz = 2 ms, kept no period).
     (['--rates', '500', '--duration', '1e308'], 'is more than 1e308 control periods a run'),

@@ -73,8 +73,9 @@ from omni_relay_controller.bags.typestore import deserialize
 from omni_relay_controller.laws.interface import sliding_variables, tracking_errors
 from omni_relay_controller.metrics import tracking_metrics
 from omni_relay_controller.optional import pyplot
-from omni_relay_controller.output_files import (check_output_path, check_plot_format,
-                                                OutputError, stdout_failed, written)
+from omni_relay_controller.output_files import (check_distinct, check_output_path,
+                                                check_plot_format, OutputError, stdout_failed,
+                                                written)
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
@@ -468,6 +469,7 @@ def _check_outputs(args) -> None:
                ('--timing-config', args.timing_config), ('--plot', args.plot),
                ('--plot', _sliding_path(args.plot) if args.plot else None)]
     try:
+        check_distinct(outputs)
         for flag, path in outputs:
             if path is not None:
                 check_output_path(flag, path)
