@@ -146,7 +146,7 @@ def test_recorded_span_is_bounded_by_the_duration_with_an_absent_topic(tmp_path)
     try:
         pub = pubs.add('/schedtest/value', Float64)
         out = tmp_path / 'bag'
-        duration, discovery = 1.0, 4.0
+        duration, discovery = 2.0, 5.0
         rec = RecorderProcess('/schedtest/value', '/schedtest/absent_clock', '-o', out,
                               '--duration', duration, '--discovery-timeout', discovery)
         rec.wait_ready()
@@ -162,8 +162,10 @@ def test_recorded_span_is_bounded_by_the_duration_with_an_absent_topic(tmp_path)
     assert code == 0, rec.log
     assert 'stopped (duration)' in rec.log
     stamps = [t for _, t, _ in open_bag(out).messages()]
-    assert len(stamps) > 10
-    # Before: discovery (4 s) + duration (1 s) = 5 s of messages. Now at most the duration,
+    # How many arrive depends on how soon DDS matches the two on a busy machine (one loaded
+    # run got 4 in the last 22 ms of its second): a span needs two.
+    assert len(stamps) >= 2
+    # Before: discovery (5 s) + duration (2 s) = 7 s of messages. Now at most the duration,
     # with 2 s for a slow machine.
     assert (stamps[-1] - stamps[0]) * 1e-9 < duration + 2.0
 
