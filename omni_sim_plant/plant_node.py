@@ -378,7 +378,8 @@ class PlantNode(Node):
         if msg.data and self.waiting_for_controller:
             self.waiting_for_controller = False
             self.set_parameters([Parameter('paused', value=False)])
-            self.get_logger().info('controller holds the reference: lockstep running')
+            mode = 'lockstep' if self.lockstep else 'real time'
+            self.get_logger().info(f'controller holds the reference: {mode} running')
 
     def _log_once(self, key: str, text: str):
         self._logged.warn(key, text)
