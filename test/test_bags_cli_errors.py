@@ -66,8 +66,9 @@ CASES = [
     # The JSON overwrote the timing config, exit 0.
     ('analyze', ['BAG', '--timing-config', 'OUT', '--json', 'OUT'], 2, 'name the same file'),
     ('analyze', ['MISSING'], 1, 'no bag at'),
-    # Exit 1 'EXISTING exists; pass --overwrite to replace it', an option it has not.
-    ('analyze', ['BAG', '--write-recovered', 'EXISTING'], 2, 'exists; name a new folder'),
+    # 'EXISTING exists; pass --overwrite to replace it', an option it has not, after the
+    # whole analysis.
+    ('analyze', ['BAG', '--write-recovered', 'EXISTING'], 1, 'exists; name a new folder'),
     ('record', ['/x', '-o', 'OUT', '--config', 'NON_UTF8'], 2, 'latin1.yaml'),
     ('record', ['/x', '-o', 'OUT', '--config', 'INVALID'], 2, 'invalid.yaml'),
     ('record', ['/x', '-o', 'OUT', '--duration', 'nan'], 2, '--duration'),

@@ -478,9 +478,10 @@ def _check_outputs(args) -> None:
     except ConfigError as error:
         raise UsageError(str(error)) from None
     if args.write_recovered and Path(args.write_recovered).exists():
-        # BagWriter's own refusal says 'pass --overwrite', an option analyze_bag has not.
-        raise UsageError(f'--write-recovered: {args.write_recovered} exists; name a new folder '
-                         '(analyze_bag replaces nothing)')
+        # BagWriter's own refusal says 'pass --overwrite', an option analyze_bag has not;
+        # exit 1 as record's existing output (docs/reference/bags.md), before the analysis.
+        raise BagError(f'--write-recovered: {args.write_recovered} exists; name a new folder '
+                       '(analyze_bag replaces nothing)')
 
 
 def _plot(run: RecordedRun, path: str, title: str) -> None:
