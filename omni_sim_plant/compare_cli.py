@@ -40,8 +40,9 @@ from omni_relay_controller.output_files import (check_distinct, OutputError, std
                                                 written)
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
-from .compare import (CELLS, CONDITIONS, DEFAULT_CONDITIONS, DEFAULT_FRICTION, DEFAULT_LAG,
-                      DEFAULT_NOISE, DEFAULT_RATES, ENGINES, MAX_RATE, REFERENCES, run_matrix)
+from .compare import (CELLS, condition_timing, CONDITIONS, DEFAULT_CONDITIONS,
+                      DEFAULT_FRICTION, DEFAULT_LAG, DEFAULT_NOISE, DEFAULT_RATES, ENGINES,
+                      MAX_RATE, REFERENCES, run_matrix)
 from .compare_report import (chatter_plot_path, markdown_table, plot_chatter, plot_rates,
                              summary_lines, with_summary)
 from .monte_carlo import MAX_KEPT_BYTES
@@ -49,6 +50,7 @@ from .mujoco_engine import import_mujoco, MujocoMissing
 from .simulate_cli import (check_output_path, check_plot_format, check_run_periods,
                            check_window_periods, EXIT_INTERRUPTED, EXIT_RUNTIME, EXIT_USAGE,
                            OneLineParser)
+from .timed_run import controller_options
 
 #: What a batch keeps of every run and period (``simulate_batch(details=True)``): the
 #: position and heading errors (8 + 8 bytes), the applied u (3 x 8) and the saturation
@@ -200,6 +202,14 @@ def validate(args) -> tuple:
                'window': window, 'noise': tuple(args.noise), 'lag': args.lag,
                'friction': args.friction, 'engines': engines,
                'wheel_model': args.wheel_model or config.plant.wheel_model}
+    for condition in conditions:  # the real-timing ones run the controller node's policy
+        for rate in rates:
+            try:
+                if condition_timing(condition, rate, options) is not None:
+                    controller_options(control_rate_hz=rate)
+            except ConfigError as error:  # --rates 100000: a traceback from the run
+                raise ConfigError(f'--rates: {rate:g} Hz cannot run the {condition} condition '
+                                  f"(the controller node's policy): {error}") from None
     check_distinct([('--json', args.json), ('--markdown', args.markdown), ('--plot', args.plot),
                     ('--plot', chatter_plot_path(args.plot) if args.plot else None)])
     for flag in ('--json', '--markdown', '--plot'):

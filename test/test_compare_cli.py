@@ -69,6 +69,10 @@ def test_cli_writes_json_markdown_and_both_plots(tmp_path, capsys):
                            'at least --window 0.005'),
     (['--jobs', '2', '--scheduler', 'tcp://127.0.0.1:1'],
      'argument --scheduler: not allowed with argument --jobs'),
+    # A ConfigError traceback from the run: the controller node runs at most 10 kHz.
+    (['--scenarios', 'real_timing', '--rates', '100000', '--duration', '1', '--window', '0.5'],
+     "--rates: 100000 Hz cannot run the real_timing condition (the controller node's policy): "
+     'control_rate: must be <= 10000'),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, message):
     out = tmp_path / 'never.json'
