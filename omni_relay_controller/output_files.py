@@ -57,12 +57,19 @@ def check_output_path(flag: str, path) -> None:
             pass
 
 
-def check_distinct(outputs) -> None:
+def check_distinct(outputs, inputs=()) -> None:
     """Refuse two outputs of one run that name the same file (the second clobbered the first).
 
     ``outputs``: (flag, path) pairs, a path None when not asked for; ``-`` (stdout) is not
-    a file.
+    a file. ``inputs``: (flag, path) pairs of the files the run reads (``--config``): an
+    output that names one would overwrite it.
     """
+    for flag, path in inputs:
+        for out_flag, out_path in outputs:
+            if path is not None and out_path is not None and str(out_path) != '-' and \
+                    os.path.realpath(out_path) == os.path.realpath(path):
+                raise ConfigError(f'{out_flag} names the {flag} file {path} the run reads: '
+                                  'it would be overwritten; write the output elsewhere')
     seen = {}
     for flag, path in outputs:
         if path is None or str(path) == '-':

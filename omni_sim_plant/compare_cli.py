@@ -211,7 +211,8 @@ def validate(args) -> tuple:
                 raise ConfigError(f'--rates: {rate:g} Hz cannot run the {condition} condition '
                                   f"(the controller node's policy): {error}") from None
     check_distinct([('--json', args.json), ('--markdown', args.markdown), ('--plot', args.plot),
-                    ('--plot', chatter_plot_path(args.plot) if args.plot else None)])
+                    ('--plot', chatter_plot_path(args.plot) if args.plot else None)],
+                   [('--config', args.config)])
     for flag in ('--json', '--markdown', '--plot'):
         path = getattr(args, flag[2:])
         if path is not None:

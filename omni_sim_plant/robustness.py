@@ -325,7 +325,7 @@ def _validate(args):
         raise ConfigError(f'--window: must be in (0, --duration] s, got {args.window:g}')
     check_map_size(args.rates, args.duration, args.window,
                    len(args.uncertainty) * len(args.initial) * len(CORNERS))
-    check_distinct([('--json', args.json), ('--plot', args.plot)])
+    check_distinct([('--json', args.json), ('--plot', args.plot)], [('--config', args.config)])
     for flag in ('--json', '--plot'):
         path = getattr(args, flag[2:])
         if path:

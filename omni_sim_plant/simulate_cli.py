@@ -496,7 +496,8 @@ def main(argv=None) -> int:
         # The outputs too: a run must not end in a path that cannot be written.
         outputs = (('--json', args.json), ('--csv', args.csv), ('--plot', args.plot),
                    ('--frames', args.frames))
-        check_distinct(outputs)
+        check_distinct(outputs, [('--config', args.config),
+                                 ('--timing-config', args.timing_config)])
         for flag, path in outputs:
             if path is not None and not (flag == '--json' and path == '-'):
                 check_output_path(flag, path)

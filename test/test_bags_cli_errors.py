@@ -20,6 +20,7 @@ in a subprocess; the regression bag is only read.
 """
 
 from pathlib import Path
+import shutil
 import subprocess
 import sys
 
@@ -35,8 +36,11 @@ def _files(tmp_path):
     non_utf8.write_bytes(b'# r\xe9glage\ngains: {}\n')
     invalid = tmp_path / 'invalid.yaml'
     invalid.write_text('gains:\n  v: -1.0\n', encoding='utf-8')  # v must be > 0
+    valid = tmp_path / 'valid.yaml'
+    valid.write_text('simulation: {duration: 5.0}\n', encoding='utf-8')
     return {'NON_UTF8': non_utf8, 'INVALID': invalid, 'OUT': tmp_path / 'out',
-            'MISSING': tmp_path / 'no_bag', 'BAG': DATA, 'EXISTING': tmp_path}
+            'MISSING': tmp_path / 'no_bag', 'BAG': DATA, 'EXISTING': tmp_path,
+            'VALID': valid}
 
 
 CASES = [
@@ -65,6 +69,8 @@ CASES = [
     ('analyze', ['BAG', '--window', 'nan'], 2, '--window'),
     # The JSON overwrote the timing config, exit 0.
     ('analyze', ['BAG', '--timing-config', 'OUT', '--json', 'OUT'], 2, 'name the same file'),
+    # The JSON overwrote the config it was read with, exit 0 (or the bag's metadata.yaml).
+    ('analyze', ['BAG', '--config', 'VALID', '--json', 'VALID'], 2, 'names the --config'),
     ('analyze', ['MISSING'], 1, 'no bag at'),
     # 'EXISTING exists; pass --overwrite to replace it', an option it has not, after the
     # whole analysis.
@@ -125,3 +131,14 @@ def test_ctrl_c_is_one_line_and_exit_130(tool, monkeypatch, capsys):
     err = capsys.readouterr().err.splitlines()
     assert err[-1] == f'{tool}: interrupted'
     assert not [line for line in err if 'error' in line or 'Traceback' in line]
+
+
+def test_an_output_naming_a_file_of_the_bag_is_refused(tmp_path):
+    # analyze_bag BAG --json BAG/metadata.yaml replaced the bag's metadata with the report.
+    bag = tmp_path / 'bag'
+    shutil.copytree(DATA, bag)
+    before = (bag / 'metadata.yaml').read_bytes()
+    result = run_cli('analyze', bag, '--json', bag / 'metadata.yaml', timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count('\n') == 1 and 'names the bag file' in result.stderr
+    assert (bag / 'metadata.yaml').read_bytes() == before

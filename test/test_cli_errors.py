@@ -67,6 +67,7 @@ FILES = {
     'stiff': b'robot: {mu_traction: 1.0e+4}\n',
     'unreadable': b'simulation: {duration: 5.0}\n',
     'a_file': b'x\n',
+    'valid': b'simulation: {duration: 5.0}\n',
 }
 
 
@@ -161,6 +162,9 @@ CASES = [
     # The JSON overwrote the CSV after the run, exit 0.
     ('simulate', ['--duration', '0.5', '--csv', 'run.out', '--json', './run.out'],
      '--json and --csv name the same file'),
+    # The JSON overwrote the config it was computed from, exit 0.
+    ('simulate', ['--duration', '0.5', '--config', '{valid}', '--json', '{valid}'],
+     '--json names the --config file'),
     ('simulate', ['--duration', '0.5', '--plot', '/proc/x/run.png'], '--plot: cannot write'),
     # demo: duration and output folder.
     ('demo', ['--duration', '1e9'], '--duration: at most 90 s'),

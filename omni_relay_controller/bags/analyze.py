@@ -469,7 +469,9 @@ def _check_outputs(args) -> None:
                ('--timing-config', args.timing_config), ('--plot', args.plot),
                ('--plot', _sliding_path(args.plot) if args.plot else None)]
     try:
-        check_distinct(outputs)
+        bag = Path(args.bag)
+        files = sorted(bag.iterdir()) if bag.is_dir() else [bag]  # not the bag's own files
+        check_distinct(outputs, [('--config', args.config), *(('bag', f) for f in files)])
         for flag, path in outputs:
             if path is not None:
                 check_output_path(flag, path)
