@@ -134,11 +134,13 @@ def test_ctrl_c_is_one_line_and_exit_130(tool, monkeypatch, capsys):
 
 
 def test_an_output_naming_a_file_of_the_bag_is_refused(tmp_path):
-    # analyze_bag BAG --json BAG/metadata.yaml replaced the bag's metadata with the report.
+    # analyze_bag BAG --json BAG/metadata.yaml replaced the bag's metadata with the report
+    # (replay --stats-json with its timing, after the playback).
     bag = tmp_path / 'bag'
     shutil.copytree(DATA, bag)
     before = (bag / 'metadata.yaml').read_bytes()
-    result = run_cli('analyze', bag, '--json', bag / 'metadata.yaml', timeout=120)
-    assert result.returncode == 2, result.stderr
-    assert result.stderr.count('\n') == 1 and 'names the bag file' in result.stderr
-    assert (bag / 'metadata.yaml').read_bytes() == before
+    for tool, flag in (('analyze', '--json'), ('replay', '--stats-json')):
+        result = run_cli(tool, bag, flag, bag / 'metadata.yaml', timeout=120)
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.count('\n') == 1 and 'names the bag file' in result.stderr
+        assert (bag / 'metadata.yaml').read_bytes() == before

@@ -27,6 +27,7 @@ deterministic check found a difference.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import sys
 
 from omni_msgs_config.params import ConfigError
@@ -41,8 +42,8 @@ from omni_relay_controller.bags.provenance import config_of, load_config_file
 from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.controller_settings import MIN_ODOM_TIMEOUT_S
-from omni_relay_controller.output_files import (check_output_path, OutputError, stdout_failed,
-                                                written)
+from omni_relay_controller.output_files import (check_distinct, check_output_path, OutputError,
+                                                stdout_failed, written)
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -108,7 +109,11 @@ def _check_args(args):
         if args.deterministic:  # it wrote nothing, silently
             raise UsageError('--stats-json: the timing of the timed playback; not with '
                              '--deterministic')
-        try:  # before the playback, not after it
+        bag = Path(args.bag)
+        files = sorted(bag.iterdir()) if bag.is_dir() else [bag]
+        try:  # before the playback, not after it; never one of the files it reads
+            check_distinct([('--stats-json', args.stats_json)],
+                           [('--config', args.config), *(('bag', f) for f in files)])
             check_output_path('--stats-json', args.stats_json)
         except ConfigError as error:
             raise UsageError(str(error)) from None
