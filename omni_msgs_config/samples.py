@@ -22,6 +22,7 @@ one definition without importing each other. Times are integer nanoseconds; no r
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 #: Rejection causes of odometry samples (and of references, where they apply).
@@ -33,6 +34,35 @@ OLDER_STAMP = 'older_stamp'
 FUTURE_STAMP = 'future_stamp'
 #: A reference with more points than ``max_reference_points`` (not decoded).
 TOO_MANY_POINTS = 'too_many_points'
+#: A finite odometry state that no robot has (:func:`state_problem`).
+IMPLAUSIBLE = 'implausible'
+
+#: A state beyond these is no robot's (a diverged integration, a corrupted odometry):
+#: position (m), speed (m/s) and yaw rate (rad/s) in the odom frame. The plant stops
+#: publishing such a state; the controller rejects such a sample.
+MAX_POSITION_M = 1.0e6
+MAX_SPEED_M_S = 1.0e3
+MAX_YAW_RATE_RAD_S = 1.0e4
+
+
+def state_problem(state) -> str | None:
+    """Return why ``state`` (xi, eta, psi, xi', eta', psi') cannot be trusted, or None.
+
+    Not finite, or beyond :data:`MAX_POSITION_M`, :data:`MAX_SPEED_M_S`,
+    :data:`MAX_YAW_RATE_RAD_S`.
+    """
+    if not all(math.isfinite(v) for v in state):
+        return f'the state is not finite: {tuple(state)}'
+    xi, eta, _, xi_dot, eta_dot, psi_dot = state
+    if math.hypot(xi, eta) > MAX_POSITION_M:
+        return (f'the position {math.hypot(xi, eta):.3g} m from the origin is beyond '
+                f'{MAX_POSITION_M:g} m')
+    if math.hypot(xi_dot, eta_dot) > MAX_SPEED_M_S:
+        return f'the speed {math.hypot(xi_dot, eta_dot):.3g} m/s is beyond {MAX_SPEED_M_S:g} m/s'
+    if abs(psi_dot) > MAX_YAW_RATE_RAD_S:
+        return f'the yaw rate {psi_dot:.3g} rad/s is beyond {MAX_YAW_RATE_RAD_S:g} rad/s'
+    return None
+
 
 #: Reasons of a command.
 ENGAGED = 'engaged'

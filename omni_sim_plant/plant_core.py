@@ -63,41 +63,20 @@ Clocks are integer nanoseconds passed in by the caller; nothing here reads a clo
 from __future__ import annotations
 
 from collections import Counter
-import math
 from typing import NamedTuple
 
 from omni_msgs_config.numerics import SCALAR
+# The limits of a state some robot has: one copy, shared with the controller's odometry
+# check (re-exported here, where the plant's divergence check has always named them).
+from omni_msgs_config.samples import (MAX_POSITION_M, MAX_SPEED_M_S,  # noqa: F401
+                                      MAX_YAW_RATE_RAD_S, state_problem)
 from omni_msgs_config.wheels import WheelMapping
 from omni_sim_plant.defects import ActuatorLag, DefectSettings, friction_function, Sensor
 from omni_sim_plant.dynamics import integrate_zoh, PlantModel, substeps_for
 
 
-#: A state beyond these is no robot's (a diverged integration): position (m), speed (m/s)
-#: and yaw rate (rad/s) in the odom frame.
-MAX_POSITION_M = 1.0e6
-MAX_SPEED_M_S = 1.0e3
-MAX_YAW_RATE_RAD_S = 1.0e4
 #: Diagnostic levels of :meth:`_Plant.diagnose`: diagnostic_msgs/DiagnosticStatus's numbers.
 OK, WARN, ERROR = 0, 1, 2
-
-
-def state_problem(state) -> str | None:
-    """Return why ``state`` (xi, eta, psi, xi', eta', psi') cannot be trusted, or None.
-
-    Not finite, or beyond :data:`MAX_POSITION_M`, :data:`MAX_SPEED_M_S`,
-    :data:`MAX_YAW_RATE_RAD_S`.
-    """
-    if not all(math.isfinite(v) for v in state):
-        return f'the state is not finite: {tuple(state)}'
-    xi, eta, _, xi_dot, eta_dot, psi_dot = state
-    if math.hypot(xi, eta) > MAX_POSITION_M:
-        return (f'the position {math.hypot(xi, eta):.3g} m from the origin is beyond '
-                f'{MAX_POSITION_M:g} m')
-    if math.hypot(xi_dot, eta_dot) > MAX_SPEED_M_S:
-        return f'the speed {math.hypot(xi_dot, eta_dot):.3g} m/s is beyond {MAX_SPEED_M_S:g} m/s'
-    if abs(psi_dot) > MAX_YAW_RATE_RAD_S:
-        return f'the yaw rate {psi_dot:.3g} rad/s is beyond {MAX_YAW_RATE_RAD_S:g} rad/s'
-    return None
 
 
 class Publication(NamedTuple):

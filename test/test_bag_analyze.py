@@ -264,11 +264,11 @@ def test_values_no_recording_holds_are_refused_with_one_line(tmp_path, short_bag
             elif what == 'stamp_back':
                 msg.header.stamp.sec -= 1
             else:
-                msg.pose.pose.position.x = 1e300  # finite, but its error squared is not
+                msg.pose.pose.position.x = 1e300  # finite, but no robot's position
         out = _edit_odometry(tmp_path, short_bag, 120, change, storage_crcs=False)
         expected = {'nan_position': 'a non-finite odometry value',
                     'stamp_back': 'before the previous one',
-                    'huge_x': 'is not a result (a non-finite metric'}[what]
+                    'huge_x': 'an odometry state no robot has (the position 1e+300 m'}[what]
     result = run_cli('analyze', out)
     errors = [line for line in result.stderr.splitlines() if 'error' in line]
     assert result.returncode == 1, result.stderr

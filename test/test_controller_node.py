@@ -156,7 +156,8 @@ def test_engaged_torques_equal_the_pure_controller(loop):
     assert list(msg.name) == list(contract.DEFAULT_WHEEL_NAMES)
 
 
-@pytest.mark.parametrize('case', ['nan', 'inf', 'zero_quaternion', 'wrong_frame'])
+@pytest.mark.parametrize('case', ['nan', 'inf', 'zero_quaternion', 'wrong_frame',
+                                  'implausible'])
 def test_bad_odometry_rejected_counted_never_a_torque(loop, case):
     lp = loop()
     send_reference(lp, circle_trajectory())
@@ -169,6 +170,8 @@ def test_bad_odometry_rejected_counted_never_a_torque(loop, case):
     elif case == 'zero_quaternion':
         q = msg.pose.pose.orientation
         q.x = q.y = q.z = q.w = 0.0
+    elif case == 'implausible':  # finite, 1e20 m: the relay drove it at full torque
+        msg.pose.pose.position.x = 1e20
     else:
         msg.header.frame_id = 'map'
     lp.odom_pub.publish(msg)

@@ -85,6 +85,12 @@ def test_stale_odometry_gives_zero_until_fresh_data():
     (OdometrySample(1, STATE, defect='zero_quaternion'), 'zero_quaternion'),
     (OdometrySample(1, STATE, frame_id='map'), 'wrong_frame'),
     (OdometrySample(1, STATE, child_frame_id='base_footprint'), 'wrong_frame'),
+    # Finite but no robot's (beyond 1e6 m, 1e3 m/s, 1e4 rad/s): x = 1e20 m drove the
+    # relay law at full torque on every wheel.
+    (OdometrySample(1, (1e20,) + STATE[1:]), 'implausible'),
+    (OdometrySample(1, (0.0, -1.7976931348623157e308) + STATE[2:]), 'implausible'),
+    (OdometrySample(1, STATE[:3] + (800.0, 600.1, 0.0)), 'implausible'),  # 1000.06 m/s
+    (OdometrySample(1, STATE[:5] + (-1.0001e4,)), 'implausible'),
 ])
 def test_bad_odometry_rejected_and_counted(sample, cause):
     ctl = controller()
@@ -357,3 +363,13 @@ def test_an_old_sample_replayed_on_a_running_clock_is_still_rejected():
     verdict, _ = ctl.on_sample(OdometrySample(900 * MS, STATE), received_ns=950 * MS)
     assert not verdict.accepted and verdict.reason == 'older_stamp'
     assert ctl.odometry.stamp_ns == 1_000 * MS
+
+
+def test_odometry_at_the_plausibility_limits_drives_the_law():
+    # The limits are inclusive: |(x, y)| = 1e6 m (600000, 800000), speed 1e3 m/s
+    # (600, 800), yaw rate 1e4 rad/s; a robot there is still tracked.
+    ctl = controller()
+    ctl.on_reference(grid())
+    state = (6e5, 8e5, 0.3, 600.0, -800.0, -1e4)
+    assert ctl.on_odometry(OdometrySample(20 * MS, state))
+    assert ctl.command(20 * MS).engaged

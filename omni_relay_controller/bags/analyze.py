@@ -53,7 +53,7 @@ import numpy as np
 from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
 from omni_msgs_config.params import ConfigError
-from omni_msgs_config.samples import ACCEPTED
+from omni_msgs_config.samples import ACCEPTED, state_problem
 from omni_msgs_config.timing import timing_yaml
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.bags import timing_stats
@@ -131,6 +131,13 @@ class Plausibility:
         if not all(math.isfinite(v) for v in values):
             self.refuse(topic, log_ns, f'a non-finite {name} ({", ".join(map(str, values))})')
 
+    def state(self, topic: str, log_ns: int, values) -> None:
+        """Check an odometry state: finite and one a robot can have (``state_problem``)."""
+        self.finite(topic, log_ns, 'odometry value', values)
+        problem = state_problem(values)
+        if problem is not None:
+            self.refuse(topic, log_ns, f'an odometry state no robot has ({problem})')
+
     def torques(self, topic: str, log_ns: int, values) -> None:
         """Check wheel torques: finite and within +-torque_limit."""
         self.finite(topic, log_ns, 'torque', values)
@@ -198,7 +205,7 @@ def extract_run(bag: Bag, config, *, odom_topic='odom', reference_topic='referen
             except (ValueError, ArithmeticError) as error:
                 plausible.refuse(topic, log_ns, f'odometry that does not convert ({error})')
             plausible.stamp(topic, log_ns, sample.stamp_ns)
-            plausible.finite(topic, log_ns, 'odometry value', sample.state)
+            plausible.state(topic, log_ns, sample.state)
             verdict = core.on_odometry(sample, received_ns=node_clock.at(log_ns))
             if not verdict.accepted:
                 rejected_odometry += 1
