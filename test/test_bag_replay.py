@@ -404,7 +404,11 @@ def test_loop_start_offset_and_clock(tmp_path):
         current.append(c)
     runs.append(current)
     grid = [1_050_000_000 + j * 5_000_000 for j in range(10)]
-    assert all(r == grid for r in runs[:-1]) and runs[-1] == grid[:len(runs[-1])], runs
+    # The first loop may lack its first ticks: a /clock reader that the player's writer
+    # already counts (--wait-subscribers) can still match that writer after them (one run
+    # beside two CPU hogs lost the 1.05 s tick). Every later loop is whole.
+    assert runs[0] == grid[len(grid) - len(runs[0]):] and len(runs[0]) >= 5, runs
+    assert all(r == grid for r in runs[1:-1]) and runs[-1] == grid[:len(runs[-1])], runs
     assert len(runs) >= full
     assert f'published {len(values)} messages' in stderr  # nothing published was lost
 
