@@ -14,6 +14,8 @@
 
 """OncePerCause: the first warning of each cause is logged, the rest only counted."""
 
+import pytest
+
 from omni_msgs_config.once_per_cause import OncePerCause
 
 
@@ -28,9 +30,17 @@ class Logger:
         self.lines.append(('error', text))
 
 
-def test_each_cause_is_said_once_with_where_the_rest_are():
-    logger = Logger()
-    once = OncePerCause(logger)
+@pytest.fixture
+def logger():
+    return Logger()
+
+
+@pytest.fixture
+def once(logger):
+    return OncePerCause(logger)
+
+
+def test_each_cause_is_said_once_with_where_the_rest_are(logger, once):
     for _ in range(3):
         once.warn('odom.future_stamp', 'rejected odometry: future_stamp')
     once.warn('zero.no_reference', 'zero torques: no_reference')
@@ -42,9 +52,7 @@ def test_each_cause_is_said_once_with_where_the_rest_are():
     assert set(once) == {'odom.future_stamp', 'zero.no_reference'}
 
 
-def test_a_discarded_cause_is_said_again():
-    logger = Logger()
-    once = OncePerCause(logger)
+def test_a_discarded_cause_is_said_again(logger, once):
     once.warn('horizon', 'h')
     once.discard('horizon')
     once.discard('never said')  # no error
@@ -53,9 +61,7 @@ def test_a_discarded_cause_is_said_again():
     assert len(logger.lines) == 2 and 'horizon' in once
 
 
-def test_an_error_is_said_once_per_cause_at_error_level():
-    logger = Logger()
-    once = OncePerCause(logger)
+def test_an_error_is_said_once_per_cause_at_error_level(logger, once):
     for _ in range(3):
         once.error('reference.wrong_joint', 'rejected reference (wrong_joint)')
     once.warn('reference.wrong_joint', 'the same key: already said')
