@@ -261,8 +261,8 @@ def largest_stable_step(eigenvalue: complex) -> float:
     return low
 
 
-#: Most RK4 steps in one control period (period / ``simulation.integration_substep``), the
-#: limit ``simulate`` applies (simulate_cli.MAX_SUBSTEPS_PER_PERIOD): 1e-9 s at 1 kHz made
+#: Most RK4 steps in one control period (period / ``simulation.integration_substep``), for
+#: the plant node and the offline tools (simulate_cli.check_substeps): 1e-9 s at 1 kHz made
 #: the real-time plant integrate 1e6 steps a period, a callback of minutes that no SIGTERM
 #: ended.
 MAX_SUBSTEPS_PER_PERIOD = 100

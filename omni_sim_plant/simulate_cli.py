@@ -52,7 +52,7 @@ from omni_relay_controller.output_files import (check_distinct, check_output_pat
 from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
-from .dynamics import check_integration_stable
+from .dynamics import check_integration_stable, substeps_problem
 from .monte_carlo import run_monte_carlo, sampling_band
 from .mujoco_engine import MujocoMissing
 from .mujoco_frames import (DEFAULT_FRAME_COUNT, frame_rows, FrameRenderer, MAX_FRAME_COUNT,
@@ -63,8 +63,6 @@ from .timing_defects import load_timing
 
 #: Most runs of one ``--monte-carlo``.
 MAX_MONTE_CARLO_RUNS = 1_000_000
-#: Most RK4 steps per control period (control period / ``simulation.integration_substep``).
-MAX_SUBSTEPS_PER_PERIOD = 100
 #: Exit statuses shared by every executable (docs/reference/cli.md).
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 #: Interrupted by Ctrl-C (SIGINT): 128 + 2, as a shell reports it.
@@ -95,14 +93,14 @@ class RunDiverged(RuntimeError):
 
 
 def check_substeps(config: Config) -> None:
-    """Refuse an integration_substep that makes one control period more than 100 RK4 steps."""
-    sim = config.simulation
-    ratio = (1.0 / sim.control_rate) / sim.integration_substep
-    if not ratio <= MAX_SUBSTEPS_PER_PERIOD + 1e-9:
-        raise ConfigError(f'simulation.integration_substep: {sim.integration_substep:g} s '
-                          f'makes {ratio:.3g} RK4 steps per control period at '
-                          f'{sim.control_rate:g} Hz; at most {MAX_SUBSTEPS_PER_PERIOD}: use '
-                          f'at least {1.0 / sim.control_rate / MAX_SUBSTEPS_PER_PERIOD:g} s')
+    """Refuse an integration_substep that makes one control period more than 100 RK4 steps.
+
+    The plant node's check (``dynamics.substeps_problem``), as a one-line ConfigError.
+    """
+    problem = substeps_problem(config.simulation.control_rate,
+                               config.simulation.integration_substep)
+    if problem is not None:
+        raise ConfigError(problem)
 
 
 def check_run_periods(duration: float, rate: float, *, rate_flag: str = '',
