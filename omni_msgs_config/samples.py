@@ -34,7 +34,7 @@ OLDER_STAMP = 'older_stamp'
 FUTURE_STAMP = 'future_stamp'
 #: A reference with more points than ``max_reference_points`` (not decoded).
 TOO_MANY_POINTS = 'too_many_points'
-#: A finite odometry state that no robot has (:func:`state_problem`).
+#: A finite odometry state that no robot has (:func:`implausibility`).
 IMPLAUSIBLE = 'implausible'
 
 #: A state beyond these is no robot's (a diverged integration, a corrupted odometry):
@@ -49,10 +49,19 @@ def state_problem(state) -> str | None:
     """Return why ``state`` (xi, eta, psi, xi', eta', psi') cannot be trusted, or None.
 
     Not finite, or beyond :data:`MAX_POSITION_M`, :data:`MAX_SPEED_M_S`,
-    :data:`MAX_YAW_RATE_RAD_S`.
+    :data:`MAX_YAW_RATE_RAD_S` (:func:`implausibility`).
     """
     if not all(math.isfinite(v) for v in state):
         return f'the state is not finite: {tuple(state)}'
+    return implausibility(state)
+
+
+def implausibility(state) -> str | None:
+    """Return why a finite ``state`` is no robot's (beyond the limits above), or None.
+
+    For callers that have checked finiteness already (the controller's odometry check,
+    once per sample).
+    """
     xi, eta, _, xi_dot, eta_dot, psi_dot = state
     if math.hypot(xi, eta) > MAX_POSITION_M:
         return (f'the position {math.hypot(xi, eta):.3g} m from the origin is beyond '

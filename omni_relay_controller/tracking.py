@@ -20,7 +20,7 @@ deterministic bag replay and the bag analysis all call it unchanged, so a bag re
 for bit only because there is one copy of these rules:
 
 - **Acceptance** (:meth:`on_odometry`, :meth:`on_reference`): reject NaN/inf, states no
-  robot has (``samples.state_problem``: beyond 1e6 m, 1e3 m/s, 1e4 rad/s, the limits the
+  robot has (``samples.implausibility``: beyond 1e6 m, 1e3 m/s, 1e4 rad/s, the limits the
   plant stops publishing at), zero quaternions, wrong frames, older stamps, stamps more
   than ``max_clock_skew_s`` ahead of the receiving clock, defective trajectories; each
   cause is counted. An older stamp is the new clock's, not rejected, when the held
@@ -72,9 +72,9 @@ import math
 
 from omni_msgs_config.params import Config
 from omni_msgs_config.samples import (ACCEPTED, Command, DUPLICATE, ENGAGED, FUTURE_STAMP,
-                                      IMPLAUSIBLE, INTERNAL_ERROR, NO_ODOMETRY, NO_REFERENCE,
-                                      NOT_FINITE, ODOMETRY_TIMEOUT, OdometrySample,
-                                      OLDER_STAMP, SHUTDOWN, state_problem, Verdict,
+                                      implausibility, IMPLAUSIBLE, INTERNAL_ERROR, NO_ODOMETRY,
+                                      NO_REFERENCE, NOT_FINITE, ODOMETRY_TIMEOUT,
+                                      OdometrySample, OLDER_STAMP, SHUTDOWN, Verdict,
                                       WRONG_FRAME, ZERO_QUATERNION)
 from omni_msgs_config.trajectory import TrajectoryReference
 from omni_msgs_config.wheels import WheelMapping
@@ -225,7 +225,7 @@ class TrackingController:
             detail = sample.defect
         elif len(sample.state) != 6 or not all(math.isfinite(v) for v in sample.state):
             cause, detail = NOT_FINITE, f'state {tuple(sample.state)}'
-        elif (problem := state_problem(sample.state)) is not None:
+        elif (problem := implausibility(sample.state)) is not None:
             # Finite, but no robot's (x = 1e20 m drove the relay at full torque).
             cause, detail = IMPLAUSIBLE, problem
         elif sample.frame_id != self.odom_frame or sample.child_frame_id != self.base_frame:

@@ -53,7 +53,7 @@ import numpy as np
 from omni_msgs_config import decoding
 from omni_msgs_config.contract import DEFAULT_WHEEL_NAMES
 from omni_msgs_config.params import ConfigError
-from omni_msgs_config.samples import ACCEPTED, state_problem
+from omni_msgs_config.samples import ACCEPTED, implausibility
 from omni_msgs_config.timing import timing_yaml
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.bags import timing_stats
@@ -132,9 +132,9 @@ class Plausibility:
             self.refuse(topic, log_ns, f'a non-finite {name} ({", ".join(map(str, values))})')
 
     def state(self, topic: str, log_ns: int, values) -> None:
-        """Check an odometry state: finite and one a robot can have (``state_problem``)."""
+        """Check an odometry state: finite and one a robot can have (``implausibility``)."""
         self.finite(topic, log_ns, 'odometry value', values)
-        problem = state_problem(values)
+        problem = implausibility(values)
         if problem is not None:
             self.refuse(topic, log_ns, f'an odometry state no robot has ({problem})')
 
