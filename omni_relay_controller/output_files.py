@@ -16,7 +16,8 @@
 
 :func:`check_output_path` and :func:`check_plot_format` refuse, before a long run, an output
 that cannot be written (one line naming the option). :func:`written` writes an output
-through a temporary file beside it, renamed onto the path only once it is complete: a
+(:func:`written_text` for a text file) through a temporary file beside it, renamed onto
+the path only once it is complete: a
 write that fails (a full disk) leaves neither a half-written file that looks complete nor
 a damaged previous one; a path that is not a regular file (``/dev/stdout``, a pipe) is
 written in place.
@@ -142,3 +143,10 @@ def written(flag: str, path):
         if temporary is not None:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(temporary)
+
+
+@contextlib.contextmanager
+def written_text(flag: str, path):
+    """Yield a text stream (UTF-8) whose content becomes ``path``, as :func:`written` does."""
+    with written(flag, path) as temporary, open(temporary, 'w', encoding='utf-8') as stream:
+        yield stream

@@ -37,7 +37,7 @@ import numpy as np
 
 from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_relay_controller.output_files import (check_distinct, OutputError, stdout_failed,
-                                                written)
+                                                written, written_text)
 
 from .batch_runner import check_process_count, process_limit, SchedulerUnreachable
 from .compare import (CELLS, condition_timing, CONDITIONS, DEFAULT_CONDITIONS,
@@ -237,11 +237,10 @@ def main(argv=None) -> int:
                                           show_progress=not args.no_progress,
                                           scheduler=args.scheduler))
         if args.json:
-            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
+            with written_text('--json', args.json) as stream:
                 json.dump(out, stream, indent=1)
         if args.markdown:
-            with written('--markdown', args.markdown) as path, \
-                    open(path, 'w', encoding='utf-8') as stream:
+            with written_text('--markdown', args.markdown) as stream:
                 stream.write(markdown_table(out['summary']))
         if args.plot:
             with written('--plot', args.plot) as path:

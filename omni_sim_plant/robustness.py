@@ -62,7 +62,7 @@ from omni_msgs_config.params import Config, ConfigError, load_config
 from omni_relay_controller.laws import make_law
 from omni_relay_controller.optional import pyplot
 from omni_relay_controller.output_files import (check_distinct, OutputError, stdout_failed,
-                                                written)
+                                                written, written_text)
 from omni_relay_controller.theorem1 import theorem_inputs
 
 from . import batch_runner
@@ -372,7 +372,7 @@ def main(argv=None) -> int:
         parser.exit(EXIT_INTERRUPTED, 'robustness: interrupted\n')
     try:
         if args.json:
-            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
+            with written_text('--json', args.json) as stream:
                 json.dump(out, stream, indent=1)
         if args.plot:
             with written('--plot', args.plot) as path:

@@ -48,7 +48,7 @@ from omni_msgs_config.params import Config, ConfigError, LAW_NAMES, load_config
 from omni_msgs_config.references import make_reference
 from omni_relay_controller.output_files import (check_distinct, check_output_path,
                                                 check_plot_format, OutputError, stdout_failed,
-                                                written)
+                                                written, written_text)
 from omni_relay_controller.plotting import plot_runs
 
 from .batch_runner import check_process_count, ProgressBar, SchedulerUnreachable
@@ -516,8 +516,7 @@ def main(argv=None) -> int:
             sys.stdout.write('\n')
         else:
             if args.json:
-                with written('--json', args.json) as path, \
-                        open(path, 'w', encoding='utf-8') as stream:
+                with written_text('--json', args.json) as stream:
                     json.dump(out, stream, indent=2)
             print('\n'.join(_summary_lines(out)))
         sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own

@@ -58,7 +58,7 @@ from omni_msgs_config.timing import timing_yaml
 from omni_msgs_config.wheels import WheelMapping
 from omni_relay_controller.bags import timing_stats
 from omni_relay_controller.bags.bag import Bag, resolve_topic
-from omni_relay_controller.bags.cli import finite, Parser, report
+from omni_relay_controller.bags.cli import finite, input_files, Parser, report
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              deterministic_replay, NodeClock,
                                                              recorded_freshness)
@@ -75,7 +75,7 @@ from omni_relay_controller.metrics import tracking_metrics
 from omni_relay_controller.optional import pyplot
 from omni_relay_controller.output_files import (check_distinct, check_output_path,
                                                 check_plot_format, OutputError, stdout_failed,
-                                                written)
+                                                written, written_text)
 from omni_relay_controller.plotting import plot_runs
 from omni_relay_controller.tracking import TrackingController, TRIGGER_ODOMETRY
 
@@ -428,7 +428,7 @@ def main(argv=None) -> int:
             print(text)
             sys.stdout.flush()  # here, not in Python's exit, which reports a failure on its own
         else:
-            with written('--json', args.json) as path, open(path, 'w', encoding='utf-8') as stream:
+            with written_text('--json', args.json) as stream:
                 stream.write(text + '\n')
     except BagError as error:
         return report('analyze_bag', error)
@@ -460,8 +460,7 @@ def _write_timing(result: dict, path: str, bag: Bag) -> None:
     comment = (f'Timing measured by analyze_bag on {bag.path} over the last '
                f"{stats['window_s']:g} s at {stats['control_rate_hz']:g} Hz "
                f"(commands {stats['commands']}, missed periods {stats['missed_periods']}).")
-    with written('--timing-config', path) as temporary, \
-            open(temporary, 'w', encoding='utf-8') as stream:
+    with written_text('--timing-config', path) as stream:
         stream.write(timing_yaml(config, comment))
 
 
@@ -476,9 +475,7 @@ def _check_outputs(args) -> None:
                ('--timing-config', args.timing_config), ('--plot', args.plot),
                ('--plot', _sliding_path(args.plot) if args.plot else None)]
     try:
-        bag = Path(args.bag)
-        files = sorted(bag.iterdir()) if bag.is_dir() else [bag]  # not the bag's own files
-        check_distinct(outputs, [('--config', args.config), *(('bag', f) for f in files)])
+        check_distinct(outputs, input_files(args))  # not the bag's own files
         for flag, path in outputs:
             if path is not None:
                 check_output_path(flag, path)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 import sys
 
 from omni_relay_controller.bags.errors import BagError, EXIT_USAGE, one_line, UsageError
@@ -53,6 +54,17 @@ def finite(name: str, value: float, *, minimum: float | None = None, exclusive: 
     if not ok:
         raise UsageError(f'{name} must be finite{low}{high}, got {value}')
     return value
+
+
+def input_files(args) -> list:
+    """Return the (flag, path) pairs of the files a bag tool reads: ``--config``, the bag's own.
+
+    For ``output_files.check_distinct``: an output naming one would overwrite it (the bag's
+    metadata.yaml, say). ``args.bag`` is a bag directory or one storage file.
+    """
+    bag = Path(args.bag)
+    files = sorted(bag.iterdir()) if bag.is_dir() else [bag]
+    return [('--config', args.config), *(('bag', f) for f in files)]
 
 
 def print_provenance(prog: str, bag) -> None:

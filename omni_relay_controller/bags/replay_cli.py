@@ -27,11 +27,11 @@ deterministic check found a difference.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 import sys
 
 from omni_msgs_config.params import ConfigError
-from omni_relay_controller.bags.cli import finite, Parser, print_provenance, report
+from omni_relay_controller.bags.cli import (finite, input_files, Parser, print_provenance,
+                                            report)
 from omni_relay_controller.bags.deterministic_replay import (comparison_mode,
                                                              CROSS_MACHINE_ULP_BOUND,
                                                              DEFAULT_ODOM_TIMEOUT_S,
@@ -43,7 +43,7 @@ from omni_relay_controller.bags.reader import open_bag
 from omni_relay_controller.bags.run_config import describe_source
 from omni_relay_controller.controller_settings import MIN_ODOM_TIMEOUT_S
 from omni_relay_controller.output_files import (check_distinct, check_output_path, OutputError,
-                                                stdout_failed, written)
+                                                stdout_failed, written_text)
 
 #: Bounds of --rate (a speed factor): beyond them the schedule's ns overflow or stall.
 MIN_RATE, MAX_RATE = 1e-6, 1e6
@@ -109,11 +109,8 @@ def _check_args(args):
         if args.deterministic:  # it wrote nothing, silently
             raise UsageError('--stats-json: the timing of the timed playback; not with '
                              '--deterministic')
-        bag = Path(args.bag)
-        files = sorted(bag.iterdir()) if bag.is_dir() else [bag]
         try:  # before the playback, not after it; never one of the files it reads
-            check_distinct([('--stats-json', args.stats_json)],
-                           [('--config', args.config), *(('bag', f) for f in files)])
+            check_distinct([('--stats-json', args.stats_json)], input_files(args))
             check_output_path('--stats-json', args.stats_json)
         except ConfigError as error:
             raise UsageError(str(error)) from None
@@ -185,8 +182,7 @@ def _timed(bag, args) -> int:
           file=sys.stderr)
     if args.stats_json:
         try:
-            with written('--stats-json', args.stats_json) as path, \
-                    open(path, 'w', encoding='utf-8') as stream:
+            with written_text('--stats-json', args.stats_json) as stream:
                 json.dump(stats, stream, indent=2)
         except OutputError as error:  # a full disk: nothing half-written is left
             raise BagError(str(error)) from None
